@@ -1,0 +1,91 @@
+# The ROS-free simulator core: tasks, physics, rendering, environment.
+# Builds standalone (cmake -S rltsc_sim/core) or inside the catkin package.
+cmake_minimum_required(VERSION 3.16)
+project(rltsc_sim_core LANGUAGES C CXX)
+
+if(NOT CMAKE_CXX_STANDARD)
+  set(CMAKE_CXX_STANDARD 17)
+  set(CMAKE_CXX_STANDARD_REQUIRED ON)
+endif()
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release)
+endif()
+
+find_package(mujoco REQUIRED)
+find_package(PNG REQUIRED)
+# One GL backend per build: libEGL and libOSMesa in one process make
+# MuJoCo's GL loader pick EGL's entry points and fail under OSMesa.
+set(RLTSC_SIM_RENDER "auto" CACHE STRING
+  "Render backend: osmesa, egl, or auto (egl where an NVIDIA driver is loaded)")
+find_library(EGL_LIBRARY EGL)
+find_path(EGL_INCLUDE_DIR EGL/egl.h)
+set(rltsc_sim_render_backend ${RLTSC_SIM_RENDER})
+if(rltsc_sim_render_backend STREQUAL "auto")
+  if(EXISTS /proc/driver/nvidia/version AND EGL_LIBRARY AND EGL_INCLUDE_DIR)
+    set(rltsc_sim_render_backend egl)
+  else()
+    set(rltsc_sim_render_backend osmesa)
+  endif()
+endif()
+message(STATUS "rltsc_sim: render backend ${rltsc_sim_render_backend}")
+
+add_library(rltsc_sim_core STATIC
+  src/tolerance.cpp
+  src/random.cpp
+  src/physics.cpp
+  src/renderer.cpp
+  src/environment.cpp
+  src/png_writer.cpp
+  src/tasks/registry.cpp
+  src/tasks/cartpole_swingup.cpp
+  src/tasks/finger_spin.cpp
+  src/tasks/reacher_easy.cpp
+  src/tasks/cheetah_run.cpp
+  src/tasks/walker_walk.cpp
+  src/tasks/ball_in_cup_catch.cpp
+)
+set_target_properties(rltsc_sim_core PROPERTIES POSITION_INDEPENDENT_CODE ON)
+target_include_directories(rltsc_sim_core
+  PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include
+  PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
+target_compile_options(rltsc_sim_core PRIVATE -Wall -Wextra)
+target_compile_definitions(rltsc_sim_core PRIVATE
+  RLTSC_SIM_MJCF_DIR="${CMAKE_CURRENT_SOURCE_DIR}/../mjcf")
+target_link_libraries(rltsc_sim_core PUBLIC mujoco::mujoco PRIVATE PNG::PNG)
+if(rltsc_sim_render_backend STREQUAL "egl")
+  if(NOT EGL_LIBRARY OR NOT EGL_INCLUDE_DIR)
+    message(FATAL_ERROR "RLTSC_SIM_RENDER=egl but libEGL / EGL/egl.h were not found")
+  endif()
+  target_compile_definitions(rltsc_sim_core PRIVATE RLTSC_SIM_WITH_EGL)
+  target_include_directories(rltsc_sim_core PRIVATE ${EGL_INCLUDE_DIR})
+  target_link_libraries(rltsc_sim_core PUBLIC ${EGL_LIBRARY})
+elseif(rltsc_sim_render_backend STREQUAL "osmesa")
+  find_library(OSMESA_LIBRARY OSMesa REQUIRED)
+  target_link_libraries(rltsc_sim_core PUBLIC ${OSMESA_LIBRARY})
+else()
+  message(FATAL_ERROR "RLTSC_SIM_RENDER must be osmesa, egl or auto, not '${RLTSC_SIM_RENDER}'")
+endif()
+
+add_executable(rltsc_rollout tools/rollout.cpp)
+target_link_libraries(rltsc_rollout PRIVATE rltsc_sim_core)
+target_compile_options(rltsc_rollout PRIVATE -Wall -Wextra)
+
+# The core unit tests; the catkin package registers the same sources with
+# catkin_add_gtest instead, so they run under `catkin_make run_tests`.
+set(RLTSC_SIM_CORE_TEST_SOURCES
+  ${CMAKE_CURRENT_SOURCE_DIR}/test/test_tolerance.cpp
+  ${CMAKE_CURRENT_SOURCE_DIR}/test/test_tasks.cpp
+  ${CMAKE_CURRENT_SOURCE_DIR}/test/test_environment.cpp
+  ${CMAKE_CURRENT_SOURCE_DIR}/test/test_rendering.cpp)
+get_directory_property(rltsc_sim_core_has_parent PARENT_DIRECTORY)
+if(rltsc_sim_core_has_parent)
+  set(RLTSC_SIM_CORE_TEST_SOURCES ${RLTSC_SIM_CORE_TEST_SOURCES} PARENT_SCOPE)
+endif()
+option(RLTSC_SIM_CORE_TESTS "Build the core unit tests with plain CTest" OFF)
+if(RLTSC_SIM_CORE_TESTS)
+  enable_testing()
+  find_package(GTest REQUIRED)
+  add_executable(rltsc_sim_core_test ${RLTSC_SIM_CORE_TEST_SOURCES})
+  target_link_libraries(rltsc_sim_core_test PRIVATE rltsc_sim_core GTest::gtest_main)
+  add_test(NAME rltsc_sim_core_test COMMAND rltsc_sim_core_test)
+endif()

@@ -1,0 +1,147 @@
+#pragma once
+
+#include <cstdint>
+#include <deque>
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "rltsc_sim/image.h"
+#include "rltsc_sim/physics.h"
+#include "rltsc_sim/random.h"
+#include "rltsc_sim/renderer.h"
+#include "rltsc_sim/task.h"
+
+namespace rltsc_sim {
+
+/// Where an episode boundary is. Time limits end episodes with discount 1;
+/// none of the six tasks terminates, so discount is always 1 here.
+enum class StepType : std::uint8_t { kFirst = 0, kMid = 1, kLast = 2 };
+
+/// Control steps in every episode of every task.
+constexpr int kEpisodeControlSteps = 1000;
+
+/// The MJCF folder this build was configured with.
+std::string default_mjcf_dir();
+
+struct EnvironmentConfig {
+  std::string task = "cartpole_swingup";  ///< a registered task name
+  /// Control steps per agent step (rewards summed); 0 = the task's default.
+  int action_repeat = 0;
+  int frame_stack = 3;        ///< frames kept by frame_stack()
+  bool render = true;         ///< false: no GL context, no pixels
+  int image_width = 84;       ///< pixels
+  int image_height = 84;      ///< pixels
+  std::string camera = "0";   ///< a camera name, or its index in the model
+  RenderBackend render_backend = built_render_backend();
+  std::string mjcf_dir = default_mjcf_dir();
+  std::string mjcf_path;      ///< overrides mjcf_dir/<task file> if set
+};
+
+/// What the learner needs to size its networks.
+struct EnvironmentSpec {
+  std::string task;
+  int action_dim = 0;      ///< actions are in [-1, 1]^action_dim
+  int state_dim = 0;
+  int image_width = 0;
+  int image_height = 0;
+  int image_channels = 3;  ///< per frame
+  int frame_stack = 0;
+  int action_repeat = 0;
+  double control_timestep = 0;  ///< seconds
+  int episode_agent_steps = 0;  ///< ceil(1000 / action_repeat)
+};
+
+/// The result of reset() or step().
+struct TimeStep {
+  StepType step_type = StepType::kFirst;
+  double reward = 0;        ///< summed over the action repeat; 0 on kFirst
+  double discount = 1;
+  std::int64_t step_index = 0;  ///< agent steps taken in this episode
+  std::int64_t episode_id = 0;  ///< 0 for the first episode, +1 per reset
+  double sim_time = 0;     ///< seconds, monotonic across episodes
+  std::vector<double> state;  ///< Task::state_observation()
+  Image frame;             ///< newest camera frame; empty if render is off
+
+  bool last() const { return step_type == StepType::kLast; }
+};
+
+/// Everything needed to continue an episode bit-identically.
+struct EnvironmentState {
+  std::vector<double> qpos, qvel, act, ctrl, qacc_warmstart, sensordata;
+  std::vector<double> mocap_pos, mocap_quat;
+  double time = 0;
+  std::string random_state;
+  int control_step = 0;
+  std::int64_t step_index = 0;
+  std::int64_t episode_id = -1;
+  double time_before_episode = 0;
+  bool episode_running = false;
+  std::deque<Image> frames;
+};
+
+/// One task instance: physics, task logic, renderer and episode bookkeeping.
+///
+/// Not thread-safe; use each Environment from one thread at a time
+/// (separate Environments are independent and may run in parallel).
+class Environment {
+ public:
+  /// Throws std::invalid_argument for an unknown task or bad config and
+  /// std::runtime_error if the MJCF cannot be loaded or a context created.
+  explicit Environment(EnvironmentConfig config);
+  ~Environment();
+
+  /// Starts an episode. With a seed, reseeds the reset RNG first; without,
+  /// continues its stream. The frame stack is filled with the first frame.
+  TimeStep reset(std::optional<std::uint64_t> seed = std::nullopt);
+
+  /// Applies `action` (clamped to [-1, 1] by the actuators) for action_repeat
+  /// control steps, or fewer if the episode ends. Throws std::invalid_argument
+  /// on a wrong length or a non-finite value, and std::logic_error if no
+  /// episode is running; the state is untouched in both cases.
+  TimeStep step(const std::vector<double>& action);
+
+  /// The last frame_stack frames, oldest first.
+  const std::deque<Image>& frames() const { return frames_; }
+  /// The frame stack as one channel-last buffer (H x W x 3*stack), oldest
+  /// frame in channels 0-2.
+  std::vector<std::uint8_t> stacked_pixels() const;
+
+  /// Renders any camera at any size from the current state.
+  Image render(int camera_id, int width, int height);
+
+  EnvironmentState save_state() const;
+  /// Throws std::invalid_argument if the state's sizes do not fit the model.
+  void restore_state(const EnvironmentState& state);
+
+  const EnvironmentSpec& spec() const { return spec_; }
+  const EnvironmentConfig& config() const { return config_; }
+  const Physics& physics() const { return *physics_; }
+  int camera_id() const { return camera_id_; }
+  int substeps() const { return substeps_; }
+  bool episode_running() const { return episode_running_; }
+
+ private:
+  void validate_action(const std::vector<double>& action) const;
+  TimeStep make_time_step(StepType type, double reward);
+  Image render_observation();
+
+  EnvironmentConfig config_;
+  const TaskInfo* info_;
+  std::unique_ptr<Physics> physics_;
+  std::unique_ptr<Task> task_;
+  std::unique_ptr<Renderer> renderer_;
+  EnvironmentSpec spec_;
+  Random random_;
+  int camera_id_ = -1;
+  int substeps_ = 1;
+  int control_step_ = 0;
+  std::int64_t step_index_ = 0;
+  std::int64_t episode_id_ = -1;
+  double time_before_episode_ = 0;
+  bool episode_running_ = false;
+  std::deque<Image> frames_;
+};
+
+}  // namespace rltsc_sim

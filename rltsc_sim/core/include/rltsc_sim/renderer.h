@@ -1,0 +1,64 @@
+#pragma once
+
+#include <mujoco/mujoco.h>
+
+#include <memory>
+#include <string>
+
+#include "rltsc_sim/image.h"
+
+namespace rltsc_sim {
+
+/// Which OpenGL implementation renders offscreen.
+enum class RenderBackend {
+  kOsmesa,  ///< Mesa's software rasteriser; works everywhere.
+  kEgl,     ///< GPU through EGL (surfaceless); builds with RLTSC_SIM_RENDER=egl.
+};
+
+/// Parses "osmesa" / "egl"; throws std::invalid_argument otherwise.
+RenderBackend parse_render_backend(const std::string& name);
+std::string to_string(RenderBackend backend);
+/// The backend this build renders with (chosen at configure time by
+/// RLTSC_SIM_RENDER; one per build because MuJoCo's GL loader cannot tell
+/// libOSMesa and libEGL apart in one process).
+RenderBackend built_render_backend();
+
+/// Renders MuJoCo cameras into memory.
+///
+/// Owns one GL context, MuJoCo's render context and a scene. Each render()
+/// makes the context current on the calling thread, so a Renderer may move
+/// between threads but must be used by one thread at a time; separate
+/// Renderers (one per Environment) can render on separate threads.
+class Renderer {
+ public:
+  /// `model` must outlive the renderer. Its offscreen buffer size is raised
+  /// to at least width x height (which is why it is not const).
+  Renderer(mjModel* model, int width, int height, RenderBackend backend);
+  ~Renderer();
+  Renderer(const Renderer&) = delete;
+  Renderer& operator=(const Renderer&) = delete;
+
+  /// Renders camera `camera_id` (>= 0: a model camera; -1: the free camera)
+  /// at the given size. Sizes above the current buffer rebuild the context.
+  /// Throws std::invalid_argument on a bad camera id or size.
+  Image render(mjData* data, int camera_id, int width, int height);
+
+  RenderBackend backend() const { return backend_; }
+
+  /// A backend's GL context (defined in renderer.cpp).
+  class GlContext;
+
+ private:
+  void make_context(int width, int height);
+
+  mjModel* model_;
+  RenderBackend backend_;
+  std::unique_ptr<GlContext> gl_;
+  mjvScene scene_;
+  mjvOption option_;
+  mjvCamera camera_;
+  mjrContext context_;
+  bool context_made_ = false;
+};
+
+}  // namespace rltsc_sim

@@ -1,0 +1,231 @@
+#include "rltsc_sim/environment.h"
+
+#include <cmath>
+#include <stdexcept>
+
+namespace rltsc_sim {
+
+#ifndef RLTSC_SIM_MJCF_DIR
+#error "RLTSC_SIM_MJCF_DIR must be defined by the build"
+#endif
+
+std::string default_mjcf_dir() { return RLTSC_SIM_MJCF_DIR; }
+
+namespace {
+
+int resolve_camera(const Physics& physics, const std::string& camera) {
+  const mjModel* model = physics.model();
+  if (!camera.empty() && camera.find_first_not_of("0123456789") == std::string::npos) {
+    const int id = std::stoi(camera);
+    if (id >= model->ncam) {
+      throw std::invalid_argument("camera " + camera + " out of range: model has " +
+                                  std::to_string(model->ncam) + " cameras");
+    }
+    return id;
+  }
+  const int id = mj_name2id(model, mjOBJ_CAMERA, camera.c_str());
+  if (id < 0) throw std::invalid_argument("model has no camera named '" + camera + "'");
+  return id;
+}
+
+void validate_config(const EnvironmentConfig& config) {
+  if (config.action_repeat < 0) throw std::invalid_argument("action_repeat must be >= 0");
+  if (config.frame_stack < 1) throw std::invalid_argument("frame_stack must be >= 1");
+  if (config.render && (config.image_width <= 0 || config.image_height <= 0)) {
+    throw std::invalid_argument("image width and height must be positive");
+  }
+}
+
+template <typename T>
+std::vector<double> copy_array(const T* values, int count) {
+  return std::vector<double>(values, values + count);
+}
+
+void copy_into(const std::vector<double>& from, double* to, int expected, const char* what) {
+  if (static_cast<int>(from.size()) != expected) {
+    throw std::invalid_argument(std::string("state: ") + what + " has " +
+                                std::to_string(from.size()) + " values, the model needs " +
+                                std::to_string(expected));
+  }
+  std::copy(from.begin(), from.end(), to);
+}
+
+}  // namespace
+
+Environment::Environment(EnvironmentConfig config)
+    : config_(std::move(config)), info_(&find_task(config_.task)) {
+  validate_config(config_);
+  const std::string path =
+      config_.mjcf_path.empty() ? config_.mjcf_dir + "/" + info_->mjcf_file : config_.mjcf_path;
+  physics_ = std::make_unique<Physics>(path);
+  task_ = info_->make(*physics_);
+  substeps_ = static_cast<int>(std::lround(info_->control_timestep / physics_->model()->opt.timestep));
+  if (substeps_ < 1) throw std::invalid_argument("control timestep shorter than physics timestep");
+  if (config_.render) {
+    camera_id_ = resolve_camera(*physics_, config_.camera);
+    renderer_ = std::make_unique<Renderer>(physics_->model(), config_.image_width,
+                                           config_.image_height, config_.render_backend);
+  }
+  const int repeat = config_.action_repeat > 0 ? config_.action_repeat : info_->default_action_repeat;
+  spec_.task = info_->name;
+  spec_.action_dim = physics_->model()->nu;
+  spec_.state_dim = info_->state_dim;
+  spec_.image_width = config_.render ? config_.image_width : 0;
+  spec_.image_height = config_.render ? config_.image_height : 0;
+  spec_.frame_stack = config_.frame_stack;
+  spec_.action_repeat = repeat;
+  spec_.control_timestep = info_->control_timestep;
+  spec_.episode_agent_steps = (kEpisodeControlSteps + repeat - 1) / repeat;
+}
+
+Environment::~Environment() = default;
+
+TimeStep Environment::reset(std::optional<std::uint64_t> seed) {
+  if (seed) random_.seed(*seed);
+  if (episode_id_ >= 0) time_before_episode_ += physics_->data()->time;
+  physics_->reset_data();
+  physics_->forward_without_actuation();
+  task_->initialize_episode(*physics_, random_);
+  physics_->forward_without_actuation();
+  control_step_ = 0;
+  step_index_ = 0;
+  ++episode_id_;
+  episode_running_ = true;
+  frames_.clear();
+  TimeStep first = make_time_step(StepType::kFirst, 0.0);
+  if (config_.render) frames_.assign(config_.frame_stack, first.frame);
+  return first;
+}
+
+void Environment::validate_action(const std::vector<double>& action) const {
+  if (static_cast<int>(action.size()) != spec_.action_dim) {
+    throw std::invalid_argument("action has " + std::to_string(action.size()) + " values; task " +
+                                spec_.task + " expects " + std::to_string(spec_.action_dim));
+  }
+  for (size_t i = 0; i < action.size(); ++i) {
+    if (!std::isfinite(action[i])) {
+      throw std::invalid_argument("action[" + std::to_string(i) + "] is " +
+                                  (std::isnan(action[i]) ? "NaN" : "infinite"));
+    }
+  }
+}
+
+TimeStep Environment::step(const std::vector<double>& action) {
+  if (!episode_running_) throw std::logic_error("step() called with no running episode; call reset()");
+  validate_action(action);
+  mjData* data = physics_->data();
+  std::copy(action.begin(), action.end(), data->ctrl);
+  double reward = 0;
+  for (int k = 0; k < spec_.action_repeat && control_step_ < kEpisodeControlSteps; ++k) {
+    physics_->step(substeps_);
+    reward += task_->reward(*physics_);
+    ++control_step_;
+  }
+  ++step_index_;
+  const bool last = control_step_ >= kEpisodeControlSteps;
+  if (last) episode_running_ = false;
+  TimeStep time_step = make_time_step(last ? StepType::kLast : StepType::kMid, reward);
+  if (config_.render) {
+    frames_.pop_front();
+    frames_.push_back(time_step.frame);
+  }
+  return time_step;
+}
+
+TimeStep Environment::make_time_step(StepType type, double reward) {
+  TimeStep time_step;
+  time_step.step_type = type;
+  time_step.reward = reward;
+  time_step.discount = 1.0;
+  time_step.step_index = step_index_;
+  time_step.episode_id = episode_id_;
+  time_step.sim_time = time_before_episode_ + physics_->data()->time;
+  time_step.state = task_->state_observation(*physics_);
+  if (config_.render) time_step.frame = render_observation();
+  return time_step;
+}
+
+Image Environment::render_observation() {
+  return renderer_->render(physics_->data(), camera_id_, config_.image_width, config_.image_height);
+}
+
+Image Environment::render(int camera_id, int width, int height) {
+  if (!renderer_) throw std::logic_error("rendering is off in this environment (render=false)");
+  return renderer_->render(physics_->data(), camera_id, width, height);
+}
+
+std::vector<std::uint8_t> Environment::stacked_pixels() const {
+  if (frames_.empty()) return {};
+  const size_t pixels = static_cast<size_t>(config_.image_width) * config_.image_height;
+  const size_t channels = 3 * frames_.size();
+  std::vector<std::uint8_t> stacked(pixels * channels);
+  for (size_t f = 0; f < frames_.size(); ++f) {
+    const auto& rgb = frames_[f].rgb;
+    for (size_t p = 0; p < pixels; ++p) {
+      for (size_t c = 0; c < 3; ++c) stacked[p * channels + 3 * f + c] = rgb[p * 3 + c];
+    }
+  }
+  return stacked;
+}
+
+EnvironmentState Environment::save_state() const {
+  const mjModel* m = physics_->model();
+  const mjData* d = physics_->data();
+  EnvironmentState state;
+  state.qpos = copy_array(d->qpos, m->nq);
+  state.qvel = copy_array(d->qvel, m->nv);
+  state.act = copy_array(d->act, m->na);
+  state.ctrl = copy_array(d->ctrl, m->nu);
+  state.qacc_warmstart = copy_array(d->qacc_warmstart, m->nv);
+  state.sensordata = copy_array(d->sensordata, m->nsensordata);
+  state.mocap_pos = copy_array(d->mocap_pos, 3 * m->nmocap);
+  state.mocap_quat = copy_array(d->mocap_quat, 4 * m->nmocap);
+  state.time = d->time;
+  state.random_state = random_.state();
+  state.control_step = control_step_;
+  state.step_index = step_index_;
+  state.episode_id = episode_id_;
+  state.time_before_episode = time_before_episode_;
+  state.episode_running = episode_running_;
+  state.frames = frames_;
+  return state;
+}
+
+void Environment::restore_state(const EnvironmentState& state) {
+  mjModel* m = physics_->model();
+  mjData* d = physics_->data();
+  // Validate every size before writing anything, so a bad state changes nothing.
+  const std::pair<const std::vector<double>*, int> sizes[] = {
+      {&state.qpos, m->nq},          {&state.qvel, m->nv},
+      {&state.act, m->na},           {&state.ctrl, m->nu},
+      {&state.qacc_warmstart, m->nv}, {&state.sensordata, m->nsensordata},
+      {&state.mocap_pos, 3 * m->nmocap}, {&state.mocap_quat, 4 * m->nmocap}};
+  for (const auto& [values, expected] : sizes) {
+    if (static_cast<int>(values->size()) != expected) {
+      throw std::invalid_argument("state does not fit task " + spec_.task + ": an array has " +
+                                  std::to_string(values->size()) + " values, the model needs " +
+                                  std::to_string(expected));
+    }
+  }
+  random_.set_state(state.random_state);
+  copy_into(state.qpos, d->qpos, m->nq, "qpos");
+  copy_into(state.qvel, d->qvel, m->nv, "qvel");
+  copy_into(state.act, d->act, m->na, "act");
+  copy_into(state.ctrl, d->ctrl, m->nu, "ctrl");
+  copy_into(state.qacc_warmstart, d->qacc_warmstart, m->nv, "qacc_warmstart");
+  copy_into(state.mocap_pos, d->mocap_pos, 3 * m->nmocap, "mocap_pos");
+  copy_into(state.mocap_quat, d->mocap_quat, 4 * m->nmocap, "mocap_quat");
+  d->time = state.time;
+  mj_forward(m, d);
+  // mj_step1 left acceleration-stage sensors from the last substep; keep them.
+  copy_into(state.sensordata, d->sensordata, m->nsensordata, "sensordata");
+  copy_into(state.qacc_warmstart, d->qacc_warmstart, m->nv, "qacc_warmstart");
+  control_step_ = state.control_step;
+  step_index_ = state.step_index;
+  episode_id_ = state.episode_id;
+  time_before_episode_ = state.time_before_episode;
+  episode_running_ = state.episode_running;
+  frames_ = state.frames;
+}
+
+}  // namespace rltsc_sim

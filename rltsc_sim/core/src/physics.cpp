@@ -1,0 +1,66 @@
+#include "rltsc_sim/physics.h"
+
+#include <stdexcept>
+
+namespace rltsc_sim {
+
+Physics::Physics(const std::string& mjcf_path) : path_(mjcf_path) {
+  char error[1000] = "";
+  model_ = mj_loadXML(mjcf_path.c_str(), nullptr, error, sizeof(error));
+  if (!model_) {
+    throw std::runtime_error("cannot load MJCF '" + mjcf_path + "': " + error);
+  }
+  data_ = mj_makeData(model_);
+  if (!data_) {
+    mj_deleteModel(model_);
+    throw std::runtime_error("cannot allocate mjData for '" + mjcf_path + "'");
+  }
+  mj_forward(model_, data_);
+}
+
+Physics::~Physics() {
+  mj_deleteData(data_);
+  mj_deleteModel(model_);
+}
+
+int Physics::named_id(mjtObj type, const std::string& name, const char* kind) const {
+  const int id = mj_name2id(model_, type, name.c_str());
+  if (id < 0) {
+    throw std::out_of_range(std::string("model '") + path_ + "' has no " + kind + " named '" +
+                            name + "'");
+  }
+  return id;
+}
+
+int Physics::joint_id(const std::string& name) const { return named_id(mjOBJ_JOINT, name, "joint"); }
+int Physics::body_id(const std::string& name) const { return named_id(mjOBJ_BODY, name, "body"); }
+int Physics::site_id(const std::string& name) const { return named_id(mjOBJ_SITE, name, "site"); }
+int Physics::sensor_id(const std::string& name) const {
+  return named_id(mjOBJ_SENSOR, name, "sensor");
+}
+int Physics::geom_id(const std::string& name) const { return named_id(mjOBJ_GEOM, name, "geom"); }
+int Physics::camera_id(const std::string& name) const {
+  return named_id(mjOBJ_CAMERA, name, "camera");
+}
+
+double Physics::joint_position(int joint) const { return data_->qpos[model_->jnt_qposadr[joint]]; }
+double Physics::joint_velocity(int joint) const { return data_->qvel[model_->jnt_dofadr[joint]]; }
+void Physics::set_joint_position(int joint, double value) {
+  data_->qpos[model_->jnt_qposadr[joint]] = value;
+}
+
+void Physics::step(int substeps) {
+  for (int i = 0; i < substeps; ++i) mj_step(model_, data_);
+  mj_step1(model_, data_);
+}
+
+void Physics::forward_without_actuation() {
+  const int flags = model_->opt.disableflags;
+  model_->opt.disableflags |= mjDSBL_ACTUATION;
+  mj_forward(model_, data_);
+  model_->opt.disableflags = flags;
+}
+
+void Physics::reset_data() { mj_resetData(model_, data_); }
+
+}  // namespace rltsc_sim

@@ -1,0 +1,121 @@
+// rltsc_rollout: roll out a task with random, zero or constant actions and
+// print each episode's return; optionally save frames as PNG. No ROS.
+
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <iostream>
+#include <random>
+#include <stdexcept>
+#include <string>
+
+#include "rltsc_sim/environment.h"
+#include "rltsc_sim/png_writer.h"
+
+namespace {
+
+struct Options {
+  rltsc_sim::EnvironmentConfig env;
+  std::string policy = "random";  // random | zero | constant
+  double constant = 0.0;
+  int episodes = 1;
+  std::uint64_t seed = 0;
+  std::string frames_dir;  // empty: no PNGs
+  int frame_every = 1;
+};
+
+void print_usage() {
+  std::cout <<
+      "usage: rltsc_rollout [options]\n"
+      "  --task NAME           task (default cartpole_swingup); --list-tasks lists them\n"
+      "  --policy P            random | zero | constant (default random)\n"
+      "  --constant V          action value for --policy constant (default 0)\n"
+      "  --episodes N          episodes to run (default 1)\n"
+      "  --seed S              seed for resets and random actions (default 0)\n"
+      "  --action-repeat K     control steps per action (default: the task's)\n"
+      "  --save-frames DIR     write the camera frame of every agent step as PNG\n"
+      "  --frame-every N       only every Nth frame (default 1)\n"
+      "  --width W --height H  image size (default 84 x 84)\n"
+      "  --camera C            camera name or index (default 0)\n"
+      "  --backend B           osmesa | egl (default: the one this build has)\n";
+}
+
+Options parse(int argc, char** argv) {
+  Options options;
+  options.env.render = false;
+  for (int i = 1; i < argc; ++i) {
+    const std::string flag = argv[i];
+    auto value = [&]() -> std::string {
+      if (i + 1 >= argc) throw std::invalid_argument("missing value after " + flag);
+      return argv[++i];
+    };
+    if (flag == "--help" || flag == "-h") { print_usage(); std::exit(0); }
+    else if (flag == "--list-tasks") {
+      for (const auto& info : rltsc_sim::registered_tasks()) std::cout << info.name << "\n";
+      std::exit(0);
+    }
+    else if (flag == "--task") options.env.task = value();
+    else if (flag == "--policy") options.policy = value();
+    else if (flag == "--constant") options.constant = std::stod(value());
+    else if (flag == "--episodes") options.episodes = std::stoi(value());
+    else if (flag == "--seed") options.seed = std::stoull(value());
+    else if (flag == "--action-repeat") options.env.action_repeat = std::stoi(value());
+    else if (flag == "--save-frames") options.frames_dir = value();
+    else if (flag == "--frame-every") options.frame_every = std::stoi(value());
+    else if (flag == "--width") options.env.image_width = std::stoi(value());
+    else if (flag == "--height") options.env.image_height = std::stoi(value());
+    else if (flag == "--camera") options.env.camera = value();
+    else if (flag == "--backend") options.env.render_backend = rltsc_sim::parse_render_backend(value());
+    else throw std::invalid_argument("unknown option " + flag + " (see --help)");
+  }
+  if (options.policy != "random" && options.policy != "zero" && options.policy != "constant") {
+    throw std::invalid_argument("unknown policy '" + options.policy + "' (random, zero, constant)");
+  }
+  if (options.episodes < 1 || options.frame_every < 1) {
+    throw std::invalid_argument("--episodes and --frame-every must be >= 1");
+  }
+  options.env.render = !options.frames_dir.empty();
+  return options;
+}
+
+void save_frame(const Options& options, const rltsc_sim::TimeStep& step) {
+  if (options.frames_dir.empty() || step.step_index % options.frame_every != 0) return;
+  char name[64];
+  std::snprintf(name, sizeof(name), "/ep%03lld_step%04lld.png",
+                static_cast<long long>(step.episode_id), static_cast<long long>(step.step_index));
+  rltsc_sim::write_png(options.frames_dir + name, step.frame);
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  try {
+    const Options options = parse(argc, argv);
+    if (!options.frames_dir.empty()) std::filesystem::create_directories(options.frames_dir);
+    rltsc_sim::Environment env(options.env);
+    const int action_dim = env.spec().action_dim;
+    std::mt19937_64 action_rng(options.seed ^ 0x9e3779b97f4a7c15ULL);
+    std::uniform_real_distribution<double> uniform(-1.0, 1.0);
+    double total = 0;
+    for (int episode = 0; episode < options.episodes; ++episode) {
+      rltsc_sim::TimeStep step =
+          env.reset(episode == 0 ? std::optional<std::uint64_t>(options.seed) : std::nullopt);
+      save_frame(options, step);
+      double episode_return = 0;
+      while (!step.last()) {
+        std::vector<double> action(action_dim, options.policy == "constant" ? options.constant : 0.0);
+        if (options.policy == "random") for (double& a : action) a = uniform(action_rng);
+        step = env.step(action);
+        episode_return += step.reward;
+        save_frame(options, step);
+      }
+      total += episode_return;
+      std::printf("episode %d return %.3f\n", episode, episode_return);
+    }
+    std::printf("mean return over %d episodes: %.3f\n", options.episodes, total / options.episodes);
+  } catch (const std::exception& error) {
+    std::fprintf(stderr, "rltsc_rollout: %s\n", error.what());
+    return 1;
+  }
+  return 0;
+}
