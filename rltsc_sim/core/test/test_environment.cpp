@@ -1,0 +1,241 @@
+// Invariants every registered task must satisfy, run through Environment.
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <fstream>
+#include <random>
+#include <stdexcept>
+
+#include "rltsc_sim/environment.h"
+
+namespace rltsc_sim {
+namespace {
+
+EnvironmentConfig state_only(const std::string& task, int action_repeat = 0) {
+  EnvironmentConfig config;
+  config.task = task;
+  config.action_repeat = action_repeat;
+  config.render = false;
+  return config;
+}
+
+std::vector<double> random_action(std::mt19937_64& rng, int dim) {
+  std::uniform_real_distribution<double> uniform(-1.0, 1.0);
+  std::vector<double> action(dim);
+  for (double& a : action) a = uniform(rng);
+  return action;
+}
+
+class EveryTask : public ::testing::TestWithParam<std::string> {};
+
+TEST_P(EveryTask, EpisodeLastsThousandControlSteps) {
+  Environment env(state_only(GetParam(), 1));
+  TimeStep step = env.reset(0);
+  EXPECT_EQ(step.step_type, StepType::kFirst);
+  int steps = 0;
+  std::mt19937_64 rng(1);
+  while (!step.last()) {
+    step = env.step(random_action(rng, env.spec().action_dim));
+    ++steps;
+    ASSERT_LE(steps, 1000);
+    EXPECT_EQ(step.discount, 1.0);  // time limit, not termination
+  }
+  EXPECT_EQ(steps, 1000);
+  EXPECT_FALSE(env.episode_running());
+}
+
+TEST_P(EveryTask, FiniteObservationsAndRewardsInRange) {
+  Environment env(state_only(GetParam()));
+  TimeStep step = env.reset(2);
+  EXPECT_EQ(static_cast<int>(step.state.size()), env.spec().state_dim);
+  std::mt19937_64 rng(2);
+  const int repeat = env.spec().action_repeat;
+  while (!step.last()) {
+    step = env.step(random_action(rng, env.spec().action_dim));
+    EXPECT_GE(step.reward, 0.0);
+    EXPECT_LE(step.reward, repeat + 1e-9);  // each control step in [0, 1]
+    for (double v : step.state) ASSERT_TRUE(std::isfinite(v));
+  }
+  EXPECT_EQ(step.step_index, env.spec().episode_agent_steps);
+}
+
+TEST_P(EveryTask, ActionRepeatSumsRewards) {
+  // The same constant action with repeat 1 and repeat 3 (1000 = 333*3 + 1)
+  // runs identical physics, so the returns agree.
+  Environment single(state_only(GetParam(), 1));
+  Environment triple(state_only(GetParam(), 3));
+  EXPECT_EQ(triple.spec().episode_agent_steps, 334);
+  const std::vector<double> action(single.spec().action_dim, 0.3);
+  double return_single = 0, return_triple = 0;
+  for (TimeStep s = single.reset(5); !s.last(); return_single += s.reward) s = single.step(action);
+  int agent_steps = 0;
+  for (TimeStep s = triple.reset(5); !s.last(); return_triple += s.reward) {
+    s = triple.step(action);
+    ++agent_steps;
+  }
+  EXPECT_EQ(agent_steps, 334);
+  EXPECT_NEAR(return_single, return_triple, 1e-9 * (1 + return_single));
+}
+
+TEST_P(EveryTask, SameSeedIsBitIdentical) {
+  Environment a(state_only(GetParam())), b(state_only(GetParam()));
+  TimeStep sa = a.reset(42), sb = b.reset(42);
+  std::mt19937_64 rng_a(9), rng_b(9);
+  for (int i = 0; i < 60 && !sa.last(); ++i) {
+    ASSERT_EQ(sa.state, sb.state);
+    ASSERT_EQ(sa.reward, sb.reward);
+    sa = a.step(random_action(rng_a, a.spec().action_dim));
+    sb = b.step(random_action(rng_b, b.spec().action_dim));
+  }
+}
+
+TEST_P(EveryTask, ResetsAreRandomised) {
+  Environment env(state_only(GetParam()));
+  const auto first = env.reset(1).state;
+  const auto second = env.reset(2).state;
+  const auto continued = env.reset().state;
+  EXPECT_NE(first, second);
+  EXPECT_NE(second, continued);
+  EXPECT_EQ(env.reset(1).state, first);
+}
+
+TEST_P(EveryTask, OutOfRangeActionsAreClamped) {
+  Environment a(state_only(GetParam())), b(state_only(GetParam()));
+  a.reset(3);
+  b.reset(3);
+  const int dim = a.spec().action_dim;
+  for (int i = 0; i < 10; ++i) {
+    const double sign = i % 2 ? 1.0 : -1.0;
+    const TimeStep sa = a.step(std::vector<double>(dim, 5.0 * sign));
+    const TimeStep sb = b.step(std::vector<double>(dim, 1.0 * sign));
+    ASSERT_EQ(sa.state, sb.state);
+    ASSERT_EQ(sa.reward, sb.reward);
+  }
+}
+
+TEST_P(EveryTask, SaveRestoreRoundTrip) {
+  Environment env(state_only(GetParam()));
+  env.reset(11);
+  std::mt19937_64 rng(11);
+  for (int i = 0; i < 15; ++i) env.step(random_action(rng, env.spec().action_dim));
+  const EnvironmentState saved = env.save_state();
+  const std::mt19937_64 rng_at_save = rng;
+  std::vector<TimeStep> original;
+  for (int i = 0; i < 20; ++i) original.push_back(env.step(random_action(rng, env.spec().action_dim)));
+  const auto next_reset = env.reset().state;  // continues the reset RNG
+
+  env.restore_state(saved);
+  rng = rng_at_save;
+  for (int i = 0; i < 20; ++i) {
+    const TimeStep replayed = env.step(random_action(rng, env.spec().action_dim));
+    ASSERT_EQ(replayed.state, original[i].state) << "step " << i;
+    ASSERT_EQ(replayed.reward, original[i].reward);
+    ASSERT_EQ(replayed.step_index, original[i].step_index);
+    ASSERT_EQ(replayed.sim_time, original[i].sim_time);
+  }
+  EXPECT_EQ(env.reset().state, next_reset);
+}
+
+INSTANTIATE_TEST_SUITE_P(Tasks, EveryTask,
+                         ::testing::Values("cartpole_swingup", "finger_spin", "reacher_easy",
+                                           "cheetah_run", "walker_walk", "ball_in_cup_catch"));
+
+TEST(Environment, SpecFollowsTaskAndConfig) {
+  Environment env(state_only("cheetah_run"));
+  EXPECT_EQ(env.spec().action_dim, 6);
+  EXPECT_EQ(env.spec().state_dim, 17);
+  EXPECT_EQ(env.spec().action_repeat, 4);
+  EXPECT_EQ(env.spec().episode_agent_steps, 250);
+  EXPECT_EQ(env.spec().image_width, 0);  // rendering off
+}
+
+TEST(Environment, WrongActionLengthIsRejectedAndStateKept) {
+  Environment env(state_only("walker_walk"));
+  env.reset(0);
+  const auto before = env.save_state();
+  try {
+    env.step({0.1, 0.2});
+    FAIL() << "no exception";
+  } catch (const std::invalid_argument& error) {
+    EXPECT_NE(std::string(error.what()).find("expects 6"), std::string::npos) << error.what();
+  }
+  EXPECT_EQ(env.save_state().qpos, before.qpos);
+  EXPECT_EQ(env.save_state().step_index, before.step_index);
+}
+
+TEST(Environment, NonFiniteActionsAreRejected) {
+  Environment env(state_only("reacher_easy"));
+  env.reset(0);
+  EXPECT_THROW(env.step({0.0, NAN}), std::invalid_argument);
+  EXPECT_THROW(env.step({INFINITY, 0.0}), std::invalid_argument);
+  EXPECT_NO_THROW(env.step({0.0, 0.0}));
+}
+
+TEST(Environment, StepOutsideEpisodeIsAnError) {
+  Environment env(state_only("cartpole_swingup"));
+  EXPECT_THROW(env.step({0.0}), std::logic_error);
+  TimeStep step = env.reset(0);
+  while (!step.last()) step = env.step({0.0});
+  EXPECT_THROW(env.step({0.0}), std::logic_error);
+}
+
+TEST(Environment, EpisodeIdAndMonotonicSimTime) {
+  Environment env(state_only("cartpole_swingup"));
+  TimeStep step = env.reset(0);
+  EXPECT_EQ(step.episode_id, 0);
+  EXPECT_EQ(step.sim_time, 0.0);
+  while (!step.last()) step = env.step({0.0});
+  EXPECT_NEAR(step.sim_time, 10.0, 1e-9);  // 1000 x 0.01 s
+  const TimeStep next = env.reset();
+  EXPECT_EQ(next.episode_id, 1);
+  EXPECT_NEAR(next.sim_time, 10.0, 1e-9);  // the clock does not jump back
+  EXPECT_GT(env.step({0.0}).sim_time, next.sim_time);
+}
+
+TEST(Environment, UnknownTaskAndBadConfig) {
+  EXPECT_THROW(Environment(state_only("humanoid_run")), std::invalid_argument);
+  EnvironmentConfig config = state_only("cartpole_swingup");
+  config.frame_stack = 0;
+  EXPECT_THROW(Environment{config}, std::invalid_argument);
+}
+
+TEST(Environment, MissingMjcfNamesThePath) {
+  EnvironmentConfig config = state_only("cartpole_swingup");
+  config.mjcf_path = "/nonexistent/cartpole.xml";
+  try {
+    Environment env(config);
+    FAIL() << "no exception";
+  } catch (const std::runtime_error& error) {
+    EXPECT_NE(std::string(error.what()).find("/nonexistent/cartpole.xml"), std::string::npos);
+  }
+}
+
+TEST(Environment, BrokenMjcfIsAnError) {
+  const std::string path = ::testing::TempDir() + "/broken.xml";
+  std::ofstream(path) << "<mujoco><worldbody><body><geom type='sphere'</worldbody>";
+  EnvironmentConfig config = state_only("cartpole_swingup");
+  config.mjcf_path = path;
+  EXPECT_THROW(Environment{config}, std::runtime_error);
+}
+
+TEST(Environment, MjcfWithoutTheTasksJointsIsAnError) {
+  const std::string path = ::testing::TempDir() + "/not_cartpole.xml";
+  std::ofstream(path) << "<mujoco><worldbody><body><joint name='x' type='slide'/>"
+                         "<geom type='sphere' size='.1'/></body></worldbody></mujoco>";
+  EnvironmentConfig config = state_only("cartpole_swingup");
+  config.mjcf_path = path;
+  EXPECT_THROW(Environment{config}, std::out_of_range);
+}
+
+TEST(Environment, RestoreRejectsStateOfAnotherTask) {
+  Environment cartpole(state_only("cartpole_swingup")), walker(state_only("walker_walk"));
+  cartpole.reset(0);
+  walker.reset(0);
+  const auto before = walker.save_state();
+  EXPECT_THROW(walker.restore_state(cartpole.save_state()), std::invalid_argument);
+  EXPECT_EQ(walker.save_state().qpos, before.qpos);
+}
+
+}  // namespace
+}  // namespace rltsc_sim

@@ -1,0 +1,253 @@
+// Per-task checks: rewards at hand-made states and reset ranges. The
+// invariants shared by every task are in test_environment.cpp.
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <memory>
+
+#include "rltsc_sim/environment.h"
+#include "rltsc_sim/physics.h"
+#include "rltsc_sim/task.h"
+
+namespace rltsc_sim {
+namespace {
+
+// A task with direct access to its physics, for setting states by hand.
+struct TaskUnderTest {
+  explicit TaskUnderTest(const std::string& name)
+      : info(find_task(name)),
+        physics(default_mjcf_dir() + "/" + info.mjcf_file),
+        task(info.make(physics)) {}
+
+  void set(const std::string& joint, double position, double velocity = 0.0) {
+    const int id = physics.joint_id(joint);
+    physics.set_joint_position(id, position);
+    physics.data()->qvel[physics.model()->jnt_dofadr[id]] = velocity;
+  }
+  double reward() {
+    mj_forward(physics.model(), physics.data());
+    return task->reward(physics);
+  }
+  void reset(Random& random) {
+    physics.reset_data();
+    physics.forward_without_actuation();
+    task->initialize_episode(physics, random);
+    physics.forward_without_actuation();
+  }
+  double qpos(const std::string& joint) { return physics.joint_position(physics.joint_id(joint)); }
+
+  const TaskInfo& info;
+  Physics physics;
+  std::unique_ptr<Task> task;
+};
+
+TEST(CartpoleSwingup, UprightCentredStillEarnsOne) {
+  TaskUnderTest t("cartpole_swingup");
+  t.set("slider", 0.0);
+  t.set("hinge_1", 0.0);
+  EXPECT_NEAR(t.reward(), 1.0, 1e-9);
+}
+
+TEST(CartpoleSwingup, HangingEarnsNothing) {
+  TaskUnderTest t("cartpole_swingup");
+  t.set("hinge_1", M_PI);
+  EXPECT_NEAR(t.reward(), 0.0, 1e-9);
+}
+
+TEST(CartpoleSwingup, RewardFactorsAtHandMadeState) {
+  // Horizontal pole (upright 1/2), cart at x = 2 (one margin: centered =
+  // (1 + 0.1)/2), control 0.5 (small_control = (4 + 0.75)/5), angular
+  // velocity 5 (one margin: small_velocity = 0.55).
+  TaskUnderTest t("cartpole_swingup");
+  t.set("slider", 2.0);
+  t.set("hinge_1", M_PI / 2, 5.0);
+  t.physics.data()->ctrl[0] = 0.5;
+  EXPECT_NEAR(t.reward(), 0.5 * 0.55 * 0.95 * 0.55, 1e-9);
+}
+
+TEST(CartpoleSwingup, StateObservation) {
+  TaskUnderTest t("cartpole_swingup");
+  t.set("slider", 0.3, 0.7);
+  t.set("hinge_1", 0.4, -1.1);
+  t.reward();
+  const auto obs = t.task->state_observation(t.physics);
+  ASSERT_EQ(obs.size(), 5u);
+  EXPECT_NEAR(obs[0], 0.3, 1e-12);
+  EXPECT_NEAR(obs[1], std::cos(0.4), 1e-9);
+  EXPECT_NEAR(std::abs(obs[2]), std::sin(0.4), 1e-9);
+  EXPECT_NEAR(obs[3], 0.7, 1e-12);
+  EXPECT_NEAR(obs[4], -1.1, 1e-12);
+}
+
+TEST(CartpoleSwingup, ResetHangsPoleNearCentre) {
+  TaskUnderTest t("cartpole_swingup");
+  Random random(3);
+  for (int i = 0; i < 50; ++i) {
+    t.reset(random);
+    EXPECT_LT(std::abs(t.qpos("slider")), 0.06);  // 0.01 N(0,1): 6 sigma
+    EXPECT_LT(std::abs(t.qpos("hinge_1") - M_PI), 0.06);
+  }
+}
+
+TEST(FingerSpin, RewardIsSpinnerSpeedIndicator) {
+  TaskUnderTest t("finger_spin");
+  t.set("hinge", 0.0, -20.0);
+  EXPECT_EQ(t.reward(), 1.0);
+  t.set("hinge", 0.0, -15.0);
+  EXPECT_EQ(t.reward(), 1.0);
+  t.set("hinge", 0.0, -10.0);
+  EXPECT_EQ(t.reward(), 0.0);
+  t.set("hinge", 0.0, 20.0);
+  EXPECT_EQ(t.reward(), 0.0);
+}
+
+TEST(FingerSpin, ResetIsContactFreeAndInRange) {
+  TaskUnderTest t("finger_spin");
+  Random random(4);
+  const double limit = 110.0 * M_PI / 180.0 + 1e-9;
+  for (int i = 0; i < 50; ++i) {
+    t.reset(random);
+    EXPECT_EQ(t.physics.contact_count(), 0);
+    EXPECT_LE(std::abs(t.qpos("proximal")), limit);
+    EXPECT_LE(std::abs(t.qpos("distal")), limit);
+    EXPECT_LE(std::abs(t.qpos("hinge")), M_PI);
+  }
+  const mjModel* m = t.physics.model();
+  EXPECT_DOUBLE_EQ(m->dof_damping[m->jnt_dofadr[t.physics.joint_id("hinge")]], 0.03);
+  EXPECT_EQ(m->site_rgba[4 * t.physics.site_id("tip") + 3], 0.0f);
+}
+
+TEST(ReacherEasy, RewardWhenFingerWithinTarget) {
+  TaskUnderTest t("reacher_easy");
+  t.set("shoulder", 0.0);
+  t.set("wrist", 0.0);
+  // Finger at x = 0.24: target at 0.20 (0.04 away) rewards, at 0.17 (0.07) not.
+  double* target = t.physics.data()->mocap_pos;
+  target[0] = 0.20;
+  target[1] = 0.0;
+  EXPECT_EQ(t.reward(), 1.0);
+  target[0] = 0.17;
+  EXPECT_EQ(t.reward(), 0.0);
+}
+
+TEST(ReacherEasy, ResetTargetRadius) {
+  TaskUnderTest t("reacher_easy");
+  Random random(5);
+  for (int i = 0; i < 100; ++i) {
+    t.reset(random);
+    const double* target = t.physics.data()->mocap_pos;
+    const double radius = std::hypot(target[0], target[1]);
+    EXPECT_GE(radius, 0.05 - 1e-12);
+    EXPECT_LE(radius, 0.20 + 1e-12);
+    EXPECT_LE(std::abs(t.qpos("wrist")), 160.0 * M_PI / 180.0 + 1e-9);
+  }
+}
+
+TEST(CheetahRun, RewardIsForwardSpeedOverTen) {
+  TaskUnderTest t("cheetah_run");
+  t.set("rootx", 0.0, 5.0);  // every body moves with the root: subtree v = 5
+  EXPECT_NEAR(t.reward(), 0.5, 1e-9);
+  t.set("rootx", 0.0, 12.0);
+  EXPECT_NEAR(t.reward(), 1.0, 1e-12);
+  t.set("rootx", 0.0, -3.0);
+  EXPECT_EQ(t.reward(), 0.0);
+}
+
+TEST(CheetahRun, ResetSettlesAndZeroesTime) {
+  TaskUnderTest t("cheetah_run");
+  Random random(6);
+  t.reset(random);
+  EXPECT_EQ(t.physics.data()->time, 0.0);
+  EXPECT_GT(t.physics.contact_count(), 0);  // settled onto the ground
+  EXPECT_EQ(t.task->state_observation(t.physics).size(), 17u);
+  EXPECT_NEAR(t.physics.model()->body_subtreemass[1], 14.0, 1e-9);
+}
+
+TEST(WalkerWalk, StandingStillEarnsOneSixth) {
+  // Height 1.3, upright, speed 0: stand = 1, move = 0 -> (0 + 1)/6.
+  TaskUnderTest t("walker_walk");
+  EXPECT_NEAR(t.reward(), 1.0 / 6.0, 1e-9);
+}
+
+TEST(WalkerWalk, StandingAndWalkingEarnsOne) {
+  TaskUnderTest t("walker_walk");
+  t.set("rootx", 0.0, 1.5);
+  EXPECT_NEAR(t.reward(), 1.0, 1e-9);
+  t.set("rootx", 0.0, 0.75);  // half a margin short: linear, v 0.5 -> 0.75
+  EXPECT_NEAR(t.reward(), (5.0 * 0.75 + 1.0) / 6.0, 1e-9);
+}
+
+TEST(WalkerWalk, LyingDownEarnsLittle) {
+  TaskUnderTest t("walker_walk");
+  t.set("rootz", -1.2);  // torso at 0.1 m
+  t.set("rooty", M_PI / 2);
+  EXPECT_LT(t.reward(), 0.05);
+}
+
+TEST(WalkerWalk, ResetRanges) {
+  TaskUnderTest t("walker_walk");
+  Random random(7);
+  for (int i = 0; i < 30; ++i) {
+    t.reset(random);
+    EXPECT_EQ(t.qpos("rootx"), 0.0);
+    EXPECT_EQ(t.qpos("rootz"), 0.0);
+    EXPECT_LE(std::abs(t.qpos("rooty")), M_PI);
+    EXPECT_GE(t.qpos("right_knee"), -150.0 * M_PI / 180.0 - 1e-9);
+    EXPECT_LE(t.qpos("right_knee"), 1e-9);
+  }
+  EXPECT_EQ(t.task->state_observation(t.physics).size(), 24u);
+}
+
+TEST(BallInCupCatch, RewardWhenBallInCup) {
+  TaskUnderTest t("ball_in_cup_catch");
+  // Ball body at z 0.2 + q; target centre at 0.6 - 0.05 = 0.55.
+  t.set("ball_x", 0.0);
+  t.set("ball_z", 0.35);
+  EXPECT_EQ(t.reward(), 1.0);
+  t.set("ball_x", 0.03);  // 0.03 > 0.05 - 0.025
+  EXPECT_EQ(t.reward(), 0.0);
+  t.set("ball_x", 0.0);
+  t.set("ball_z", 0.0);
+  EXPECT_EQ(t.reward(), 0.0);
+}
+
+TEST(BallInCupCatch, ResetRangesContactFree) {
+  TaskUnderTest t("ball_in_cup_catch");
+  Random random(8);
+  for (int i = 0; i < 50; ++i) {
+    t.reset(random);
+    EXPECT_EQ(t.physics.contact_count(), 0);
+    EXPECT_LE(std::abs(t.qpos("ball_x")), 0.2);
+    EXPECT_GE(t.qpos("ball_z"), 0.2);
+    EXPECT_LE(t.qpos("ball_z"), 0.5);
+    EXPECT_EQ(t.qpos("cup_x"), 0.0);
+  }
+}
+
+TEST(Registry, UnknownTaskNamesItAndTheKnownOnes) {
+  try {
+    find_task("cartpole_balance_sparse");
+    FAIL() << "no exception";
+  } catch (const std::invalid_argument& error) {
+    EXPECT_NE(std::string(error.what()).find("cartpole_balance_sparse"), std::string::npos);
+    EXPECT_NE(std::string(error.what()).find("walker_walk"), std::string::npos);
+  }
+}
+
+TEST(Registry, ControlTimestepsAndSubsteps) {
+  // n = control_dt / timestep per the task table.
+  const std::pair<const char*, int> expected[] = {
+      {"cartpole_swingup", 1}, {"finger_spin", 2}, {"reacher_easy", 1},
+      {"cheetah_run", 1},      {"walker_walk", 10}, {"ball_in_cup_catch", 10}};
+  for (const auto& [name, substeps] : expected) {
+    EnvironmentConfig config;
+    config.task = name;
+    config.render = false;
+    Environment env(config);
+    EXPECT_EQ(env.substeps(), substeps) << name;
+  }
+}
+
+}  // namespace
+}  // namespace rltsc_sim
