@@ -1,0 +1,96 @@
+#!/usr/bin/env bash
+# RLTSC entry point. Installs what is missing, builds, then runs a job.
+#
+#   ./rltsc.sh demo [roslaunch args]   short simulator session (random policy)
+#   ./rltsc.sh test                    every test; last line "N passed, N failed"
+#   ./rltsc.sh viz [roslaunch args]    the demo with rviz (installs rviz)
+#   ./rltsc.sh bench                   simulator benchmark (core vs ROS Step)
+#   ./rltsc.sh build                   install and build only
+#   ./rltsc.sh shell                   a bash with the workspace sourced
+set -euo pipefail
+
+ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
+BUILD="$ROOT/build"
+
+# Debian 12 packages the project builds and runs with.
+PACKAGES=(
+  g++ cmake make pkg-config
+  catkin ros-core-dev ros-core rosbash rosout
+  python3-rostest python3-roslaunch python3-rosbag python3-rostopic python3-rosservice
+  python3-rosnode python3-rosparam
+  libroscpp-dev librosbag-dev libtf2-ros-dev libtf2-dev libtf2-msgs-dev
+  libsensor-msgs-dev libgeometry-msgs-dev libstd-msgs-dev libstd-srvs-dev
+  libros-rosgraph-msgs-dev
+  libmujoco-dev libqhull-dev libosmesa6-dev libeigen3-dev libpng-dev libyaml-cpp-dev
+  libtorch-dev libopenblas0-pthread libopenblas-dev
+  libgtest-dev googletest
+)
+VIZ_PACKAGES=(rviz)
+
+log() { printf '[rltsc] %s\n' "$*" >&2; }
+
+install_packages() {
+  local missing=()
+  for package in "$@"; do
+    dpkg-query -W -f='${Status}' "$package" 2>/dev/null | grep -q "install ok installed" \
+      || missing+=("$package")
+  done
+  [ ${#missing[@]} -eq 0 ] && return 0
+  log "installing: ${missing[*]}"
+  local sudo=""
+  [ "$(id -u)" -eq 0 ] || sudo="sudo"
+  $sudo env DEBIAN_FRONTEND=noninteractive apt-get update -qq
+  $sudo env DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends \
+    "${missing[@]}" >/dev/null
+}
+
+# catkin_make with the workspace's fixed layout; extra arguments are make targets.
+catkin_make_workspace() {
+  # Debian's catkin tools run on /usr/bin/python3, not whatever python3 is first on PATH.
+  (cd "$ROOT" && catkin_make --source . --build "$BUILD/catkin" \
+      -DCATKIN_DEVEL_PREFIX="$BUILD/devel" -DPYTHON_EXECUTABLE=/usr/bin/python3 \
+      -DCMAKE_BUILD_TYPE=Release -j"$(nproc)" "$@" >>"$BUILD/build.log" 2>&1) \
+    || { tail -n 60 "$BUILD/build.log"; log "build failed; full log: $BUILD/build.log"; exit 1; }
+}
+
+build() {
+  install_packages "${PACKAGES[@]}"
+  log "building the catkin workspace in $BUILD"
+  : >"$BUILD/build.log"
+  catkin_make_workspace
+}
+
+source_workspace() {
+  set +u
+  # shellcheck disable=SC1091
+  source "$BUILD/devel/setup.bash"
+  set -u
+  export ROS_HOME="${ROS_HOME:-$BUILD/ros_home}"
+  export PATH="/usr/bin:$PATH"  # Debian's python3 for roslaunch and friends
+}
+
+run_tests() {
+  build
+  catkin_make_workspace tests
+  source_workspace
+  local results="$BUILD/catkin/test_results"
+  rm -rf "$results"
+  (cd "$BUILD/catkin" && make -j1 run_tests 2>&1 | tee "$BUILD/test.log" \
+      | grep -E '^\[ *(RUN|OK|FAILED|PASSED) *\]|^\[ROSTEST\]|^\[Testcase|FAILURE|ERROR' || true)
+  /usr/bin/python3 "$ROOT/.ci/count_results.py" "$results"
+}
+
+cmd="${1:-demo}"
+shift || true
+mkdir -p "$BUILD"
+case "$cmd" in
+  build) build ;;
+  demo) build; source_workspace; exec roslaunch "$ROOT/launch/sim_demo.launch" "$@" ;;
+  viz)
+    install_packages "${VIZ_PACKAGES[@]}"
+    build; source_workspace; exec roslaunch "$ROOT/launch/sim_demo.launch" rviz:=true "$@" ;;
+  bench) build; source_workspace; exec roslaunch "$ROOT/launch/sim_bench.launch" "$@" ;;
+  test) run_tests ;;
+  shell) build; source_workspace; exec bash -i ;;
+  *) sed -n '2,10p' "$0"; exit 2 ;;
+esac

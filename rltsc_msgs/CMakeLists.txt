@@ -1,0 +1,10 @@
+cmake_minimum_required(VERSION 3.16)
+project(rltsc_msgs)
+
+find_package(catkin REQUIRED COMPONENTS message_generation std_msgs sensor_msgs)
+
+add_message_files(FILES EnvironmentSpec.msg)
+add_service_files(FILES Step.srv Reset.srv LoadTask.srv GetSpec.srv)
+generate_messages(DEPENDENCIES std_msgs sensor_msgs)
+
+catkin_package(CATKIN_DEPENDS message_runtime std_msgs sensor_msgs)

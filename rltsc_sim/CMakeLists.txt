@@ -1,0 +1,55 @@
+cmake_minimum_required(VERSION 3.16)
+project(rltsc_sim)
+
+set(CMAKE_CXX_STANDARD 17)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+if(NOT CMAKE_BUILD_TYPE)
+  set(CMAKE_BUILD_TYPE Release)
+endif()
+
+set(rltsc_sim_ros_deps roscpp std_msgs sensor_msgs geometry_msgs rosgraph_msgs tf2_ros rltsc_msgs)
+find_package(catkin REQUIRED COMPONENTS ${rltsc_sim_ros_deps})
+
+catkin_package(
+  INCLUDE_DIRS include core/include
+  LIBRARIES rltsc_sim_ros rltsc_sim_core
+  CATKIN_DEPENDS ${rltsc_sim_ros_deps})
+
+# The ROS-free core (library, rollout tool); its outputs go where catkin
+# looks for them.
+add_subdirectory(core)
+set_target_properties(rltsc_sim_core PROPERTIES
+  ARCHIVE_OUTPUT_DIRECTORY ${CATKIN_DEVEL_PREFIX}/${CATKIN_PACKAGE_LIB_DESTINATION})
+set_target_properties(rltsc_rollout PROPERTIES
+  RUNTIME_OUTPUT_DIRECTORY ${CATKIN_DEVEL_PREFIX}/${CATKIN_PACKAGE_BIN_DESTINATION})
+
+add_library(rltsc_sim_ros src/ros_conversions.cpp)
+target_include_directories(rltsc_sim_ros PUBLIC include ${catkin_INCLUDE_DIRS})
+target_link_libraries(rltsc_sim_ros PUBLIC rltsc_sim_core ${catkin_LIBRARIES})
+target_compile_options(rltsc_sim_ros PRIVATE -Wall -Wextra)
+add_dependencies(rltsc_sim_ros ${catkin_EXPORTED_TARGETS})
+
+add_executable(rltsc_sim_node src/sim_node.cpp)
+target_link_libraries(rltsc_sim_node PRIVATE rltsc_sim_ros)
+target_compile_options(rltsc_sim_node PRIVATE -Wall -Wextra)
+
+add_executable(rltsc_sim_bench bench/sim_bench.cpp)
+target_link_libraries(rltsc_sim_bench PRIVATE rltsc_sim_ros)
+target_compile_options(rltsc_sim_bench PRIVATE -Wall -Wextra)
+
+if(CATKIN_ENABLE_TESTING)
+  find_package(rostest REQUIRED)
+  catkin_add_gtest(rltsc_sim_core_test ${RLTSC_SIM_CORE_TEST_SOURCES})
+  target_link_libraries(rltsc_sim_core_test rltsc_sim_core ${GTEST_MAIN_LIBRARIES})
+  catkin_add_gtest(rltsc_sim_ros_conversions_test test/test_ros_conversions.cpp)
+  target_link_libraries(rltsc_sim_ros_conversions_test rltsc_sim_ros ${GTEST_MAIN_LIBRARIES})
+
+  # Node tests: a gtest client against a launched rltsc_sim_node.
+  add_rostest_gtest(rltsc_sim_node_client_test test/sim_node.test test/sim_node_client_test.cpp)
+  target_link_libraries(rltsc_sim_node_client_test rltsc_sim_ros)
+  add_dependencies(rltsc_sim_node_client_test rltsc_sim_node)
+  add_rostest(test/sim_node_bad_task.test DEPENDENCIES rltsc_sim_node_client_test)
+  add_executable(rltsc_sim_command_publisher test/command_publisher.cpp)
+  target_link_libraries(rltsc_sim_command_publisher ${catkin_LIBRARIES})
+  add_rostest(test/sim_node_hz.test DEPENDENCIES rltsc_sim_node rltsc_sim_command_publisher)
+endif()

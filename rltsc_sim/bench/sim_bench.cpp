@@ -1,0 +1,95 @@
+// rltsc_sim_bench: frames per second of (a) the core loop (step with action
+// repeat + render) and (b) the same through a running rltsc_sim_node's Step
+// service, for every task, with the ratio b/a. Both in one run, alternating
+// per task, so machine noise hits both alike.
+
+#include <ros/ros.h>
+
+#include <chrono>
+#include <cstdio>
+
+#include "rltsc_msgs/LoadTask.h"
+#include "rltsc_msgs/Reset.h"
+#include "rltsc_msgs/Step.h"
+#include "rltsc_sim/environment.h"
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+double seconds_since(Clock::time_point start) {
+  return std::chrono::duration<double>(Clock::now() - start).count();
+}
+
+std::vector<double> action_at(int i, int dim) {
+  return std::vector<double>(dim, (i % 7) / 3.5 - 1.0);
+}
+
+double core_fps(const std::string& task, int steps) {
+  rltsc_sim::EnvironmentConfig config;
+  config.task = task;
+  rltsc_sim::Environment env(config);
+  env.reset(0);
+  const int dim = env.spec().action_dim;
+  const auto start = Clock::now();
+  for (int i = 0; i < steps; ++i) {
+    if (env.step(action_at(i, dim)).last()) env.reset();
+  }
+  return steps / seconds_since(start);
+}
+
+double service_fps(ros::ServiceClient& step_client, ros::ServiceClient& reset_client,
+                   int dim, int steps) {
+  rltsc_msgs::Reset reset;
+  reset.request.seed = 0;
+  reset_client.call(reset);
+  rltsc_msgs::Step step;
+  const auto start = Clock::now();
+  for (int i = 0; i < steps; ++i) {
+    step.request.action = action_at(i, dim);
+    if (!step_client.call(step) || !step.response.success) {
+      throw std::runtime_error("Step failed: " + step.response.message);
+    }
+    if (step.response.episode_end) reset_client.call(reset);
+  }
+  return steps / seconds_since(start);
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  ros::init(argc, argv, "rltsc_sim_bench");
+  ros::NodeHandle node, params("~");
+  int steps = 300;
+  params.param("steps", steps, steps);
+  const std::string sim = params.param<std::string>("sim", "sim");
+  if (!ros::service::waitForService(sim + "/step", ros::Duration(30))) {
+    std::fprintf(stderr, "rltsc_sim_bench: no service %s/step\n", sim.c_str());
+    return 1;
+  }
+  // Persistent connections, as a learner would hold them.
+  auto step_client = node.serviceClient<rltsc_msgs::Step>(sim + "/step", true);
+  auto reset_client = node.serviceClient<rltsc_msgs::Reset>(sim + "/reset", true);
+  std::printf("%-18s %6s %12s %12s %8s\n", "task", "repeat", "core fps", "ros fps", "ros/core");
+  double ratio_sum = 0;
+  int tasks = 0;
+  for (const auto& info : rltsc_sim::registered_tasks()) {
+    rltsc_msgs::LoadTask load;
+    load.request.task = info.name;
+    if (!ros::service::call(sim + "/load_task", load) || !load.response.success) {
+      std::fprintf(stderr, "rltsc_sim_bench: cannot load %s: %s\n", info.name.c_str(),
+                   load.response.message.c_str());
+      return 1;
+    }
+    const int dim = load.response.spec.action_dim;
+    service_fps(step_client, reset_client, dim, 20);  // warm up
+    const double a = core_fps(info.name, steps);
+    const double b = service_fps(step_client, reset_client, dim, steps);
+    std::printf("%-18s %6d %12.1f %12.1f %8.3f\n", info.name.c_str(), info.default_action_repeat,
+                a, b, b / a);
+    ratio_sum += b / a;
+    ++tasks;
+  }
+  std::printf("mean ros/core ratio: %.3f (target >= 0.9)\n", ratio_sum / tasks);
+  return 0;
+}

@@ -1,0 +1,59 @@
+#pragma once
+
+// Translations between the simulator core and ROS messages. No node handle
+// is needed, so all of this is unit-tested without a master.
+
+#include <geometry_msgs/TransformStamped.h>
+#include <ros/time.h>
+#include <rltsc_msgs/EnvironmentSpec.h>
+#include <sensor_msgs/CameraInfo.h>
+#include <sensor_msgs/Image.h>
+#include <sensor_msgs/JointState.h>
+
+#include <string>
+#include <vector>
+
+#include "rltsc_sim/environment.h"
+
+namespace rltsc_sim {
+
+/// tf frame names of a model (REP-103 / REP-105 style).
+struct FrameNames {
+  std::string prefix;  ///< prepended to every frame ("" or e.g. "sim1/")
+
+  std::string world() const { return prefix + "world"; }
+  /// The body's MJCF name, or "body<i>" if it has none.
+  std::string body(const mjModel* model, int body) const;
+  /// Camera link (x forward, y left, z up) and its optical frame
+  /// (z forward, x right, y down): "<camera>_camera_link" / "..._optical_frame".
+  std::string camera_link(const mjModel* model, int camera) const;
+  std::string camera_optical(const mjModel* model, int camera) const;
+};
+
+/// A simulated-time stamp; ros::Time cannot hold negative times.
+ros::Time to_ros_time(double sim_seconds);
+
+/// rgb8 image message, rows top first.
+sensor_msgs::Image to_image_msg(const Image& image, const ros::Time& stamp,
+                                const std::string& frame_id);
+
+/// Pinhole model of a MuJoCo camera: fy from the vertical field of view,
+/// square pixels, principal point at the image centre, no distortion
+/// (plumb_bob with zero D), R identity, P = [K | 0].
+sensor_msgs::CameraInfo make_camera_info(const mjModel* model, int camera, int width, int height,
+                                         const ros::Time& stamp, const std::string& frame_id);
+
+/// parent -> child for every body, body -> camera link and camera link ->
+/// optical frame for every camera, from the current mjData.
+std::vector<geometry_msgs::TransformStamped> make_transforms(const mjModel* model,
+                                                             const mjData* data,
+                                                             const ros::Time& stamp,
+                                                             const FrameNames& names);
+
+/// Positions, velocities and actuator forces of the hinge and slide joints.
+sensor_msgs::JointState make_joint_state(const mjModel* model, const mjData* data,
+                                         const ros::Time& stamp);
+
+rltsc_msgs::EnvironmentSpec to_spec_msg(const EnvironmentSpec& spec, const std::string& camera_frame);
+
+}  // namespace rltsc_sim

@@ -1,0 +1,241 @@
+// rltsc_sim_node: serves one simulated task over ROS. Lockstep Step/Reset
+// services for learners; camera, camera_info, tf, joint_states and /clock
+// for people and tools; a command topic for open-loop or teleop use.
+// All simulation logic is in the core library; this file only translates.
+
+#include <ros/ros.h>
+#include <rosgraph_msgs/Clock.h>
+#include <std_msgs/Float64MultiArray.h>
+#include <tf2_ros/transform_broadcaster.h>
+
+#include <memory>
+#include <optional>
+
+#include "rltsc_msgs/GetSpec.h"
+#include "rltsc_msgs/LoadTask.h"
+#include "rltsc_msgs/Reset.h"
+#include "rltsc_msgs/Step.h"
+#include "rltsc_sim/environment.h"
+#include "rltsc_sim/ros_conversions.h"
+
+namespace rltsc_sim {
+namespace {
+
+/// Everything the node reads from its private parameters, read once.
+struct SimNodeConfig {
+  EnvironmentConfig env;
+  std::int64_t seed = 0;          ///< seed of the first reset
+  bool publish_images = true;     ///< camera topics (only while subscribed)
+  bool publish_clock = true;      ///< /clock from sim time
+  std::string frame_prefix;       ///< tf prefix, for several simulators
+  double lockstep_timeout = 1.0;  ///< s after a service call during which commands are ignored
+};
+
+SimNodeConfig read_config(const ros::NodeHandle& params) {
+  SimNodeConfig config;
+  params.param<std::string>("task", config.env.task, config.env.task);
+  params.param<std::string>("mjcf_path", config.env.mjcf_path, "");
+  params.param("action_repeat", config.env.action_repeat, 0);
+  params.param("frame_stack", config.env.frame_stack, config.env.frame_stack);
+  params.param("image_width", config.env.image_width, config.env.image_width);
+  params.param("image_height", config.env.image_height, config.env.image_height);
+  params.param<std::string>("camera", config.env.camera, config.env.camera);
+  std::string backend;
+  params.param<std::string>("render_backend", backend, to_string(built_render_backend()));
+  config.env.render_backend = parse_render_backend(backend);
+  int seed = 0;
+  params.param("seed", seed, 0);
+  config.seed = seed;
+  params.param("publish_images", config.publish_images, true);
+  params.param("publish_clock", config.publish_clock, true);
+  params.param<std::string>("frame_prefix", config.frame_prefix, "");
+  params.param("lockstep_timeout", config.lockstep_timeout, 1.0);
+  return config;
+}
+
+class SimNode {
+ public:
+  SimNode(ros::NodeHandle& node, SimNodeConfig config) : config_(std::move(config)) {
+    names_.prefix = config_.frame_prefix;
+    load(config_.env);
+    image_pub_ = node.advertise<sensor_msgs::Image>("camera/image_raw", 2);
+    info_pub_ = node.advertise<sensor_msgs::CameraInfo>("camera/camera_info", 2);
+    joint_pub_ = node.advertise<sensor_msgs::JointState>("joint_states", 2);
+    if (config_.publish_clock) clock_pub_ = node.advertise<rosgraph_msgs::Clock>("/clock", 2);
+    step_srv_ = node.advertiseService("step", &SimNode::on_step, this);
+    reset_srv_ = node.advertiseService("reset", &SimNode::on_reset, this);
+    load_srv_ = node.advertiseService("load_task", &SimNode::on_load_task, this);
+    spec_srv_ = node.advertiseService("get_spec", &SimNode::on_get_spec, this);
+    command_sub_ = node.subscribe("command", 1, &SimNode::on_command, this);
+    if (env_) {
+      publish(env_->reset(config_.seed));
+      ROS_INFO("rltsc_sim: task %s, action repeat %d, %dx%d from camera %s (%s), seed %lld",
+               env_->spec().task.c_str(), env_->spec().action_repeat, env_->spec().image_width,
+               env_->spec().image_height, config_.env.camera.c_str(),
+               to_string(config_.env.render_backend).c_str(), static_cast<long long>(config_.seed));
+    }
+  }
+
+ private:
+  // Replaces the environment only if the new one loads; returns the error.
+  std::optional<std::string> load(const EnvironmentConfig& env_config) {
+    try {
+      auto env = std::make_unique<Environment>(env_config);
+      env_ = std::move(env);
+      config_.env = env_config;
+      load_error_.clear();
+      return std::nullopt;
+    } catch (const std::exception& error) {
+      ROS_ERROR("rltsc_sim: cannot load task '%s': %s", env_config.task.c_str(), error.what());
+      if (!env_) load_error_ = error.what();
+      return std::string(error.what());
+    }
+  }
+
+  // Fails the request with a message if no task could be loaded.
+  template <typename Response>
+  bool have_env(Response& res) {
+    if (env_) return true;
+    res.success = false;
+    res.message = "no task loaded: " + load_error_;
+    return false;
+  }
+
+  std::string camera_frame() const {
+    return env_ ? names_.camera_optical(env_->physics().model(), env_->camera_id()) : "";
+  }
+
+  bool on_step(rltsc_msgs::Step::Request& req, rltsc_msgs::Step::Response& res) {
+    last_service_call_ = ros::WallTime::now();
+    if (!have_env(res)) return true;
+    try {
+      const TimeStep step = env_->step(req.action);
+      const ros::Time stamp = to_ros_time(step.sim_time);
+      res.image = to_image_msg(step.frame, stamp, camera_frame());
+      res.state = step.state;
+      res.reward = step.reward;
+      res.discount = step.discount;
+      res.step_type = static_cast<std::uint8_t>(step.step_type);
+      res.episode_end = step.last();
+      res.step_index = step.step_index;
+      res.episode_id = step.episode_id;
+      res.sim_time = stamp;
+      res.success = true;
+      publish(step);
+    } catch (const std::exception& error) {
+      res.success = false;
+      res.message = error.what();
+      ROS_ERROR("rltsc_sim: step rejected: %s", error.what());
+    }
+    return true;
+  }
+
+  bool on_reset(rltsc_msgs::Reset::Request& req, rltsc_msgs::Reset::Response& res) {
+    last_service_call_ = ros::WallTime::now();
+    if (!have_env(res)) return true;
+    try {
+      const auto seed = req.seed >= 0 ? std::optional<std::uint64_t>(req.seed) : std::nullopt;
+      const TimeStep first = env_->reset(seed);
+      const ros::Time stamp = to_ros_time(first.sim_time);
+      res.image = to_image_msg(first.frame, stamp, camera_frame());
+      res.state = first.state;
+      res.episode_id = first.episode_id;
+      res.sim_time = stamp;
+      res.success = true;
+      publish(first);
+    } catch (const std::exception& error) {
+      res.success = false;
+      res.message = error.what();
+      ROS_ERROR("rltsc_sim: reset failed: %s", error.what());
+    }
+    return true;
+  }
+
+  bool on_load_task(rltsc_msgs::LoadTask::Request& req, rltsc_msgs::LoadTask::Response& res) {
+    last_service_call_ = ros::WallTime::now();
+    EnvironmentConfig env_config = config_.env;
+    env_config.task = req.task;
+    env_config.mjcf_path = req.mjcf_path;
+    env_config.action_repeat = req.action_repeat;
+    if (const auto error = load(env_config)) {
+      res.success = false;
+      res.message = "cannot load task '" + req.task + "': " + *error;
+      if (env_) res.message += " (still serving " + env_->spec().task + ")";
+      return true;
+    }
+    res.success = true;
+    res.spec = to_spec_msg(env_->spec(), camera_frame());
+    publish(env_->reset(config_.seed));
+    ROS_INFO("rltsc_sim: loaded task %s", req.task.c_str());
+    return true;
+  }
+
+  bool on_get_spec(rltsc_msgs::GetSpec::Request&, rltsc_msgs::GetSpec::Response& res) {
+    if (!have_env(res)) return true;
+    res.success = true;
+    res.spec = to_spec_msg(env_->spec(), camera_frame());
+    return true;
+  }
+
+  // Open-loop / teleop stepping; a lockstep client has priority.
+  void on_command(const std_msgs::Float64MultiArray& command) {
+    if (!env_) return;
+    if ((ros::WallTime::now() - last_service_call_).toSec() < config_.lockstep_timeout) {
+      ROS_WARN_THROTTLE(5.0, "rltsc_sim: command ignored, a lockstep client is stepping");
+      return;
+    }
+    try {
+      if (!env_->episode_running()) publish(env_->reset());
+      publish(env_->step(command.data));
+    } catch (const std::exception& error) {
+      ROS_ERROR_THROTTLE(1.0, "rltsc_sim: command rejected: %s", error.what());
+    }
+  }
+
+  void publish(const TimeStep& step) {
+    const ros::Time stamp = to_ros_time(step.sim_time);
+    const mjModel* model = env_->physics().model();
+    const mjData* data = env_->physics().data();
+    if (config_.publish_clock) {
+      rosgraph_msgs::Clock clock;
+      clock.clock = stamp;
+      clock_pub_.publish(clock);
+    }
+    broadcaster_.sendTransform(make_transforms(model, data, stamp, names_));
+    if (joint_pub_.getNumSubscribers() > 0) joint_pub_.publish(make_joint_state(model, data, stamp));
+    const bool watched = image_pub_.getNumSubscribers() > 0 || info_pub_.getNumSubscribers() > 0;
+    if (!config_.publish_images || !watched || step.frame.empty()) return;
+    const std::string frame = camera_frame();
+    image_pub_.publish(to_image_msg(step.frame, stamp, frame));
+    info_pub_.publish(make_camera_info(model, env_->camera_id(), step.frame.width,
+                                       step.frame.height, stamp, frame));
+  }
+
+  SimNodeConfig config_;
+  FrameNames names_;
+  std::unique_ptr<Environment> env_;
+  std::string load_error_;
+  ros::WallTime last_service_call_;
+  ros::Publisher image_pub_, info_pub_, joint_pub_, clock_pub_;
+  ros::ServiceServer step_srv_, reset_srv_, load_srv_, spec_srv_;
+  ros::Subscriber command_sub_;
+  tf2_ros::TransformBroadcaster broadcaster_;
+};
+
+}  // namespace
+}  // namespace rltsc_sim
+
+int main(int argc, char** argv) {
+  ros::init(argc, argv, "rltsc_sim");
+  ros::NodeHandle node;
+  ros::NodeHandle params("~");
+  try {
+    rltsc_sim::SimNode sim(node, rltsc_sim::read_config(params));
+    // One thread: every callback, and so every GL call, runs here in turn.
+    ros::spin();
+  } catch (const std::exception& error) {
+    ROS_FATAL("rltsc_sim: %s", error.what());
+    return 1;
+  }
+  return 0;
+}
