@@ -7,7 +7,7 @@ if(NOT CMAKE_BUILD_TYPE)
   set(CMAKE_BUILD_TYPE Release)
 endif()
 
-set(rltsc_sim_ros_deps roscpp std_msgs sensor_msgs geometry_msgs rosgraph_msgs tf2_ros rltsc_msgs)
+set(rltsc_sim_ros_deps roscpp std_msgs sensor_msgs geometry_msgs rosgraph_msgs tf2_ros tf2_msgs rltsc_msgs)
 find_package(catkin REQUIRED COMPONENTS ${rltsc_sim_ros_deps})
 
 catkin_package(
@@ -32,6 +32,12 @@ add_dependencies(rltsc_sim_ros ${catkin_EXPORTED_TARGETS})
 add_executable(rltsc_sim_node src/sim_node.cpp)
 target_link_libraries(rltsc_sim_node PRIVATE rltsc_sim_ros)
 target_compile_options(rltsc_sim_node PRIVATE -Wall -Wextra)
+
+add_executable(rltsc_scripted_policy src/scripted_policy_node.cpp)
+target_link_libraries(rltsc_scripted_policy PRIVATE ${catkin_LIBRARIES})
+target_include_directories(rltsc_scripted_policy PRIVATE ${catkin_INCLUDE_DIRS})
+add_dependencies(rltsc_scripted_policy ${catkin_EXPORTED_TARGETS})
+target_compile_options(rltsc_scripted_policy PRIVATE -Wall -Wextra)
 
 add_executable(rltsc_sim_bench bench/sim_bench.cpp)
 target_link_libraries(rltsc_sim_bench PRIVATE rltsc_sim_ros)

@@ -13,6 +13,7 @@
   <depend>geometry_msgs</depend>
   <depend>rosgraph_msgs</depend>
   <depend>tf2_ros</depend>
+  <depend>tf2_msgs</depend>
   <depend>rltsc_msgs</depend>
   <test_depend>rostest</test_depend>
 </package>

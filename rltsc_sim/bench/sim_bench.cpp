@@ -1,10 +1,12 @@
 // rltsc_sim_bench: frames per second of (a) the core loop (step with action
 // repeat + render) and (b) the same through a running rltsc_sim_node's Step
 // service, for every task, with the ratio b/a. Both in one run, alternating
-// per task, so machine noise hits both alike.
+// a and b for several rounds and reporting medians, so machine noise hits
+// both alike.
 
 #include <ros/ros.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cstdio>
 
@@ -55,13 +57,19 @@ double service_fps(ros::ServiceClient& step_client, ros::ServiceClient& reset_cl
   return steps / seconds_since(start);
 }
 
+double median(std::vector<double> values) {
+  std::sort(values.begin(), values.end());
+  return values[values.size() / 2];
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
   ros::init(argc, argv, "rltsc_sim_bench");
   ros::NodeHandle node, params("~");
-  int steps = 300;
+  int steps = 200, rounds = 3;
   params.param("steps", steps, steps);
+  params.param("rounds", rounds, rounds);
   const std::string sim = params.param<std::string>("sim", "sim");
   if (!ros::service::waitForService(sim + "/step", ros::Duration(30))) {
     std::fprintf(stderr, "rltsc_sim_bench: no service %s/step\n", sim.c_str());
@@ -83,8 +91,12 @@ int main(int argc, char** argv) {
     }
     const int dim = load.response.spec.action_dim;
     service_fps(step_client, reset_client, dim, 20);  // warm up
-    const double a = core_fps(info.name, steps);
-    const double b = service_fps(step_client, reset_client, dim, steps);
+    std::vector<double> core, ros_path;
+    for (int round = 0; round < rounds; ++round) {
+      core.push_back(core_fps(info.name, steps));
+      ros_path.push_back(service_fps(step_client, reset_client, dim, steps));
+    }
+    const double a = median(core), b = median(ros_path);
     std::printf("%-18s %6d %12.1f %12.1f %8.3f\n", info.name.c_str(), info.default_action_repeat,
                 a, b, b / a);
     ratio_sum += b / a;

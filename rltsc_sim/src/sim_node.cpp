@@ -6,7 +6,7 @@
 #include <ros/ros.h>
 #include <rosgraph_msgs/Clock.h>
 #include <std_msgs/Float64MultiArray.h>
-#include <tf2_ros/transform_broadcaster.h>
+#include <tf2_msgs/TFMessage.h>
 
 #include <memory>
 #include <optional>
@@ -62,6 +62,7 @@ class SimNode {
     info_pub_ = node.advertise<sensor_msgs::CameraInfo>("camera/camera_info", 2);
     joint_pub_ = node.advertise<sensor_msgs::JointState>("joint_states", 2);
     if (config_.publish_clock) clock_pub_ = node.advertise<rosgraph_msgs::Clock>("/clock", 2);
+    tf_pub_ = node.advertise<tf2_msgs::TFMessage>("/tf", 10);
     step_srv_ = node.advertiseService("step", &SimNode::on_step, this);
     reset_srv_ = node.advertiseService("reset", &SimNode::on_reset, this);
     load_srv_ = node.advertiseService("load_task", &SimNode::on_load_task, this);
@@ -196,12 +197,18 @@ class SimNode {
     const ros::Time stamp = to_ros_time(step.sim_time);
     const mjModel* model = env_->physics().model();
     const mjData* data = env_->physics().data();
-    if (config_.publish_clock) {
+    // Messages are built only for topics someone listens to: a lockstep
+    // learner alone pays for nothing but its service calls.
+    if (config_.publish_clock && clock_pub_.getNumSubscribers() > 0) {
       rosgraph_msgs::Clock clock;
       clock.clock = stamp;
       clock_pub_.publish(clock);
     }
-    broadcaster_.sendTransform(make_transforms(model, data, stamp, names_));
+    if (tf_pub_.getNumSubscribers() > 0) {
+      tf2_msgs::TFMessage tf;
+      tf.transforms = make_transforms(model, data, stamp, names_);
+      tf_pub_.publish(tf);
+    }
     if (joint_pub_.getNumSubscribers() > 0) joint_pub_.publish(make_joint_state(model, data, stamp));
     const bool watched = image_pub_.getNumSubscribers() > 0 || info_pub_.getNumSubscribers() > 0;
     if (!config_.publish_images || !watched || step.frame.empty()) return;
@@ -216,10 +223,9 @@ class SimNode {
   std::unique_ptr<Environment> env_;
   std::string load_error_;
   ros::WallTime last_service_call_;
-  ros::Publisher image_pub_, info_pub_, joint_pub_, clock_pub_;
+  ros::Publisher image_pub_, info_pub_, joint_pub_, clock_pub_, tf_pub_;
   ros::ServiceServer step_srv_, reset_srv_, load_srv_, spec_srv_;
   ros::Subscriber command_sub_;
-  tf2_ros::TransformBroadcaster broadcaster_;
 };
 
 }  // namespace

@@ -111,8 +111,12 @@ TEST(SimNode, ImageAndCameraInfoShareStampAndFrame) {
   ros::WallDuration(0.3).sleep();  // let the publisher see our subscription
   reset_with(2);
   const auto step = step_with({0.3});
-  while ((!image || !info || image->header.stamp != step.response.sim_time) &&
-         ros::WallTime::now() < deadline) {
+  // The two topics arrive independently: wait for both of this step's.
+  auto arrived = [&] {
+    return image && info && image->header.stamp == step.response.sim_time &&
+           info->header.stamp == step.response.sim_time;
+  };
+  while (!arrived() && ros::WallTime::now() < deadline) {
     ros::spinOnce();
     ros::WallDuration(0.01).sleep();
   }

@@ -82,7 +82,9 @@ Environment::~Environment() = default;
 
 TimeStep Environment::reset(std::optional<std::uint64_t> seed) {
   if (seed) random_.seed(*seed);
-  if (episode_id_ >= 0) time_before_episode_ += physics_->data()->time;
+  // The clock moves one control step past the previous episode's end, so
+  // every published stamp is strictly later than the one before it.
+  if (episode_id_ >= 0) time_before_episode_ += physics_->data()->time + info_->control_timestep;
   physics_->reset_data();
   physics_->forward_without_actuation();
   task_->initialize_episode(*physics_, random_);

@@ -1,6 +1,7 @@
 // rltsc_rollout: roll out a task with random, zero or constant actions and
 // print each episode's return; optionally save frames as PNG. No ROS.
 
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
@@ -96,7 +97,7 @@ int main(int argc, char** argv) {
     const int action_dim = env.spec().action_dim;
     std::mt19937_64 action_rng(options.seed ^ 0x9e3779b97f4a7c15ULL);
     std::uniform_real_distribution<double> uniform(-1.0, 1.0);
-    double total = 0;
+    std::vector<double> returns;
     for (int episode = 0; episode < options.episodes; ++episode) {
       rltsc_sim::TimeStep step =
           env.reset(episode == 0 ? std::optional<std::uint64_t>(options.seed) : std::nullopt);
@@ -109,10 +110,14 @@ int main(int argc, char** argv) {
         episode_return += step.reward;
         save_frame(options, step);
       }
-      total += episode_return;
+      returns.push_back(episode_return);
       std::printf("episode %d return %.3f\n", episode, episode_return);
     }
-    std::printf("mean return over %d episodes: %.3f\n", options.episodes, total / options.episodes);
+    double mean = 0, square = 0;
+    for (double r : returns) mean += r / returns.size();
+    for (double r : returns) square += (r - mean) * (r - mean) / returns.size();
+    std::printf("mean return over %d episodes: %.3f (std %.3f)\n", options.episodes, mean,
+                std::sqrt(square));
   } catch (const std::exception& error) {
     std::fprintf(stderr, "rltsc_rollout: %s\n", error.what());
     return 1;

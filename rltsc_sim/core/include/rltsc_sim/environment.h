@@ -60,7 +60,8 @@ struct TimeStep {
   double discount = 1;
   std::int64_t step_index = 0;  ///< agent steps taken in this episode
   std::int64_t episode_id = 0;  ///< 0 for the first episode, +1 per reset
-  double sim_time = 0;     ///< seconds, monotonic across episodes
+  double sim_time = 0;     ///< seconds, strictly increasing across episodes (a reset
+                           ///< starts one control step after the previous end)
   std::vector<double> state;  ///< Task::state_observation()
   Image frame;             ///< newest camera frame; empty if render is off
 

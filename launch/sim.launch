@@ -1,0 +1,33 @@
+<!-- One simulator node in namespace $(arg ns): /$(arg ns)/step, /$(arg ns)/reset,
+     /$(arg ns)/camera/image_raw, ... Optionally rviz on its camera and tf. -->
+<launch>
+  <arg name="task" default="cartpole_swingup" doc="cartpole_swingup, finger_spin, reacher_easy, cheetah_run, walker_walk, ball_in_cup_catch"/>
+  <arg name="seed" default="0"/>
+  <arg name="action_repeat" default="0" doc="0: the task's default"/>
+  <arg name="image_width" default="84"/>
+  <arg name="image_height" default="84"/>
+  <arg name="camera" default="0" doc="camera name or index"/>
+  <arg name="ns" default="sim"/>
+  <arg name="frame_prefix" default="" doc="tf prefix, for several simulators"/>
+  <arg name="publish_clock" default="true"/>
+  <arg name="rviz" default="false"/>
+
+  <group ns="$(arg ns)">
+    <node name="sim" pkg="rltsc_sim" type="rltsc_sim_node" output="screen" required="true">
+      <param name="task" value="$(arg task)"/>
+      <param name="seed" value="$(arg seed)"/>
+      <param name="action_repeat" value="$(arg action_repeat)"/>
+      <param name="image_width" value="$(arg image_width)"/>
+      <param name="image_height" value="$(arg image_height)"/>
+      <param name="camera" value="$(arg camera)"/>
+      <param name="frame_prefix" value="$(arg frame_prefix)"/>
+      <param name="publish_clock" value="$(arg publish_clock)"/>
+    </node>
+  </group>
+
+  <group if="$(arg rviz)">
+    <!-- rviz follows the simulator's clock so that tf and images line up. -->
+    <param name="/use_sim_time" value="true"/>
+    <node name="rviz" pkg="rviz" type="rviz" args="-d $(dirname)/../config/rviz/sim.rviz"/>
+  </group>
+</launch>
