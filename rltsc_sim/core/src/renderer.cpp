@@ -2,6 +2,7 @@
 
 #ifdef RLTSC_SIM_WITH_EGL
 #include <EGL/egl.h>
+#include <EGL/eglext.h>
 #else
 #include <GL/osmesa.h>
 #endif
@@ -68,14 +69,12 @@ class OsmesaContext : public Renderer::GlContext {
 class EglContext : public Renderer::GlContext {
  public:
   EglContext() {
-    display_ = eglGetDisplay(EGL_DEFAULT_DISPLAY);
-    if (display_ == EGL_NO_DISPLAY || !eglInitialize(display_, nullptr, nullptr)) {
-      throw std::runtime_error("EGL: cannot initialise the default display");
-    }
+    display_ = open_display();
     const EGLint config_attributes[] = {EGL_RED_SIZE, 8, EGL_GREEN_SIZE, 8, EGL_BLUE_SIZE, 8,
                                         EGL_ALPHA_SIZE, 8, EGL_DEPTH_SIZE, 24,
                                         EGL_STENCIL_SIZE, 8, EGL_RENDERABLE_TYPE,
-                                        EGL_OPENGL_BIT, EGL_NONE};
+                                        EGL_OPENGL_BIT, EGL_SURFACE_TYPE, EGL_PBUFFER_BIT,
+                                        EGL_NONE};
     EGLConfig config;
     EGLint count = 0;
     if (!eglChooseConfig(display_, config_attributes, &config, 1, &count) || count < 1) {
@@ -86,10 +85,30 @@ class EglContext : public Renderer::GlContext {
     if (context_ == EGL_NO_CONTEXT) throw std::runtime_error("EGL: cannot create a context");
     make_current();
   }
+  // Headless machines have no default display: fall back to the first EGL
+  // device (NVIDIA's headless path; Mesa also answers with EGL_PLATFORM=surfaceless).
+  static EGLDisplay open_display() {
+    EGLDisplay display = eglGetDisplay(EGL_DEFAULT_DISPLAY);
+    if (display != EGL_NO_DISPLAY && eglInitialize(display, nullptr, nullptr)) return display;
+    auto query_devices =
+        reinterpret_cast<PFNEGLQUERYDEVICESEXTPROC>(eglGetProcAddress("eglQueryDevicesEXT"));
+    auto platform_display = reinterpret_cast<PFNEGLGETPLATFORMDISPLAYEXTPROC>(
+        eglGetProcAddress("eglGetPlatformDisplayEXT"));
+    EGLDeviceEXT devices[8];
+    EGLint count = 0;
+    if (query_devices && platform_display && query_devices(8, devices, &count)) {
+      for (EGLint i = 0; i < count; ++i) {
+        display = platform_display(EGL_PLATFORM_DEVICE_EXT, devices[i], nullptr);
+        if (display != EGL_NO_DISPLAY && eglInitialize(display, nullptr, nullptr)) return display;
+      }
+    }
+    throw std::runtime_error("EGL: neither the default display nor any EGL device initialises");
+  }
+
   ~EglContext() override {
     eglMakeCurrent(display_, EGL_NO_SURFACE, EGL_NO_SURFACE, EGL_NO_CONTEXT);
     eglDestroyContext(display_, context_);
-    eglTerminate(display_);
+    // No eglTerminate: the display is shared by every context in the process.
   }
   void make_current() override {
     if (eglGetCurrentContext() == context_) return;
