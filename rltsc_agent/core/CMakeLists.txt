@@ -1,0 +1,59 @@
+# The ROS-free learner: replay buffer, augmentation, networks, TSC-SAC,
+# checkpoints and the in-process trainer. Builds standalone
+# (cmake -S rltsc_agent/core, with rltsc_sim/core beside it) or in catkin.
+cmake_minimum_required(VERSION 3.16)
+project(rltsc_agent_core LANGUAGES C CXX)
+
+if(NOT CMAKE_CXX_STANDARD)
+  set(CMAKE_CXX_STANDARD 17)
+  set(CMAKE_CXX_STANDARD_REQUIRED ON)
+endif()
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release)
+endif()
+
+find_package(Torch REQUIRED)
+find_package(yaml-cpp REQUIRED)
+if(NOT TARGET rltsc_sim_core)
+  add_subdirectory(${CMAKE_CURRENT_SOURCE_DIR}/../../rltsc_sim/core ${CMAKE_CURRENT_BINARY_DIR}/rltsc_sim_core)
+endif()
+
+add_library(rltsc_agent_core STATIC
+  src/config.cpp
+  src/replay_buffer.cpp
+  src/augmentation.cpp
+  src/networks.cpp
+  src/learner.cpp
+  src/trainer.cpp
+)
+set_target_properties(rltsc_agent_core PROPERTIES POSITION_INDEPENDENT_CODE ON)
+target_include_directories(rltsc_agent_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+target_compile_options(rltsc_agent_core PRIVATE -Wall -Wextra)
+target_compile_definitions(rltsc_agent_core PRIVATE
+  RLTSC_AGENT_CONFIG_DIR="${CMAKE_CURRENT_SOURCE_DIR}/../../config")
+target_link_libraries(rltsc_agent_core PUBLIC rltsc_sim_core ${TORCH_LIBRARIES} yaml-cpp)
+
+add_executable(rltsc_train tools/train.cpp)
+target_link_libraries(rltsc_train PRIVATE rltsc_agent_core)
+
+add_executable(rltsc_learner_bench bench/learner_bench.cpp)
+target_link_libraries(rltsc_learner_bench PRIVATE rltsc_agent_core)
+
+set(RLTSC_AGENT_CORE_TEST_SOURCES
+  ${CMAKE_CURRENT_SOURCE_DIR}/test/test_config.cpp
+  ${CMAKE_CURRENT_SOURCE_DIR}/test/test_replay_buffer.cpp
+  ${CMAKE_CURRENT_SOURCE_DIR}/test/test_augmentation.cpp
+  ${CMAKE_CURRENT_SOURCE_DIR}/test/test_networks.cpp
+  ${CMAKE_CURRENT_SOURCE_DIR}/test/test_learner.cpp)
+get_directory_property(rltsc_agent_core_has_parent PARENT_DIRECTORY)
+if(rltsc_agent_core_has_parent)
+  set(RLTSC_AGENT_CORE_TEST_SOURCES ${RLTSC_AGENT_CORE_TEST_SOURCES} PARENT_SCOPE)
+endif()
+option(RLTSC_AGENT_CORE_TESTS "Build the learner unit tests with plain CTest" OFF)
+if(RLTSC_AGENT_CORE_TESTS)
+  enable_testing()
+  find_package(GTest REQUIRED)
+  add_executable(rltsc_agent_core_test ${RLTSC_AGENT_CORE_TEST_SOURCES})
+  target_link_libraries(rltsc_agent_core_test PRIVATE rltsc_agent_core GTest::gtest_main)
+  add_test(NAME rltsc_agent_core_test COMMAND rltsc_agent_core_test)
+endif()

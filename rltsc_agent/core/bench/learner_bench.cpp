@@ -1,0 +1,146 @@
+// rltsc_learner_bench: updates per second of every mode at batch 128 and 512
+// on random 84x84x9 batches (state batches for sac_state), the FLOPs one
+// update does (counted from the layer shapes), the GFLOP/s achieved, and
+// the ratio to a large matrix product's GFLOP/s measured in the same run.
+//   rltsc_learner_bench [updates=N] [modes=rltsc,curl,...] [batches=128,512] [key=value ...]
+
+#include <chrono>
+#include <cstdio>
+#include <sstream>
+
+#include "rltsc_agent/learner.h"
+
+namespace {
+
+using namespace rltsc_agent;
+using Clock = std::chrono::steady_clock;
+
+double seconds_since(Clock::time_point start) {
+  return std::chrono::duration<double>(Clock::now() - start).count();
+}
+
+std::vector<std::string> split(const std::string& text) {
+  std::vector<std::string> out;
+  std::stringstream in(text);
+  for (std::string item; std::getline(in, item, ',');) out.push_back(item);
+  return out;
+}
+
+// Multiply-adds x 2 of every Conv2d and Linear in `module` for one sample,
+// from a forward pass with shape hooks replaced by arithmetic on the sizes.
+double encoder_flops(EncoderImpl& encoder, int64_t channels, int64_t height, int64_t width) {
+  double flops = 0;
+  torch::NoGradGuard no_grad;
+  torch::Tensor x = torch::zeros({1, channels, height, width});
+  auto conv_flops = [&](torch::nn::Conv2dImpl& conv, const torch::Tensor& out) {
+    const auto& w = conv.weight;
+    flops += 2.0 * w.size(0) * w.size(1) * w.size(2) * w.size(3) * out.size(2) * out.size(3);
+  };
+  torch::Tensor h = encoder.stem(x / 255.0);
+  conv_flops(*encoder.stem, h);
+  for (auto& module : *encoder.convs) {
+    auto* conv = module->as<torch::nn::Conv2d>();
+    h = conv->forward(h);
+    conv_flops(*conv, h);
+  }
+  flops += 2.0 * encoder.fc->weight.numel();
+  return flops;
+}
+
+double mlp_flops(const torch::nn::Module& module) {
+  double flops = 0;
+  for (const auto& child : module.modules(true)) {
+    if (auto* linear = child->as<torch::nn::Linear>()) flops += 2.0 * linear->weight.numel();
+  }
+  return flops;
+}
+
+// Forward-equivalents per sample of one update; backward counts as 2.
+double update_flops(Learner& learner, const AgentConfig& c, const ObservationSpec& spec) {
+  const double critic = mlp_flops(*learner.critic);  // both heads, one sample
+  const double actor = mlp_flops(*learner.actor);
+  const double actor_share = 1.0 / c.actor_update_every;
+  double flops = 0;
+  const double views = c.tsc() ? 2 : 1;  // student (+ teacher) through the critic
+  flops += critic * views * 3 + critic * views;            // q (fwd+bwd), target (fwd)
+  flops += actor;                                           // a' for the target
+  flops += actor_share * (3 * actor + 3 * critic);          // actor update
+  if (!c.pixels()) return flops;
+  const double encoder = encoder_flops(*learner.student_encoder, spec.channels, spec.height, spec.width);
+  flops += encoder * 3;                                     // student, with gradient
+  flops += encoder * ((c.tsc() && c.tsc_teacher_grad) ? 3 : 1);  // teacher
+  flops += encoder * views;                                 // target encodings
+  if (learner.projection) flops += 3 * (mlp_flops(*learner.projection) + mlp_flops(*learner.prediction));
+  return flops;
+}
+
+double matmul_gflops() {
+  const torch::Tensor a = torch::randn({2048, 2048}), b = torch::randn({2048, 2048});
+  torch::Tensor c = a.mm(b);
+  const auto start = Clock::now();
+  for (int i = 0; i < 5; ++i) c = a.mm(b);
+  return 5 * 2.0 * 2048 * 2048 * 2048 / seconds_since(start) / 1e9;
+}
+
+Batch random_batch(const ObservationSpec& spec, int size, bool pixels) {
+  Batch batch;
+  batch.action = torch::rand({size, spec.action_dim}) * 2 - 1;
+  batch.reward = torch::rand({size, 1});
+  batch.discount = torch::ones({size, 1});
+  if (pixels) {
+    batch.obs = torch::randint(0, 256, {size, spec.channels, spec.height, spec.width}, torch::kUInt8);
+    batch.next_obs = torch::randint(0, 256, {size, spec.channels, spec.height, spec.width}, torch::kUInt8);
+  } else {
+    batch.state = torch::randn({size, spec.state_dim});
+    batch.next_state = torch::randn({size, spec.state_dim});
+  }
+  return batch;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  int updates = 6;
+  std::vector<std::string> modes{"rltsc", "rltsc_no_tsc", "curl", "sac_state"};
+  std::vector<int> batches{128, 512};
+  ResolvedConfig base;
+  try {
+    for (int i = 1; i < argc; ++i) {
+      const std::string arg = argv[i];
+      const auto eq = arg.find('=');
+      const std::string key = arg.substr(0, eq), value = arg.substr(eq + 1);
+      if (key == "updates") updates = std::stoi(value);
+      else if (key == "modes") modes = split(value);
+      else if (key == "batches") { batches.clear(); for (auto& b : split(value)) batches.push_back(std::stoi(b)); }
+      else apply_setting(base, key, value);
+    }
+    torch::set_num_threads(base.agent.threads);
+    const double reference = matmul_gflops();
+    std::printf("threads %d, 2048^3 sgemm: %.1f GFLOP/s\n", torch::get_num_threads(), reference);
+    std::printf("%-13s %6s %11s %12s %9s %9s\n", "mode", "batch", "updates/s", "GFLOP/update",
+                "GFLOP/s", "vs sgemm");
+    for (const std::string& mode : modes) {
+      for (int batch_size : batches) {
+        AgentConfig config = base.agent;
+        config.mode = mode;
+        config.batch_size = batch_size;
+        ObservationSpec spec{1, 5, 9, 84, 84};
+        Learner learner(config, spec, 1);
+        const Batch batch = random_batch(spec, batch_size, config.pixels());
+        learner.update(batch);  // warm up
+        learner.update(batch);
+        const auto start = Clock::now();
+        for (int i = 0; i < updates; ++i) learner.update(batch);
+        const double rate = updates / seconds_since(start);
+        const double gflop = update_flops(learner, config, spec) * batch_size / 1e9;
+        std::printf("%-13s %6d %11.2f %12.1f %9.1f %9.3f\n", mode.c_str(), batch_size, rate, gflop,
+                    gflop * rate, gflop * rate / reference);
+        std::fflush(stdout);
+      }
+    }
+  } catch (const std::exception& error) {
+    std::fprintf(stderr, "rltsc_learner_bench: %s\n", error.what());
+    return 1;
+  }
+  return 0;
+}

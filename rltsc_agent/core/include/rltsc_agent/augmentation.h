@@ -1,0 +1,24 @@
+#pragma once
+
+#include <torch/torch.h>
+
+namespace rltsc_agent {
+
+/// Shifts each image of a batch by its own (dx, dy) pixels: replicate-pad by
+/// `pad`, then resample the original-sized window with bilinear weights (each
+/// output pixel a weighted mean of its 4 nearest input pixels). All channels
+/// of a sample (the stacked frames) share its shift.
+/// images: [B, C, H, W] (any dtype; computed in float); shifts: [B, 2]
+/// float (dx, dy) in [-pad, pad]. Returns float [B, C, H, W] on images' device.
+torch::Tensor shift_images(const torch::Tensor& images, const torch::Tensor& shifts, int pad);
+
+/// Draws one shift per sample, uniform in [-pad, pad] (continuous if
+/// `subpixel`, integers otherwise: DrQ's crop), from `generator` on the CPU
+/// so that results do not depend on the device. Returns [B, 2].
+torch::Tensor draw_shifts(int64_t batch, int pad, bool subpixel, at::Generator& generator);
+
+/// draw_shifts + shift_images.
+torch::Tensor random_shift(const torch::Tensor& images, int pad, bool subpixel,
+                           at::Generator& generator);
+
+}  // namespace rltsc_agent

@@ -1,0 +1,96 @@
+#pragma once
+
+#include <map>
+#include <string>
+#include <vector>
+
+namespace rltsc_agent {
+
+/// Every switch of the learning algorithm (shared/spec/rltsc-algorithm.md),
+/// with the spec's defaults. YAML keys are the field names, dotted where the
+/// spec groups them (tsc.teacher_grad, aug.subpixel).
+struct AgentConfig {
+  std::string mode = "rltsc";          ///< curl | rltsc_no_tsc | rltsc | sac_state
+  int residual_blocks = 2;             ///< residual encoder depth
+  int feature_dim = 50;                ///< encoder output
+  int hidden_dim = 1024;               ///< actor and critic MLP width
+  int projection_dim = 128;            ///< contrastive projection / prediction output
+  int projection_hidden = 512;         ///< their hidden width
+  int batch_size = 512;
+  int replay_capacity = 100000;        ///< transitions
+  int frame_stack = 3;
+  double gamma = 0.99;
+  double critic_lr = 1e-3;             ///< critic heads and encoders
+  double actor_lr = 1e-3;
+  double contrastive_lr = 1e-3;        ///< projection, prediction, W
+  double alpha_lr = 1e-4;
+  double alpha_beta1 = 0.5;
+  double init_temperature = 0.1;
+  double critic_tau = 0.01;            ///< critic target EMA rate
+  double encoder_momentum = 0.95;      ///< teacher EMA m: v_t <- m v_t + (1 - m) v_s
+  int actor_update_every = 2;
+  int target_update_every = 2;
+  int updates_per_step = 1;
+  int init_random_steps = 1000;        ///< agent steps of uniform random actions
+  double log_std_min = -10;
+  double log_std_max = 2;
+  bool tsc_teacher_grad = true;        ///< tsc.teacher_grad: TD error trains the teacher
+  std::string tsc_target_encoders = "current";  ///< tsc.target_encoders: current | ema_copy
+  bool aug_subpixel = true;            ///< aug.subpixel: continuous shifts (false: DrQ crop)
+  int aug_pad = 4;                     ///< aug.pad: pixels, also the shift range
+  int encoder_chunk = 0;               ///< run encoders over batches in chunks (0: whole)
+  bool bf16 = false;                   ///< CPU bf16 autocast for the encoders
+  std::string device = "cpu";          ///< cpu | cuda
+  int threads = 2;                     ///< intra-op threads on CPU
+
+  bool pixels() const { return mode != "sac_state"; }
+  bool tsc() const { return mode == "rltsc"; }
+  /// curl mode: CURL's plain encoder and W on features; others: residual + heads.
+  bool curl_encoder() const { return mode == "curl"; }
+
+  /// Throws std::invalid_argument naming the first bad field.
+  void validate() const;
+};
+
+/// What the in-process trainer runs.
+struct TrainConfig {
+  std::string task = "cartpole_swingup";
+  int action_repeat = 0;               ///< 0: the task's default
+  long env_steps = 100000;             ///< environment steps (agent steps x repeat)
+  long eval_every = 10000;             ///< environment steps between evaluations
+  int eval_episodes = 10;
+  long checkpoint_every = 50000;       ///< environment steps; 0: only at the end
+  int seed = 1;
+  std::string output_dir = "runs/default";
+  int log_every = 1000;                ///< environment steps between progress lines
+
+  void validate() const;
+};
+
+/// Both configs, as resolved from files and overrides.
+struct ResolvedConfig {
+  AgentConfig agent;
+  TrainConfig train;
+};
+
+/// Applies "key: value" settings. Unknown keys and unparsable values throw
+/// std::invalid_argument naming the key (a typo must not be ignored).
+void apply_setting(ResolvedConfig& config, const std::string& key, const std::string& value);
+
+/// Loads a YAML file of settings (nested maps flatten to dotted keys).
+/// Throws std::runtime_error naming the file if it is missing or malformed.
+void apply_yaml_file(ResolvedConfig& config, const std::string& path);
+
+/// The project's config folder: defaults.yaml, then tasks/<task>.yaml.
+std::string default_config_dir();
+
+/// defaults.yaml + tasks/<task>.yaml (task from overrides if given) +
+/// "key=value" overrides, then validation.
+ResolvedConfig resolve_config(const std::string& config_dir,
+                              const std::vector<std::string>& overrides);
+
+/// Every key and its value, one "key: value" per line (logged and saved
+/// with every checkpoint).
+std::string to_yaml(const ResolvedConfig& config);
+
+}  // namespace rltsc_agent

@@ -1,0 +1,74 @@
+#pragma once
+
+#include <torch/torch.h>
+
+#include <utility>
+
+namespace rltsc_agent {
+
+/// Pixel encoder: uint8-range input [B, C, H, W] -> feature [B, feature_dim].
+/// `residual`: conv3x3/2 (C -> 32), `blocks` x (conv3x3-ReLU-conv3x3 + x),
+/// ReLU, flatten, Linear, LayerNorm. `curl`: 4 x conv3x3 (32, strides
+/// 2,1,1,1, no padding, ReLU), flatten, Linear, LayerNorm. The flattened size
+/// comes from a dummy forward, never from the image size by hand.
+struct EncoderImpl : torch::nn::Module {
+  EncoderImpl(bool curl_layout, int64_t channels, int64_t height, int64_t width,
+              int64_t feature_dim, int blocks);
+  torch::Tensor forward(const torch::Tensor& pixels);
+  torch::Tensor conv_features(const torch::Tensor& pixels);
+
+  bool curl_layout;
+  torch::nn::Conv2d stem{nullptr};
+  torch::nn::ModuleList convs;
+  torch::nn::Linear fc{nullptr};
+  torch::nn::LayerNorm norm{nullptr};
+  int64_t flat_dim = 0;
+  int64_t chunk = 0;   ///< >0: encode the batch in chunks of this size
+  bool bf16 = false;   ///< CPU bf16 autocast for the convolutions
+};
+TORCH_MODULE(Encoder);
+
+/// Linear-ReLU-Linear-ReLU-Linear.
+torch::nn::Sequential make_mlp(int64_t in, int64_t hidden, int64_t out);
+
+/// Twin Q heads on [feature, action].
+struct CriticImpl : torch::nn::Module {
+  CriticImpl(int64_t feature_dim, int64_t action_dim, int64_t hidden);
+  std::pair<torch::Tensor, torch::Tensor> forward(const torch::Tensor& feature,
+                                                  const torch::Tensor& action);
+  torch::nn::Sequential q1{nullptr}, q2{nullptr};
+};
+TORCH_MODULE(Critic);
+
+/// What the actor returns for a batch of features.
+struct PolicyOutput {
+  torch::Tensor mean_action;  ///< tanh(mu): the deterministic action
+  torch::Tensor action;       ///< tanh(mu + std * eps)
+  torch::Tensor log_prob;     ///< [B, 1], log density of `action`
+};
+
+/// tanh-squashed Gaussian policy; log-std squashed into [log_std_min, log_std_max].
+struct ActorImpl : torch::nn::Module {
+  ActorImpl(int64_t feature_dim, int64_t action_dim, int64_t hidden, double log_std_min,
+            double log_std_max);
+  /// `noise` [B, A] standard normal draws (given, so callers control RNG).
+  PolicyOutput forward(const torch::Tensor& feature, const torch::Tensor& noise);
+  torch::nn::Sequential trunk{nullptr};
+  double log_std_min, log_std_max;
+};
+TORCH_MODULE(Actor);
+
+/// log N(u; mu, exp(log_std)) - sum log(1 - tanh(u)^2), per row: the density
+/// of a = tanh(u). The Jacobian term uses 2 (log 2 - u - softplus(-2u)),
+/// exact and finite where 1 - tanh^2 underflows.
+torch::Tensor squashed_gaussian_log_prob(const torch::Tensor& u, const torch::Tensor& mu,
+                                         const torch::Tensor& log_std);
+
+/// Orthogonal Linear weights, delta-orthogonal conv weights (ReLU gain),
+/// zero biases.
+void initialize_weights(torch::nn::Module& module);
+
+/// target <- rate * source + (1 - rate) * target, parameter by parameter.
+void soft_update(torch::nn::Module& target, const torch::nn::Module& source, double rate);
+
+}  // namespace rltsc_agent

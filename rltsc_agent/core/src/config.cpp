@@ -1,0 +1,224 @@
+#include "rltsc_agent/config.h"
+
+#include <yaml-cpp/yaml.h>
+
+#include <filesystem>
+#include <functional>
+#include <sstream>
+#include <stdexcept>
+
+namespace rltsc_agent {
+namespace {
+
+struct Field {
+  std::function<void(ResolvedConfig&, const std::string&)> set;
+  std::function<std::string(const ResolvedConfig&)> get;
+};
+
+template <typename T>
+T parse_value(const std::string& key, const std::string& text) {
+  if constexpr (std::is_same_v<T, std::string>) {
+    return text;
+  } else if constexpr (std::is_same_v<T, bool>) {
+    if (text == "true" || text == "True" || text == "1") return true;
+    if (text == "false" || text == "False" || text == "0") return false;
+    throw std::invalid_argument("config key '" + key + "': '" + text + "' is not a boolean");
+  } else {
+    std::istringstream in(text);
+    T value;
+    in >> value;
+    if (in.fail() || !in.eof()) {
+      throw std::invalid_argument("config key '" + key + "': '" + text + "' is not a number");
+    }
+    return value;
+  }
+}
+
+template <typename T>
+std::string format_value(const T& value) {
+  if constexpr (std::is_same_v<T, std::string>) {
+    return value;
+  } else if constexpr (std::is_same_v<T, bool>) {
+    return value ? "true" : "false";
+  } else {
+    std::ostringstream out;
+    out.precision(10);
+    out << value;
+    return out.str();
+  }
+}
+
+template <typename T, typename Section>
+Field field(Section ResolvedConfig::*section, T Section::*member, const std::string& key) {
+  return {[=](ResolvedConfig& c, const std::string& text) {
+            (c.*section).*member = parse_value<T>(key, text);
+          },
+          [=](const ResolvedConfig& c) { return format_value((c.*section).*member); }};
+}
+
+const std::vector<std::pair<std::string, Field>>& fields() {
+  using A = AgentConfig;
+  using T = TrainConfig;
+  AgentConfig ResolvedConfig::*const a = &ResolvedConfig::agent;
+  TrainConfig ResolvedConfig::*const t = &ResolvedConfig::train;
+  static const std::vector<std::pair<std::string, Field>> table = {
+      {"mode", field(a, &A::mode, "mode")},
+      {"residual_blocks", field(a, &A::residual_blocks, "residual_blocks")},
+      {"feature_dim", field(a, &A::feature_dim, "feature_dim")},
+      {"hidden_dim", field(a, &A::hidden_dim, "hidden_dim")},
+      {"projection_dim", field(a, &A::projection_dim, "projection_dim")},
+      {"projection_hidden", field(a, &A::projection_hidden, "projection_hidden")},
+      {"batch_size", field(a, &A::batch_size, "batch_size")},
+      {"replay_capacity", field(a, &A::replay_capacity, "replay_capacity")},
+      {"frame_stack", field(a, &A::frame_stack, "frame_stack")},
+      {"gamma", field(a, &A::gamma, "gamma")},
+      {"critic_lr", field(a, &A::critic_lr, "critic_lr")},
+      {"actor_lr", field(a, &A::actor_lr, "actor_lr")},
+      {"contrastive_lr", field(a, &A::contrastive_lr, "contrastive_lr")},
+      {"alpha_lr", field(a, &A::alpha_lr, "alpha_lr")},
+      {"alpha_beta1", field(a, &A::alpha_beta1, "alpha_beta1")},
+      {"init_temperature", field(a, &A::init_temperature, "init_temperature")},
+      {"critic_tau", field(a, &A::critic_tau, "critic_tau")},
+      {"encoder_momentum", field(a, &A::encoder_momentum, "encoder_momentum")},
+      {"actor_update_every", field(a, &A::actor_update_every, "actor_update_every")},
+      {"target_update_every", field(a, &A::target_update_every, "target_update_every")},
+      {"updates_per_step", field(a, &A::updates_per_step, "updates_per_step")},
+      {"init_random_steps", field(a, &A::init_random_steps, "init_random_steps")},
+      {"log_std_min", field(a, &A::log_std_min, "log_std_min")},
+      {"log_std_max", field(a, &A::log_std_max, "log_std_max")},
+      {"tsc.teacher_grad", field(a, &A::tsc_teacher_grad, "tsc.teacher_grad")},
+      {"tsc.target_encoders", field(a, &A::tsc_target_encoders, "tsc.target_encoders")},
+      {"aug.subpixel", field(a, &A::aug_subpixel, "aug.subpixel")},
+      {"aug.pad", field(a, &A::aug_pad, "aug.pad")},
+      {"encoder_chunk", field(a, &A::encoder_chunk, "encoder_chunk")},
+      {"bf16", field(a, &A::bf16, "bf16")},
+      {"device", field(a, &A::device, "device")},
+      {"threads", field(a, &A::threads, "threads")},
+      {"task", field(t, &T::task, "task")},
+      {"action_repeat", field(t, &T::action_repeat, "action_repeat")},
+      {"env_steps", field(t, &T::env_steps, "env_steps")},
+      {"eval_every", field(t, &T::eval_every, "eval_every")},
+      {"eval_episodes", field(t, &T::eval_episodes, "eval_episodes")},
+      {"checkpoint_every", field(t, &T::checkpoint_every, "checkpoint_every")},
+      {"seed", field(t, &T::seed, "seed")},
+      {"output_dir", field(t, &T::output_dir, "output_dir")},
+      {"log_every", field(t, &T::log_every, "log_every")},
+  };
+  return table;
+}
+
+void require(bool ok, const std::string& what) {
+  if (!ok) throw std::invalid_argument("config: " + what);
+}
+
+void flatten(const YAML::Node& node, const std::string& prefix,
+             std::vector<std::pair<std::string, std::string>>& out, const std::string& path) {
+  for (const auto& item : node) {
+    const std::string key = prefix + item.first.as<std::string>();
+    if (item.second.IsMap()) {
+      flatten(item.second, key + ".", out, path);
+    } else if (item.second.IsScalar()) {
+      out.emplace_back(key, item.second.as<std::string>());
+    } else {
+      throw std::runtime_error(path + ": key '" + key + "' must be a scalar or a map");
+    }
+  }
+}
+
+}  // namespace
+
+void AgentConfig::validate() const {
+  require(mode == "curl" || mode == "rltsc_no_tsc" || mode == "rltsc" || mode == "sac_state",
+          "mode must be curl, rltsc_no_tsc, rltsc or sac_state, not '" + mode + "'");
+  require(tsc_target_encoders == "current" || tsc_target_encoders == "ema_copy",
+          "tsc.target_encoders must be current or ema_copy");
+  require(device == "cpu" || device.rfind("cuda", 0) == 0, "device must be cpu or cuda[:N]");
+  require(batch_size > 1, "batch_size must be > 1 (InfoNCE needs negatives)");
+  require(replay_capacity > batch_size, "replay_capacity must exceed batch_size");
+  require(frame_stack >= 1 && residual_blocks >= 0 && feature_dim > 0 && hidden_dim > 0,
+          "network sizes must be positive");
+  require(gamma >= 0 && gamma <= 1, "gamma must be in [0, 1]");
+  require(encoder_momentum >= 0 && encoder_momentum <= 1, "encoder_momentum must be in [0, 1]");
+  require(critic_tau >= 0 && critic_tau <= 1, "critic_tau must be in [0, 1]");
+  require(actor_update_every >= 1 && target_update_every >= 1 && updates_per_step >= 1,
+          "update periods must be >= 1");
+  require(init_random_steps >= 0 && aug_pad >= 0 && encoder_chunk >= 0 && threads >= 1,
+          "counts must be non-negative");
+  require(log_std_min < log_std_max, "log_std_min must be below log_std_max");
+  require(init_temperature > 0, "init_temperature must be positive");
+}
+
+void TrainConfig::validate() const {
+  require(env_steps > 0 && eval_every > 0 && eval_episodes > 0 && log_every > 0,
+          "env_steps, eval_every, eval_episodes and log_every must be positive");
+  require(checkpoint_every >= 0 && action_repeat >= 0, "checkpoint_every/action_repeat must be >= 0");
+  require(!output_dir.empty(), "output_dir must be set");
+}
+
+void apply_setting(ResolvedConfig& config, const std::string& key, const std::string& value) {
+  for (const auto& [name, f] : fields()) {
+    if (name == key) {
+      f.set(config, value);
+      return;
+    }
+  }
+  throw std::invalid_argument("unknown config key '" + key + "'");
+}
+
+void apply_yaml_file(ResolvedConfig& config, const std::string& path) {
+  YAML::Node root;
+  try {
+    root = YAML::LoadFile(path);
+  } catch (const YAML::BadFile&) {
+    throw std::runtime_error("config file '" + path + "' cannot be read");
+  } catch (const YAML::Exception& error) {
+    throw std::runtime_error("config file '" + path + "' is not valid YAML: " + error.what());
+  }
+  if (root.IsNull()) return;
+  if (!root.IsMap()) throw std::runtime_error("config file '" + path + "' must be a map");
+  std::vector<std::pair<std::string, std::string>> settings;
+  flatten(root, "", settings, path);
+  for (const auto& [key, value] : settings) {
+    try {
+      apply_setting(config, key, value);
+    } catch (const std::invalid_argument& error) {
+      throw std::runtime_error(path + ": " + error.what());
+    }
+  }
+}
+
+#ifndef RLTSC_AGENT_CONFIG_DIR
+#error "RLTSC_AGENT_CONFIG_DIR must be defined by the build"
+#endif
+std::string default_config_dir() { return RLTSC_AGENT_CONFIG_DIR; }
+
+ResolvedConfig resolve_config(const std::string& config_dir,
+                              const std::vector<std::string>& overrides) {
+  std::vector<std::pair<std::string, std::string>> parsed;
+  for (const std::string& text : overrides) {
+    const auto eq = text.find('=');
+    if (eq == std::string::npos || eq == 0) {
+      throw std::invalid_argument("override '" + text + "' is not key=value");
+    }
+    parsed.emplace_back(text.substr(0, eq), text.substr(eq + 1));
+  }
+  ResolvedConfig config;
+  apply_yaml_file(config, config_dir + "/defaults.yaml");
+  for (const auto& [key, value] : parsed) {
+    if (key == "task") config.train.task = value;
+  }
+  const std::string task_file = config_dir + "/tasks/" + config.train.task + ".yaml";
+  if (std::filesystem::exists(task_file)) apply_yaml_file(config, task_file);
+  for (const auto& [key, value] : parsed) apply_setting(config, key, value);
+  config.agent.validate();
+  config.train.validate();
+  return config;
+}
+
+std::string to_yaml(const ResolvedConfig& config) {
+  std::string out;
+  for (const auto& [name, f] : fields()) out += name + ": " + f.get(config) + "\n";
+  return out;
+}
+
+}  // namespace rltsc_agent

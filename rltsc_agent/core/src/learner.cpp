@@ -1,0 +1,323 @@
+#include "rltsc_agent/learner.h"
+
+#include <cmath>
+#include <stdexcept>
+
+#include "rltsc_agent/augmentation.h"
+
+namespace rltsc_agent {
+namespace {
+
+namespace nn = torch::nn;
+
+nn::Sequential make_head(int64_t in, int64_t hidden, int64_t out) {
+  return nn::Sequential(nn::Linear(in, hidden), nn::ReLU(), nn::Linear(hidden, out));
+}
+
+template <typename Net>
+Net copy_of(const Net& source, Net target) {
+  soft_update(*target, *source, 1.0);
+  return target;
+}
+
+// A checkpoint is only loaded into a learner built with the same shapes.
+std::string signature(const AgentConfig& c, const ObservationSpec& s) {
+  return c.mode + " action_dim=" + std::to_string(s.action_dim) +
+         " state_dim=" + std::to_string(s.state_dim) + " pixels=" + std::to_string(s.channels) +
+         "x" + std::to_string(s.height) + "x" + std::to_string(s.width) +
+         " feature_dim=" + std::to_string(c.feature_dim) + " hidden_dim=" +
+         std::to_string(c.hidden_dim) + " blocks=" + std::to_string(c.residual_blocks) +
+         " target_encoders=" + c.tsc_target_encoders;
+}
+
+}  // namespace
+
+Learner::Learner(const AgentConfig& config, const ObservationSpec& spec, std::uint64_t seed)
+    : config_(config),
+      spec_(spec),
+      device_(config.device),
+      modules_(std::make_shared<nn::Module>("rltsc_learner")),
+      generator_(at::detail::createCPUGenerator(seed)) {
+  config_.validate();
+  torch::manual_seed(seed);  // network initialisation
+  auto& m = *modules_;
+  int64_t feature_dim = spec.state_dim;
+  if (config.pixels()) {
+    auto make_encoder = [&] {
+      Encoder e(config.curl_encoder(), spec.channels, spec.height, spec.width, config.feature_dim,
+                config.residual_blocks);
+      e->chunk = config.encoder_chunk;
+      e->bf16 = config.bf16;
+      initialize_weights(*e);
+      return e;
+    };
+    student_encoder = m.register_module("student_encoder", make_encoder());
+    teacher_encoder = m.register_module("teacher_encoder", copy_of(student_encoder, make_encoder()));
+    if (config.tsc_target_encoders == "ema_copy") {
+      student_target_encoder =
+          m.register_module("student_target_encoder", copy_of(student_encoder, make_encoder()));
+      teacher_target_encoder =
+          m.register_module("teacher_target_encoder", copy_of(student_encoder, make_encoder()));
+    }
+    feature_dim = config.feature_dim;
+    int64_t key_dim = feature_dim;
+    if (!config.curl_encoder()) {
+      key_dim = config.projection_dim;
+      projection = m.register_module(
+          "projection", make_head(feature_dim, config.projection_hidden, key_dim));
+      prediction = m.register_module(
+          "prediction", make_head(key_dim, config.projection_hidden, key_dim));
+      initialize_weights(*projection);
+      initialize_weights(*prediction);
+      teacher_projection = m.register_module(
+          "teacher_projection",
+          copy_of(projection, make_head(feature_dim, config.projection_hidden, key_dim)));
+    }
+    bilinear_w = m.register_parameter("bilinear_w", torch::rand({key_dim, key_dim}));
+  }
+  critic = m.register_module("critic", Critic(feature_dim, spec.action_dim, config.hidden_dim));
+  initialize_weights(*critic);
+  critic_target_net = m.register_module(
+      "critic_target", copy_of(critic, Critic(feature_dim, spec.action_dim, config.hidden_dim)));
+  actor = m.register_module("actor", Actor(feature_dim, spec.action_dim, config.hidden_dim,
+                                           config.log_std_min, config.log_std_max));
+  initialize_weights(*actor);
+  log_alpha_ = m.register_parameter("log_alpha",
+                                    torch::full({1}, std::log(config.init_temperature)));
+  target_entropy_ = -static_cast<double>(spec.action_dim);
+  m.to(device_);
+  log_alpha_ = m.named_parameters()["log_alpha"];
+  bilinear_w = config.pixels() ? m.named_parameters()["bilinear_w"] : torch::Tensor();
+  build_optimizers();
+}
+
+void Learner::build_optimizers() {
+  using torch::optim::Adam;
+  using torch::optim::AdamOptions;
+  using torch::optim::OptimizerParamGroup;
+  std::vector<torch::Tensor> critic_group = critic->parameters();
+  if (config_.pixels()) {
+    for (auto& p : student_encoder->parameters()) critic_group.push_back(p);
+    if (config_.tsc() && config_.tsc_teacher_grad) {
+      for (auto& p : teacher_encoder->parameters()) critic_group.push_back(p);
+    }
+  }
+  std::vector<OptimizerParamGroup> groups;
+  groups.emplace_back(critic_group, std::make_unique<AdamOptions>(config_.critic_lr));
+  if (config_.pixels()) {
+    std::vector<torch::Tensor> contrastive_group{bilinear_w};
+    if (projection) {
+      for (auto& p : projection->parameters()) contrastive_group.push_back(p);
+      for (auto& p : prediction->parameters()) contrastive_group.push_back(p);
+    }
+    groups.emplace_back(contrastive_group, std::make_unique<AdamOptions>(config_.contrastive_lr));
+  }
+  representation_opt_ = std::make_unique<Adam>(groups, AdamOptions(config_.critic_lr));
+  actor_opt_ = std::make_unique<Adam>(actor->parameters(), AdamOptions(config_.actor_lr));
+  alpha_opt_ = std::make_unique<Adam>(
+      std::vector<torch::Tensor>{log_alpha_},
+      AdamOptions(config_.alpha_lr).betas({config_.alpha_beta1, 0.999}));
+}
+
+torch::Tensor Learner::normal_noise(int64_t rows) {
+  return torch::randn({rows, spec_.action_dim}, generator_).to(device_);
+}
+
+torch::Tensor Learner::features(Encoder& encoder, const torch::Tensor& obs) {
+  return config_.pixels() ? encoder->forward(obs) : obs;
+}
+
+AugmentedBatch Learner::augment(const Batch& batch) {
+  AugmentedBatch views;
+  views.action = batch.action.to(device_);
+  views.reward = batch.reward.to(device_);
+  views.discount = batch.discount.to(device_);
+  if (!config_.pixels()) {
+    views.obs_student = batch.state.to(device_);
+    views.next_obs_student = batch.next_state.to(device_);
+    return views;
+  }
+  const torch::Tensor obs = batch.obs.to(device_), next = batch.next_obs.to(device_);
+  const int pad = config_.aug_pad;
+  const bool subpixel = config_.aug_subpixel;
+  views.obs_student = random_shift(obs, pad, subpixel, generator_);
+  views.obs_teacher = random_shift(obs, pad, subpixel, generator_);
+  views.next_obs_student = random_shift(next, pad, subpixel, generator_);
+  if (config_.tsc()) views.next_obs_teacher = random_shift(next, pad, subpixel, generator_);
+  return views;
+}
+
+Learner::Encodings Learner::encode(const AugmentedBatch& views) {
+  Encodings h;
+  h.student = features(student_encoder, views.obs_student);
+  if (!config_.pixels()) return h;
+  if (config_.tsc() && config_.tsc_teacher_grad) {
+    h.teacher = teacher_encoder->forward(views.obs_teacher);
+  } else {
+    torch::NoGradGuard no_grad;  // the contrastive key only
+    h.teacher = teacher_encoder->forward(views.obs_teacher);
+  }
+  return h;
+}
+
+torch::Tensor Learner::critic_target(const AugmentedBatch& views) {
+  torch::NoGradGuard no_grad;
+  const bool ema = config_.tsc_target_encoders == "ema_copy";
+  Encoder& student = ema ? student_target_encoder : student_encoder;
+  const torch::Tensor next_student = features(student, views.next_obs_student);
+  const PolicyOutput next = actor->forward(next_student, normal_noise(next_student.size(0)));
+  auto [v1, v2] = critic_target_net->forward(next_student, next.action);
+  if (config_.tsc()) {
+    Encoder& teacher = ema ? teacher_target_encoder : teacher_encoder;
+    const torch::Tensor next_teacher = teacher->forward(views.next_obs_teacher);
+    auto [t1, t2] = critic_target_net->forward(next_teacher, next.action);
+    v1 = 0.5 * (v1 + t1);
+    v2 = 0.5 * (v2 + t2);
+  }
+  const torch::Tensor soft_value = torch::min(v1, v2) - alpha() * next.log_prob;
+  return views.reward + config_.gamma * views.discount * soft_value;
+}
+
+std::pair<torch::Tensor, torch::Tensor> Learner::critic_estimates(const Encodings& h,
+                                                                  const torch::Tensor& action) {
+  auto [q1, q2] = critic->forward(h.student, action);
+  if (!config_.tsc()) return {q1, q2};
+  auto [t1, t2] = critic->forward(h.teacher, action);
+  return {0.5 * (q1 + t1), 0.5 * (q2 + t2)};
+}
+
+torch::Tensor Learner::critic_loss(const Encodings& h, const AugmentedBatch& views,
+                                   UpdateMetrics& m) {
+  const torch::Tensor y = critic_target(views);
+  const auto [q1, q2] = critic_estimates(h, views.action);
+  const torch::Tensor loss = torch::mse_loss(q1, y) + torch::mse_loss(q2, y);
+  m.critic_loss = loss.item<double>();
+  m.q_mean = q1.mean().item<double>();
+  return loss;
+}
+
+torch::Tensor Learner::contrastive_loss(const Encodings& h, UpdateMetrics& m) {
+  torch::Tensor query = h.student, key;
+  {
+    torch::NoGradGuard no_grad;  // the teacher side gets no gradient from this loss
+    key = projection ? teacher_projection->forward(h.teacher) : h.teacher.detach();
+  }
+  if (projection) query = prediction->forward(projection->forward(query));
+  torch::Tensor logits = query.mm(bilinear_w.mm(key.t()));
+  logits = logits - std::get<0>(logits.max(1, true));
+  const torch::Tensor labels = torch::arange(logits.size(0), torch::TensorOptions().dtype(torch::kLong).device(device_));
+  const torch::Tensor loss = torch::cross_entropy_loss(logits, labels);
+  m.contrastive_loss = loss.item<double>();
+  return loss;
+}
+
+void Learner::update_actor_and_alpha(const torch::Tensor& feature, UpdateMetrics& m) {
+  const PolicyOutput policy = actor->forward(feature, normal_noise(feature.size(0)));
+  const auto [q1, q2] = critic->forward(feature, policy.action);
+  const torch::Tensor actor_loss =
+      (alpha().detach() * policy.log_prob - torch::min(q1, q2)).mean();
+  actor_opt_->zero_grad();
+  actor_loss.backward();
+  actor_opt_->step();
+
+  const torch::Tensor alpha_loss =
+      (alpha() * (-policy.log_prob - target_entropy_).detach()).mean();
+  alpha_opt_->zero_grad();
+  alpha_loss.backward();
+  alpha_opt_->step();
+  m.actor_loss = actor_loss.item<double>();
+  m.alpha_loss = alpha_loss.item<double>();
+  m.actor_updated = true;
+}
+
+void Learner::update_targets() {
+  soft_update(*critic_target_net, *critic, config_.critic_tau);
+  if (!config_.pixels()) return;
+  const double rate = 1.0 - config_.encoder_momentum;  // v_t <- m v_t + (1 - m) v_s
+  soft_update(*teacher_encoder, *student_encoder, rate);
+  if (projection) soft_update(*teacher_projection, *projection, rate);
+  if (student_target_encoder) {
+    soft_update(*student_target_encoder, *student_encoder, rate);
+    soft_update(*teacher_target_encoder, *teacher_encoder, rate);
+  }
+}
+
+UpdateMetrics Learner::update(const Batch& batch) {
+  ++update_count_;
+  UpdateMetrics m;
+  const AugmentedBatch views = augment(batch);
+  const Encodings h = encode(views);
+  torch::Tensor loss = critic_loss(h, views, m);
+  if (config_.pixels()) loss = loss + contrastive_loss(h, m);
+  representation_opt_->zero_grad();
+  loss.backward();
+  representation_opt_->step();
+  if (update_count_ % config_.actor_update_every == 0) update_actor_and_alpha(h.student.detach(), m);
+  if (update_count_ % config_.target_update_every == 0) update_targets();
+  m.alpha = alpha().item<double>();
+  return m;
+}
+
+std::vector<float> Learner::act(const torch::Tensor& observation, bool deterministic) {
+  torch::NoGradGuard no_grad;
+  const torch::Tensor obs = observation.unsqueeze(0).to(device_);
+  const torch::Tensor feature = features(student_encoder, obs);
+  const PolicyOutput out = actor->forward(feature, deterministic ? torch::zeros({1, spec_.action_dim}, device_)
+                                                                 : normal_noise(1));
+  const torch::Tensor action = (deterministic ? out.mean_action : out.action).to(torch::kCPU).contiguous();
+  return std::vector<float>(action.data_ptr<float>(), action.data_ptr<float>() + spec_.action_dim);
+}
+
+void Learner::save(const std::string& path) const {
+  torch::serialize::OutputArchive archive;
+  archive.write("signature", c10::IValue(signature(config_, spec_)));
+  archive.write("update_count", torch::tensor(static_cast<int64_t>(update_count_)));
+  archive.write("generator", generator_.get_state());
+  torch::serialize::OutputArchive networks, representation, actor_opt, alpha_opt;
+  modules_->save(networks);
+  representation_opt_->save(representation);
+  actor_opt_->save(actor_opt);
+  alpha_opt_->save(alpha_opt);
+  archive.write("networks", networks);
+  archive.write("representation_opt", representation);
+  archive.write("actor_opt", actor_opt);
+  archive.write("alpha_opt", alpha_opt);
+  archive.save_to(path);
+}
+
+void Learner::load(const std::string& path) {
+  Learner fresh(config_, spec_, 0);
+  try {
+    torch::serialize::InputArchive archive;
+    archive.load_from(path, torch::Device(torch::kCPU));
+    c10::IValue saved_signature;
+    archive.read("signature", saved_signature);
+    const std::string expected = signature(config_, spec_);
+    if (saved_signature.toStringRef() != expected) {
+      throw std::runtime_error("it was made for '" + saved_signature.toStringRef() +
+                               "', this learner is '" + expected + "'");
+    }
+    torch::Tensor count, generator_state;
+    archive.read("update_count", count);
+    archive.read("generator", generator_state);
+    torch::serialize::InputArchive networks, representation, actor_opt, alpha_opt;
+    archive.read("networks", networks);
+    archive.read("representation_opt", representation);
+    archive.read("actor_opt", actor_opt);
+    archive.read("alpha_opt", alpha_opt);
+    fresh.modules_->load(networks);
+    fresh.modules_->to(fresh.device_);
+    fresh.representation_opt_->load(representation);
+    fresh.actor_opt_->load(actor_opt);
+    fresh.alpha_opt_->load(alpha_opt);
+    fresh.generator_.set_state(generator_state);
+    fresh.update_count_ = count.item<int64_t>();
+  } catch (const c10::Error& error) {
+    throw std::runtime_error("checkpoint '" + path + "' cannot be loaded: " + error.what_without_backtrace());
+  } catch (const std::runtime_error& error) {
+    throw std::runtime_error("checkpoint '" + path + "' does not fit: " + error.what());
+  }
+  *this = std::move(fresh);
+}
+
+}  // namespace rltsc_agent

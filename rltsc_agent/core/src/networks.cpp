@@ -1,0 +1,149 @@
+#include "rltsc_agent/networks.h"
+
+#include <ATen/autocast_mode.h>
+
+#include <cmath>
+
+namespace rltsc_agent {
+namespace {
+
+namespace nn = torch::nn;
+
+nn::Conv2d conv3x3(int64_t in, int64_t out, int64_t stride, int64_t padding) {
+  return nn::Conv2d(nn::Conv2dOptions(in, out, 3).stride(stride).padding(padding));
+}
+
+// Casts to bf16 only inside this scope; LayerNorm in 1.13 refuses bf16 input
+// with fp32 weights, so callers cast back before normalising.
+struct AutocastScope {
+  explicit AutocastScope(bool on) : on(on) {
+    if (!on) return;
+    at::autocast::set_cpu_enabled(true);
+    at::autocast::set_autocast_cpu_dtype(at::kBFloat16);
+  }
+  ~AutocastScope() {
+    if (!on) return;
+    at::autocast::set_cpu_enabled(false);
+    at::autocast::clear_cache();
+  }
+  bool on;
+};
+
+}  // namespace
+
+EncoderImpl::EncoderImpl(bool curl, int64_t channels, int64_t height, int64_t width,
+                         int64_t feature_dim, int blocks)
+    : curl_layout(curl) {
+  constexpr int64_t kFilters = 32;
+  if (curl) {
+    stem = register_module("stem", conv3x3(channels, kFilters, 2, 0));
+    for (int i = 0; i < 3; ++i) convs->push_back(conv3x3(kFilters, kFilters, 1, 0));
+  } else {
+    stem = register_module("stem", conv3x3(channels, kFilters, 2, 1));
+    for (int i = 0; i < 2 * blocks; ++i) convs->push_back(conv3x3(kFilters, kFilters, 1, 1));
+  }
+  register_module("convs", convs);
+  {
+    torch::NoGradGuard no_grad;
+    flat_dim = conv_features(torch::zeros({1, channels, height, width})).size(1);
+  }
+  fc = register_module("fc", nn::Linear(flat_dim, feature_dim));
+  norm = register_module("norm", nn::LayerNorm(nn::LayerNormOptions({feature_dim})));
+}
+
+torch::Tensor EncoderImpl::conv_features(const torch::Tensor& pixels) {
+  torch::Tensor x = stem(pixels.to(torch::kFloat) / 255.0);
+  if (curl_layout) {
+    x = torch::relu(x);
+    for (auto& module : *convs) x = torch::relu(module->as<nn::Conv2d>()->forward(x));
+  } else {
+    for (size_t i = 0; i + 1 < convs->size(); i += 2) {
+      torch::Tensor inner = torch::relu(convs[i]->as<nn::Conv2d>()->forward(x));
+      x = x + convs[i + 1]->as<nn::Conv2d>()->forward(inner);
+    }
+    x = torch::relu(x);
+  }
+  return x.flatten(1);
+}
+
+torch::Tensor EncoderImpl::forward(const torch::Tensor& pixels) {
+  auto encode = [this](const torch::Tensor& part) {
+    torch::Tensor hidden;
+    {
+      AutocastScope autocast(bf16 && part.device().is_cpu());
+      hidden = fc(conv_features(part));
+    }
+    return norm(hidden.to(torch::kFloat));
+  };
+  if (chunk <= 0 || pixels.size(0) <= chunk) return encode(pixels);
+  std::vector<torch::Tensor> parts;
+  for (const torch::Tensor& part : pixels.split(chunk)) parts.push_back(encode(part));
+  return torch::cat(parts);
+}
+
+torch::nn::Sequential make_mlp(int64_t in, int64_t hidden, int64_t out) {
+  return nn::Sequential(nn::Linear(in, hidden), nn::ReLU(), nn::Linear(hidden, hidden), nn::ReLU(),
+                        nn::Linear(hidden, out));
+}
+
+CriticImpl::CriticImpl(int64_t feature_dim, int64_t action_dim, int64_t hidden) {
+  q1 = register_module("q1", make_mlp(feature_dim + action_dim, hidden, 1));
+  q2 = register_module("q2", make_mlp(feature_dim + action_dim, hidden, 1));
+}
+
+std::pair<torch::Tensor, torch::Tensor> CriticImpl::forward(const torch::Tensor& feature,
+                                                            const torch::Tensor& action) {
+  const torch::Tensor input = torch::cat({feature, action}, 1);
+  return {q1->forward(input), q2->forward(input)};
+}
+
+ActorImpl::ActorImpl(int64_t feature_dim, int64_t action_dim, int64_t hidden, double min,
+                     double max)
+    : log_std_min(min), log_std_max(max) {
+  trunk = register_module("trunk", make_mlp(feature_dim, hidden, 2 * action_dim));
+}
+
+torch::Tensor squashed_gaussian_log_prob(const torch::Tensor& u, const torch::Tensor& mu,
+                                         const torch::Tensor& log_std) {
+  const torch::Tensor z = (u - mu) * torch::exp(-log_std);
+  const torch::Tensor gaussian = -0.5 * z.pow(2) - log_std - 0.5 * std::log(2.0 * M_PI);
+  const torch::Tensor log_jacobian = 2.0 * (std::log(2.0) - u - torch::softplus(-2.0 * u));
+  return (gaussian - log_jacobian).sum(1, true);
+}
+
+PolicyOutput ActorImpl::forward(const torch::Tensor& feature, const torch::Tensor& noise) {
+  const auto chunks = trunk->forward(feature).chunk(2, 1);
+  const torch::Tensor mu = chunks[0];
+  const torch::Tensor log_std =
+      log_std_min + 0.5 * (log_std_max - log_std_min) * (torch::tanh(chunks[1]) + 1.0);
+  const torch::Tensor u = mu + noise * torch::exp(log_std);
+  return {torch::tanh(mu), torch::tanh(u), squashed_gaussian_log_prob(u, mu, log_std)};
+}
+
+void initialize_weights(torch::nn::Module& module) {
+  torch::NoGradGuard no_grad;
+  for (auto& child : module.modules(/*include_self=*/true)) {
+    if (auto* linear = child->as<nn::Linear>()) {
+      nn::init::orthogonal_(linear->weight);
+      nn::init::zeros_(linear->bias);
+    } else if (auto* conv = child->as<nn::Conv2d>()) {
+      // Delta-orthogonal: only the centre tap, an orthogonal matrix.
+      conv->weight.zero_();
+      const int64_t centre = conv->weight.size(2) / 2;
+      torch::Tensor tap = torch::empty({conv->weight.size(0), conv->weight.size(1)});
+      nn::init::orthogonal_(tap, std::sqrt(2.0));
+      conv->weight.select(3, centre).select(2, centre).copy_(tap);
+      nn::init::zeros_(conv->bias);
+    }
+  }
+}
+
+void soft_update(torch::nn::Module& target, const torch::nn::Module& source, double rate) {
+  torch::NoGradGuard no_grad;
+  const auto targets = target.parameters();
+  const auto sources = source.parameters();
+  TORCH_CHECK(targets.size() == sources.size(), "soft_update: modules differ");
+  for (size_t i = 0; i < targets.size(); ++i) targets[i].mul_(1.0 - rate).add_(sources[i], rate);
+}
+
+}  // namespace rltsc_agent

@@ -1,0 +1,215 @@
+#include "rltsc_agent/replay_buffer.h"
+
+#include <cstring>
+#include <fstream>
+#include <stdexcept>
+
+namespace rltsc_agent {
+namespace {
+
+constexpr char kMagic[8] = {'R', 'L', 'T', 'S', 'C', 'R', 'B', '1'};
+
+template <typename T>
+void write_vector(std::ofstream& out, const std::vector<T>& values) {
+  const std::uint64_t n = values.size();
+  out.write(reinterpret_cast<const char*>(&n), sizeof(n));
+  out.write(reinterpret_cast<const char*>(values.data()), n * sizeof(T));
+}
+
+template <typename T>
+std::vector<T> read_vector(std::ifstream& in, std::uint64_t expected, const std::string& path) {
+  std::uint64_t n = 0;
+  in.read(reinterpret_cast<char*>(&n), sizeof(n));
+  if (!in || n != expected) {
+    throw std::runtime_error("replay buffer file '" + path + "' is truncated or has other shapes");
+  }
+  std::vector<T> values(n);
+  in.read(reinterpret_cast<char*>(values.data()), n * sizeof(T));
+  if (!in) throw std::runtime_error("replay buffer file '" + path + "' is truncated");
+  return values;
+}
+
+}  // namespace
+
+ReplayBuffer::ReplayBuffer(int capacity, std::vector<int64_t> frame_shape, int state_dim,
+                           int action_dim, int frame_stack)
+    : slots_(capacity + capacity / 100 + frame_stack + 2),
+      frame_shape_(std::move(frame_shape)),
+      state_dim_(state_dim),
+      action_dim_(action_dim),
+      frame_stack_(frame_stack) {
+  if (capacity < 2 || action_dim < 1 || frame_stack < 1) {
+    throw std::invalid_argument("ReplayBuffer: capacity, action_dim and frame_stack must be positive");
+  }
+  frame_bytes_ = 1;
+  for (int64_t d : frame_shape_) frame_bytes_ *= d;
+  if (frame_shape_.empty()) frame_bytes_ = 0;
+  frames_.resize(slots_ * frame_bytes_);
+  states_.resize(slots_ * state_dim_);
+  actions_.resize(slots_ * action_dim_);
+  rewards_.resize(slots_);
+  discounts_.resize(slots_);
+  episode_start_.resize(slots_);
+  has_next_.resize(slots_);
+}
+
+void ReplayBuffer::write_observation(const std::uint8_t* frame, const std::vector<double>& state,
+                                     std::int64_t episode_start) {
+  const std::int64_t s = slot(written_);
+  if (frame_bytes_ > 0) {
+    // HWC from the renderer -> CHW, once per frame.
+    const int64_t channels = frame_shape_[0], pixels = frame_shape_[1] * frame_shape_[2];
+    std::uint8_t* out = &frames_[s * frame_bytes_];
+    for (int64_t p = 0; p < pixels; ++p) {
+      for (int64_t c = 0; c < channels; ++c) out[c * pixels + p] = frame[p * channels + c];
+    }
+  }
+  if (static_cast<int>(state.size()) != state_dim_) {
+    throw std::invalid_argument("ReplayBuffer: state has " + std::to_string(state.size()) +
+                                " values, expected " + std::to_string(state_dim_));
+  }
+  for (int i = 0; i < state_dim_; ++i) states_[s * state_dim_ + i] = static_cast<float>(state[i]);
+  episode_start_[s] = episode_start;
+  has_next_[s] = 0;
+  ++written_;
+}
+
+void ReplayBuffer::add_first(const std::uint8_t* frame, const std::vector<double>& state) {
+  write_observation(frame, state, written_);
+}
+
+void ReplayBuffer::add_step(const std::vector<double>& action, double reward, double discount,
+                            const std::uint8_t* frame, const std::vector<double>& state) {
+  if (written_ == 0) throw std::logic_error("ReplayBuffer: add_step before add_first");
+  if (static_cast<int>(action.size()) != action_dim_) {
+    throw std::invalid_argument("ReplayBuffer: action has " + std::to_string(action.size()) +
+                                " values, expected " + std::to_string(action_dim_));
+  }
+  const std::int64_t previous = slot(written_ - 1);
+  for (int i = 0; i < action_dim_; ++i) actions_[previous * action_dim_ + i] = static_cast<float>(action[i]);
+  rewards_[previous] = static_cast<float>(reward);
+  discounts_[previous] = static_cast<float>(discount);
+  write_observation(frame, state, episode_start_[previous]);
+  has_next_[previous] = 1;
+}
+
+bool ReplayBuffer::sampleable(std::int64_t entry) const {
+  const std::int64_t oldest = std::max<std::int64_t>(0, written_ - slots_);
+  if (entry < oldest || entry + 1 >= written_ || !has_next_[slot(entry)]) return false;
+  // Every frame of the stack must still be stored.
+  const std::int64_t first_needed =
+      std::max(episode_start_[slot(entry)], entry - (frame_stack_ - 1));
+  return first_needed >= oldest;
+}
+
+std::int64_t ReplayBuffer::size() const {
+  const std::int64_t stored = std::min(written_, slots_);
+  return std::max<std::int64_t>(0, stored - 1);
+}
+
+void ReplayBuffer::copy_stack(std::int64_t entry, std::uint8_t* out) const {
+  const std::int64_t start = episode_start_[slot(entry)];
+  for (int k = 0; k < frame_stack_; ++k) {
+    const std::int64_t source = std::max(start, entry - (frame_stack_ - 1) + k);
+    std::memcpy(out + k * frame_bytes_, &frames_[slot(source) * frame_bytes_], frame_bytes_);
+  }
+}
+
+torch::Tensor ReplayBuffer::stacked_frames(std::int64_t entry) const {
+  torch::Tensor out = torch::empty(
+      {frame_shape_[0] * frame_stack_, frame_shape_[1], frame_shape_[2]}, torch::kUInt8);
+  copy_stack(entry, out.data_ptr<std::uint8_t>());
+  return out;
+}
+
+Batch ReplayBuffer::sample(int batch_size, std::mt19937_64& rng) const {
+  if (size() < 1) throw std::logic_error("ReplayBuffer: sample from an empty buffer");
+  const std::int64_t oldest = std::max<std::int64_t>(0, written_ - slots_);
+  std::uniform_int_distribution<std::int64_t> pick(oldest, written_ - 2);
+  Batch batch;
+  batch.action = torch::empty({batch_size, action_dim_});
+  batch.reward = torch::empty({batch_size, 1});
+  batch.discount = torch::empty({batch_size, 1});
+  const std::int64_t stack_bytes = frame_bytes_ * frame_stack_;
+  if (frame_bytes_ > 0) {
+    const int64_t c = frame_shape_[0] * frame_stack_;
+    batch.obs = torch::empty({batch_size, c, frame_shape_[1], frame_shape_[2]}, torch::kUInt8);
+    batch.next_obs = torch::empty_like(batch.obs);
+  }
+  if (state_dim_ > 0) {
+    batch.state = torch::empty({batch_size, state_dim_});
+    batch.next_state = torch::empty({batch_size, state_dim_});
+  }
+  for (int i = 0; i < batch_size; ++i) {
+    std::int64_t entry;
+    do entry = pick(rng); while (!sampleable(entry));  // rejects episode ends and stale stacks
+    const std::int64_t s = slot(entry), n = slot(entry + 1);
+    std::memcpy(batch.action.data_ptr<float>() + i * action_dim_, &actions_[s * action_dim_],
+                action_dim_ * sizeof(float));
+    batch.reward.data_ptr<float>()[i] = rewards_[s];
+    batch.discount.data_ptr<float>()[i] = discounts_[s];
+    if (frame_bytes_ > 0) {
+      copy_stack(entry, batch.obs.data_ptr<std::uint8_t>() + i * stack_bytes);
+      copy_stack(entry + 1, batch.next_obs.data_ptr<std::uint8_t>() + i * stack_bytes);
+    }
+    if (state_dim_ > 0) {
+      std::memcpy(batch.state.data_ptr<float>() + i * state_dim_, &states_[s * state_dim_],
+                  state_dim_ * sizeof(float));
+      std::memcpy(batch.next_state.data_ptr<float>() + i * state_dim_, &states_[n * state_dim_],
+                  state_dim_ * sizeof(float));
+    }
+  }
+  return batch;
+}
+
+void ReplayBuffer::save(const std::string& path) const {
+  std::ofstream out(path, std::ios::binary);
+  if (!out) throw std::runtime_error("cannot write replay buffer to '" + path + "'");
+  out.write(kMagic, sizeof(kMagic));
+  const std::int64_t header[5] = {slots_, frame_bytes_, state_dim_, action_dim_, frame_stack_};
+  out.write(reinterpret_cast<const char*>(header), sizeof(header));
+  out.write(reinterpret_cast<const char*>(&written_), sizeof(written_));
+  write_vector(out, frames_);
+  write_vector(out, states_);
+  write_vector(out, actions_);
+  write_vector(out, rewards_);
+  write_vector(out, discounts_);
+  write_vector(out, episode_start_);
+  write_vector(out, has_next_);
+  if (!out) throw std::runtime_error("writing replay buffer to '" + path + "' failed");
+}
+
+void ReplayBuffer::load(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw std::runtime_error("replay buffer file '" + path + "' cannot be opened");
+  char magic[8];
+  in.read(magic, sizeof(magic));
+  if (!in || std::memcmp(magic, kMagic, sizeof(kMagic)) != 0) {
+    throw std::runtime_error("'" + path + "' is not an RLTSC replay buffer");
+  }
+  std::int64_t header[5], written = 0;
+  in.read(reinterpret_cast<char*>(header), sizeof(header));
+  in.read(reinterpret_cast<char*>(&written), sizeof(written));
+  const std::int64_t expected[5] = {slots_, frame_bytes_, state_dim_, action_dim_, frame_stack_};
+  if (!in || std::memcmp(header, expected, sizeof(header)) != 0) {
+    throw std::runtime_error("replay buffer file '" + path + "' was saved with other shapes");
+  }
+  // Read everything before replacing anything: a bad file changes nothing.
+  auto frames = read_vector<std::uint8_t>(in, frames_.size(), path);
+  auto states = read_vector<float>(in, states_.size(), path);
+  auto actions = read_vector<float>(in, actions_.size(), path);
+  auto rewards = read_vector<float>(in, rewards_.size(), path);
+  auto discounts = read_vector<float>(in, discounts_.size(), path);
+  auto starts = read_vector<std::int64_t>(in, episode_start_.size(), path);
+  auto has_next = read_vector<std::uint8_t>(in, has_next_.size(), path);
+  frames_.swap(frames);
+  states_.swap(states);
+  actions_.swap(actions);
+  rewards_.swap(rewards);
+  discounts_.swap(discounts);
+  episode_start_.swap(starts);
+  has_next_.swap(has_next);
+  written_ = written;
+}
+
+}  // namespace rltsc_agent

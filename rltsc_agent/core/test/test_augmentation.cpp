@@ -1,0 +1,64 @@
+#include <gtest/gtest.h>
+
+#include "rltsc_agent/augmentation.h"
+
+namespace rltsc_agent {
+namespace {
+
+torch::Tensor ramp_images(int64_t batch) {
+  return torch::arange(batch * 6 * 10 * 12, torch::kFloat).reshape({batch, 6, 10, 12}).remainder(251);
+}
+
+TEST(Augmentation, ZeroShiftIsIdentity) {
+  const torch::Tensor x = ramp_images(3);
+  const torch::Tensor y = shift_images(x, torch::zeros({3, 2}), 4);
+  EXPECT_TRUE(torch::allclose(y, x, 1e-4, 1e-4));
+}
+
+TEST(Augmentation, IntegerShiftIsCropOfPaddedImage) {
+  const torch::Tensor x = ramp_images(2);
+  const torch::Tensor shifts = torch::tensor({{2.0f, -3.0f}, {-4.0f, 4.0f}});
+  const torch::Tensor y = shift_images(x, shifts, 4);
+  const torch::Tensor padded = torch::replication_pad2d(x, {4, 4, 4, 4});
+  // Output (i, j) = padded(i + 4 + dy, j + 4 + dx).
+  EXPECT_TRUE(torch::allclose(y[0], padded[0].slice(1, 1, 11).slice(2, 6, 18), 1e-4, 1e-3));
+  EXPECT_TRUE(torch::allclose(y[1], padded[1].slice(1, 8, 18).slice(2, 0, 12), 1e-4, 1e-3));
+}
+
+TEST(Augmentation, HalfPixelShiftIsMeanOfNeighbours) {
+  const torch::Tensor x = ramp_images(1);
+  const torch::Tensor y = shift_images(x, torch::tensor({{0.5f, 0.0f}}), 4);
+  // Interior columns: mean of column j and j + 1.
+  const torch::Tensor expected = 0.5 * (x.slice(3, 0, 11) + x.slice(3, 1, 12));
+  EXPECT_TRUE(torch::allclose(y.slice(3, 0, 11), expected, 1e-4, 1e-3));
+  const torch::Tensor both = shift_images(x, torch::tensor({{0.5f, 0.5f}}), 4);
+  const torch::Tensor four = 0.25 * (x.slice(2, 0, 9).slice(3, 0, 11) + x.slice(2, 1, 10).slice(3, 0, 11) +
+                                     x.slice(2, 0, 9).slice(3, 1, 12) + x.slice(2, 1, 10).slice(3, 1, 12));
+  EXPECT_TRUE(torch::allclose(both.slice(2, 0, 9).slice(3, 0, 11), four, 1e-4, 1e-3));
+}
+
+TEST(Augmentation, SameShiftForEveryStackedFrame) {
+  // Three identical frames stay identical after a random shift.
+  const torch::Tensor frame = ramp_images(4).slice(1, 0, 3);
+  const torch::Tensor stacked = torch::cat({frame, frame, frame}, 1);
+  auto generator = at::detail::createCPUGenerator(3);
+  const torch::Tensor y = random_shift(stacked, 4, true, generator);
+  EXPECT_TRUE(torch::equal(y.slice(1, 0, 3), y.slice(1, 3, 6)));
+  EXPECT_TRUE(torch::equal(y.slice(1, 0, 3), y.slice(1, 6, 9)));
+  EXPECT_FALSE(torch::allclose(y, stacked.to(torch::kFloat)));
+}
+
+TEST(Augmentation, ShiftDraws) {
+  auto generator = at::detail::createCPUGenerator(1);
+  const torch::Tensor continuous = draw_shifts(2000, 4, true, generator);
+  EXPECT_LE(continuous.abs().max().item<float>(), 4.0f);
+  EXPECT_GT(continuous.abs().max().item<float>(), 3.9f);
+  EXPECT_FALSE(torch::equal(continuous, continuous.round()));
+  const torch::Tensor integer = draw_shifts(2000, 4, false, generator);
+  EXPECT_TRUE(torch::equal(integer, integer.round()));
+  EXPECT_EQ(integer.max().item<float>(), 4.0f);
+  EXPECT_EQ(integer.min().item<float>(), -4.0f);
+}
+
+}  // namespace
+}  // namespace rltsc_agent

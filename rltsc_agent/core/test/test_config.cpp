@@ -1,0 +1,68 @@
+#include <gtest/gtest.h>
+
+#include <fstream>
+
+#include "rltsc_agent/config.h"
+
+namespace rltsc_agent {
+namespace {
+
+TEST(Config, DefaultsAndTaskFile) {
+  const auto c = resolve_config(default_config_dir(), {"task=cheetah_run"});
+  EXPECT_EQ(c.agent.mode, "rltsc");
+  EXPECT_EQ(c.agent.batch_size, 512);
+  EXPECT_DOUBLE_EQ(c.agent.encoder_momentum, 0.95);
+  EXPECT_TRUE(c.agent.tsc_teacher_grad);
+  EXPECT_EQ(c.train.action_repeat, 4);
+  EXPECT_DOUBLE_EQ(c.agent.critic_lr, 2e-4);  // cheetah's own learning rate
+  const auto cartpole = resolve_config(default_config_dir(), {});
+  EXPECT_EQ(cartpole.train.action_repeat, 8);
+  EXPECT_DOUBLE_EQ(cartpole.agent.critic_lr, 1e-3);
+}
+
+TEST(Config, OverridesWinAndDottedKeys) {
+  const auto c = resolve_config(default_config_dir(),
+                                {"mode=curl", "tsc.teacher_grad=false", "aug.subpixel=false", "critic_lr=0.5"});
+  EXPECT_EQ(c.agent.mode, "curl");
+  EXPECT_FALSE(c.agent.tsc_teacher_grad);
+  EXPECT_FALSE(c.agent.aug_subpixel);
+  EXPECT_DOUBLE_EQ(c.agent.critic_lr, 0.5);
+}
+
+TEST(Config, BadInputNamesTheProblem) {
+  try {
+    resolve_config(default_config_dir(), {"batchsize=3"});
+    FAIL();
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("batchsize"), std::string::npos);
+  }
+  EXPECT_THROW(resolve_config(default_config_dir(), {"batch_size=many"}), std::invalid_argument);
+  EXPECT_THROW(resolve_config(default_config_dir(), {"mode=dreamer"}), std::invalid_argument);
+  EXPECT_THROW(resolve_config(default_config_dir(), {"gamma"}), std::invalid_argument);
+  EXPECT_THROW(resolve_config("/nonexistent", {}), std::runtime_error);
+}
+
+TEST(Config, MalformedYamlNamesTheFile) {
+  const std::string path = ::testing::TempDir() + "/bad.yaml";
+  std::ofstream(path) << "gamma: [1, 2\n";
+  ResolvedConfig c;
+  try {
+    apply_yaml_file(c, path);
+    FAIL();
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find(path), std::string::npos);
+  }
+}
+
+TEST(Config, YamlRoundTrip) {
+  auto c = resolve_config(default_config_dir(), {"seed=7", "mode=sac_state"});
+  const std::string path = ::testing::TempDir() + "/resolved.yaml";
+  std::ofstream(path) << to_yaml(c);
+  ResolvedConfig back;
+  apply_yaml_file(back, path);
+  EXPECT_EQ(to_yaml(back), to_yaml(c));
+  EXPECT_EQ(back.train.seed, 7);
+}
+
+}  // namespace
+}  // namespace rltsc_agent

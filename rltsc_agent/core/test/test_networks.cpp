@@ -1,0 +1,87 @@
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "rltsc_agent/networks.h"
+
+namespace rltsc_agent {
+namespace {
+
+double normal_cdf(double x) { return 0.5 * std::erfc(-x / std::sqrt(2.0)); }
+
+TEST(Networks, SquashedGaussianLogProbMatchesNumericalDensity) {
+  // Density of a = tanh(u), u ~ N(mu, sigma): P(a-d < A < a+d) / 2d.
+  const double mu = 0.3, log_std = -0.4, sigma = std::exp(log_std);
+  for (double u : {-2.0, -0.5, 0.0, 0.7, 1.5}) {
+    const double a = std::tanh(u), d = 1e-5;
+    const double mass = normal_cdf((std::atanh(a + d) - mu) / sigma) - normal_cdf((std::atanh(a - d) - mu) / sigma);
+    const double numerical = std::log(mass / (2 * d));
+    const auto analytic = squashed_gaussian_log_prob(torch::tensor({{u}}, torch::kDouble),
+                                                     torch::tensor({{mu}}, torch::kDouble),
+                                                     torch::tensor({{log_std}}, torch::kDouble));
+    EXPECT_NEAR(analytic.item<double>(), numerical, 1e-4) << "u = " << u;
+  }
+}
+
+TEST(Networks, LogProbSumsOverDimensionsAndStaysFiniteWhenSaturated) {
+  const auto u = torch::tensor({{0.2, 30.0}}, torch::kDouble);
+  const auto mu = torch::zeros({1, 2}, torch::kDouble), log_std = torch::zeros({1, 2}, torch::kDouble);
+  const auto joint = squashed_gaussian_log_prob(u, mu, log_std);
+  const auto first = squashed_gaussian_log_prob(u.slice(1, 0, 1), mu.slice(1, 0, 1), log_std.slice(1, 0, 1));
+  const auto second = squashed_gaussian_log_prob(u.slice(1, 1, 2), mu.slice(1, 1, 2), log_std.slice(1, 1, 2));
+  EXPECT_NEAR(joint.item<double>(), first.item<double>() + second.item<double>(), 1e-9);
+  EXPECT_TRUE(std::isfinite(joint.item<double>()));  // 1 - tanh(30)^2 underflows in float
+}
+
+TEST(Networks, EncoderSizesComeFromADummyForward) {
+  Encoder curl(true, 9, 84, 84, 50, 0);
+  EXPECT_EQ(curl->flat_dim, 35 * 35 * 32);
+  Encoder residual(false, 9, 84, 84, 50, 2);
+  EXPECT_EQ(residual->flat_dim, 42 * 42 * 32);
+  Encoder small(false, 9, 20, 24, 7, 1);
+  const auto out = small->forward(torch::randint(0, 256, {3, 9, 20, 24}, torch::kUInt8));
+  EXPECT_EQ(out.sizes(), torch::IntArrayRef({3, 7}));
+  // LayerNorm output: zero mean per row.
+  EXPECT_NEAR(out.mean(1).abs().max().item<float>(), 0.0f, 1e-5);
+}
+
+TEST(Networks, ChunkedEncodingEqualsWholeBatch) {
+  Encoder encoder(false, 9, 16, 16, 8, 1);
+  const auto x = torch::randint(0, 256, {10, 9, 16, 16}, torch::kUInt8);
+  const auto whole = encoder->forward(x);
+  encoder->chunk = 3;
+  EXPECT_TRUE(torch::allclose(encoder->forward(x), whole, 1e-5, 1e-5));
+}
+
+TEST(Networks, Initialisation) {
+  Encoder encoder(false, 9, 16, 16, 8, 1);
+  initialize_weights(*encoder);
+  const auto w = encoder->stem->weight;  // [32, 9, 3, 3]
+  EXPECT_EQ(w.select(3, 0).abs().sum().item<float>(), 0.0f);  // only the centre tap
+  const auto centre = w.select(3, 1).select(2, 1);             // [32, 9]: orthogonal columns x gain
+  EXPECT_TRUE(torch::allclose(centre.t().mm(centre), 2.0 * torch::eye(9), 1e-4, 1e-4));
+  EXPECT_EQ(encoder->stem->bias.abs().sum().item<float>(), 0.0f);
+  const auto fc = encoder->fc->weight;  // [8, flat]: orthonormal rows
+  EXPECT_TRUE(torch::allclose(fc.mm(fc.t()), torch::eye(8), 1e-4, 1e-4));
+}
+
+TEST(Networks, SoftUpdateFormula) {
+  torch::nn::Linear target(2, 2), source(2, 2);
+  const auto old_target = target->weight.clone(), src = source->weight.clone();
+  soft_update(*target, *source, 0.05);
+  EXPECT_TRUE(torch::allclose(target->weight, 0.95 * old_target + 0.05 * src));
+}
+
+TEST(Networks, ActorBoundsAndDeterministicMean) {
+  Actor actor(4, 2, 16, -10, 2);
+  initialize_weights(*actor);
+  const auto feature = torch::randn({5, 4});
+  const auto out = actor->forward(feature, torch::zeros({5, 2}));
+  EXPECT_TRUE(torch::allclose(out.action, out.mean_action));
+  const auto noisy = actor->forward(feature * 50, torch::randn({5, 2}) * 10);
+  EXPECT_LE(noisy.action.abs().max().item<float>(), 1.0f);
+  EXPECT_TRUE(torch::isfinite(noisy.log_prob).all().item<bool>());
+}
+
+}  // namespace
+}  // namespace rltsc_agent

@@ -1,0 +1,104 @@
+#include <gtest/gtest.h>
+
+#include <fstream>
+
+#include "rltsc_agent/replay_buffer.h"
+
+namespace rltsc_agent {
+namespace {
+
+constexpr int kH = 4, kW = 5;
+
+// A frame whose every byte is `value`.
+std::vector<std::uint8_t> frame(int value) { return std::vector<std::uint8_t>(kH * kW * 3, value); }
+
+// Episodes of `length` steps; frame value = 10 * episode + step, state = same.
+void fill(ReplayBuffer& buffer, int episodes, int length) {
+  for (int e = 0; e < episodes; ++e) {
+    buffer.add_first(frame(10 * e).data(), {10.0 * e});
+    for (int t = 1; t <= length; ++t) {
+      const bool last = t == length;
+      buffer.add_step({0.1 * t}, 1.0 * t, last ? 1.0 : 1.0, frame(10 * e + t).data(), {10.0 * e + t});
+    }
+  }
+}
+
+TEST(ReplayBuffer, StacksNeverCrossEpisodes) {
+  ReplayBuffer buffer(1000, {3, kH, kW}, 1, 1, 3);
+  fill(buffer, 5, 6);
+  EXPECT_EQ(buffer.size(), 5 * 7 - 1);
+  std::mt19937_64 rng(0);
+  const Batch batch = buffer.sample(256, rng);
+  for (int i = 0; i < 256; ++i) {
+    const int newest = batch.obs[i][6][0][0].item<int>();
+    const int episode = newest / 10, step = newest % 10;
+    for (int k = 0; k < 3; ++k) {
+      const int expected = 10 * episode + std::max(0, step - 2 + k);  // first frame repeats
+      ASSERT_EQ(batch.obs[i][3 * k][0][0].item<int>(), expected);
+      ASSERT_EQ(batch.next_obs[i][3 * k][0][0].item<int>(), 10 * episode + std::max(0, step - 1 + k));
+    }
+    // The transition's own action and reward, and the next state.
+    EXPECT_FLOAT_EQ(batch.action[i][0].item<float>(), 0.1f * (step + 1));
+    EXPECT_FLOAT_EQ(batch.reward[i][0].item<float>(), step + 1.0f);
+    EXPECT_FLOAT_EQ(batch.next_state[i][0].item<float>(), newest + 1.0f);
+    EXPECT_LE(step, 5);  // never the last observation of an episode (no next)
+  }
+}
+
+TEST(ReplayBuffer, TimeLimitIsNotTerminal) {
+  ReplayBuffer buffer(100, {}, 1, 1, 1);
+  buffer.add_first(nullptr, {0.0});
+  buffer.add_step({0.0}, 1.0, 1.0, nullptr, {1.0});  // time-limit end: discount 1
+  std::mt19937_64 rng(0);
+  EXPECT_FLOAT_EQ(buffer.sample(4, rng).discount[0][0].item<float>(), 1.0f);
+}
+
+TEST(ReplayBuffer, WrapsAroundKeepingOnlyWholeStacks) {
+  ReplayBuffer buffer(50, {3, kH, kW}, 1, 1, 3);
+  fill(buffer, 20, 9);  // 200 entries through ~55 slots
+  std::mt19937_64 rng(1);
+  const Batch batch = buffer.sample(200, rng);
+  for (int i = 0; i < 200; ++i) {
+    const int newest = batch.obs[i][6][0][0].item<int>();
+    ASSERT_GE(newest / 10, 13);  // only recent episodes remain
+    const int step = newest % 10;
+    ASSERT_EQ(batch.obs[i][0][0][0].item<int>(), newest - std::min(step, 2));
+  }
+}
+
+TEST(ReplayBuffer, SaveLoadRoundTripAndBadFiles) {
+  ReplayBuffer buffer(100, {3, kH, kW}, 1, 1, 3);
+  fill(buffer, 3, 5);
+  const std::string path = ::testing::TempDir() + "/buffer.bin";
+  buffer.save(path);
+  ReplayBuffer loaded(100, {3, kH, kW}, 1, 1, 3);
+  loaded.load(path);
+  std::mt19937_64 a(5), b(5);
+  EXPECT_TRUE(torch::equal(buffer.sample(32, a).obs, loaded.sample(32, b).obs));
+
+  std::string bytes;
+  {
+    std::ifstream in(path, std::ios::binary);
+    bytes.assign(std::istreambuf_iterator<char>(in), {});
+  }
+  const std::string truncated = ::testing::TempDir() + "/truncated.bin";
+  std::ofstream(truncated, std::ios::binary) << bytes.substr(0, bytes.size() / 2);
+  ReplayBuffer other(100, {3, kH, kW}, 1, 1, 3);
+  fill(other, 1, 3);
+  const auto before = other.size();
+  EXPECT_THROW(other.load(truncated), std::runtime_error);
+  EXPECT_EQ(other.size(), before);  // untouched
+  ReplayBuffer different(100, {3, kH, kW}, 2, 1, 3);
+  EXPECT_THROW(different.load(path), std::runtime_error);
+  EXPECT_THROW(other.load("/nonexistent/buffer.bin"), std::runtime_error);
+}
+
+TEST(ReplayBuffer, RejectsWrongSizes) {
+  ReplayBuffer buffer(100, {}, 2, 1, 1);
+  EXPECT_THROW(buffer.add_first(nullptr, {1.0}), std::invalid_argument);
+  buffer.add_first(nullptr, {1.0, 2.0});
+  EXPECT_THROW(buffer.add_step({1.0, 2.0}, 0, 1, nullptr, {1.0, 2.0}), std::invalid_argument);
+}
+
+}  // namespace
+}  // namespace rltsc_agent

@@ -1,0 +1,39 @@
+// rltsc_train: trains any mode on any task in process (no ROS).
+//   rltsc_train [--config-dir DIR] key=value ...
+// e.g. rltsc_train task=cartpole_swingup mode=sac_state env_steps=100000 output_dir=runs/sac
+
+#include <cstdio>
+#include <string>
+#include <vector>
+
+#include "rltsc_agent/trainer.h"
+
+int main(int argc, char** argv) {
+  std::string config_dir = rltsc_agent::default_config_dir();
+  std::vector<std::string> overrides;
+  for (int i = 1; i < argc; ++i) {
+    const std::string arg = argv[i];
+    if (arg == "--help" || arg == "-h") {
+      std::printf("usage: rltsc_train [--config-dir DIR] key=value ...\n"
+                  "keys: see config/defaults.yaml (mode, task, seed, env_steps, device,\n"
+                  "      output_dir, eval_every, batch_size, tsc.teacher_grad, ...)\n");
+      return 0;
+    }
+    if (arg == "--config-dir" && i + 1 < argc) {
+      config_dir = argv[++i];
+    } else {
+      overrides.push_back(arg);
+    }
+  }
+  try {
+    const auto config = rltsc_agent::resolve_config(config_dir, overrides);
+    rltsc_agent::Trainer trainer(config);
+    const auto result = trainer.run();
+    std::printf("final evaluation: %.1f +- %.1f over %zu episodes\n", result.mean, result.std,
+                result.returns.size());
+  } catch (const std::exception& error) {
+    std::fprintf(stderr, "rltsc_train: %s\n", error.what());
+    return 1;
+  }
+  return 0;
+}

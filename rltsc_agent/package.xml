@@ -1,0 +1,11 @@
+<?xml version="1.0"?>
+<package format="2">
+  <name>rltsc_agent</name>
+  <version>0.1.0</version>
+  <description>The TSC-SAC learner (libtorch): replay buffer, augmentation, networks, every mode of the RLTSC paper, checkpoints and the in-process trainer, as a ROS-free core library.</description>
+  <maintainer email="dev@rltsc.invalid">RLTSC developers</maintainer>
+  <license>BSD</license>
+
+  <buildtool_depend>catkin</buildtool_depend>
+  <depend>rltsc_sim</depend>
+</package>
