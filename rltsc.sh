@@ -1,10 +1,13 @@
 #!/usr/bin/env bash
 # RLTSC entry point. Installs what is missing, builds, then runs a job.
 #
-#   ./rltsc.sh demo [roslaunch args]   short simulator session (random policy)
+#   ./rltsc.sh train [key=value ...]   short in-process training session (rltsc, cartpole
+#                                      swingup, from pixels); keys override, e.g. env_steps=100000
+#   ./rltsc.sh demo [roslaunch args]   short simulator session through ROS (random policy)
 #   ./rltsc.sh test                    every test; last line "N passed, N failed"
 #   ./rltsc.sh viz [roslaunch args]    the demo with rviz (installs rviz)
 #   ./rltsc.sh bench                   simulator benchmark (core vs ROS Step)
+#   ./rltsc.sh bench-learner [k=v ...] learner benchmark (updates/s, GFLOP/s per mode)
 #   ./rltsc.sh build                   install and build only
 #   ./rltsc.sh shell                   a bash with the workspace sourced
 set -euo pipefail
@@ -80,17 +83,24 @@ run_tests() {
   /usr/bin/python3 "$ROOT/.ci/count_results.py" "$results"
 }
 
-cmd="${1:-demo}"
+cmd="${1:-train}"
 shift || true
 mkdir -p "$BUILD"
 case "$cmd" in
   build) build ;;
+  train)
+    build
+    # A short session by default; later keys win, so the user's override these.
+    exec "$BUILD/devel/lib/rltsc_agent/rltsc_train" task=cartpole_swingup mode=rltsc \
+      env_steps=10000 batch_size=128 eval_every=10000 eval_episodes=5 log_every=1000 \
+      output_dir="$ROOT/runs/quickstart" "$@" ;;
   demo) build; source_workspace; exec roslaunch "$ROOT/launch/sim_demo.launch" "$@" ;;
   viz)
     install_packages "${VIZ_PACKAGES[@]}"
     build; source_workspace; exec roslaunch "$ROOT/launch/sim_demo.launch" rviz:=true "$@" ;;
   bench) build; source_workspace; exec roslaunch "$ROOT/launch/sim_bench.launch" "$@" ;;
+  bench-learner) build; exec "$BUILD/devel/lib/rltsc_agent/rltsc_learner_bench" "$@" ;;
   test) run_tests ;;
   shell) build; source_workspace; exec bash -i ;;
-  *) sed -n '2,10p' "$0"; exit 2 ;;
+  *) sed -n '2,13p' "$0"; exit 2 ;;
 esac
