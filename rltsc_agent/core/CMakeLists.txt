@@ -44,7 +44,8 @@ set(RLTSC_AGENT_CORE_TEST_SOURCES
   ${CMAKE_CURRENT_SOURCE_DIR}/test/test_replay_buffer.cpp
   ${CMAKE_CURRENT_SOURCE_DIR}/test/test_augmentation.cpp
   ${CMAKE_CURRENT_SOURCE_DIR}/test/test_networks.cpp
-  ${CMAKE_CURRENT_SOURCE_DIR}/test/test_learner.cpp)
+  ${CMAKE_CURRENT_SOURCE_DIR}/test/test_learner.cpp
+  ${CMAKE_CURRENT_SOURCE_DIR}/test/test_trainer.cpp)
 get_directory_property(rltsc_agent_core_has_parent PARENT_DIRECTORY)
 if(rltsc_agent_core_has_parent)
   set(RLTSC_AGENT_CORE_TEST_SOURCES ${RLTSC_AGENT_CORE_TEST_SOURCES} PARENT_SCOPE)
