@@ -129,9 +129,10 @@ EvalResult Trainer::run() {
   std::printf("resolved config:\n%s", to_yaml(config_).c_str());
   const int repeat = env_->spec().action_repeat;
   const auto start = Clock::now();
-  auto window_start = start;
-  long window_updates = 0, next_eval = 0, next_log = config_.train.log_every;
-  double episode_return = 0, updates_per_second = 0;
+  long updates = 0, next_eval = 0, next_log = config_.train.log_every;
+  double episode_return = 0, update_seconds = 0;
+  // Throughput of the updates themselves, not diluted by acting and evaluation.
+  auto updates_per_second = [&] { return update_seconds > 0 ? updates / update_seconds : 0.0; };
   rltsc_sim::TimeStep step = env_->reset(config_.train.seed);
   record_first(step);
   while (env_steps_ < config_.train.env_steps) {
@@ -143,10 +144,12 @@ EvalResult Trainer::run() {
     }
     const std::vector<double> action = choose_action(step);
     if (agent_steps_ >= config_.agent.init_random_steps) {
+      const auto update_start = Clock::now();
       for (int u = 0; u < config_.agent.updates_per_step; ++u) {
         last_metrics_ = learner_->update(buffer_->sample(config_.agent.batch_size, rng_));
-        ++window_updates;
+        ++updates;
       }
+      update_seconds += std::chrono::duration<double>(Clock::now() - update_start).count();
     }
     step = env_->step(action);
     buffer_->add_step(action, step.reward, step.discount,
@@ -155,22 +158,18 @@ EvalResult Trainer::run() {
     ++agent_steps_;
     env_steps_ += repeat;
     if (step.last()) {
-      const double window = std::chrono::duration<double>(Clock::now() - window_start).count();
-      updates_per_second = window > 0 ? window_updates / window : 0;
-      window_start = Clock::now();
-      window_updates = 0;
       last_return_ = episode_return;
       train_csv_ << env_steps_ << ',' << episode_ << ',' << episode_return << ','
                  << last_metrics_.critic_loss << ',' << last_metrics_.contrastive_loss << ','
                  << last_metrics_.actor_loss << ',' << last_metrics_.alpha << ','
-                 << updates_per_second << '\n' << std::flush;
+                 << updates_per_second() << '\n' << std::flush;
       ++episode_;
       episode_return = 0;
       step = env_->reset();
       record_first(step);
     }
     if (env_steps_ >= next_log) {
-      log_progress(updates_per_second,
+      log_progress(updates_per_second(),
                    std::chrono::duration<double>(Clock::now() - start).count());
       next_log += config_.train.log_every;
     }
@@ -179,7 +178,7 @@ EvalResult Trainer::run() {
   eval_csv_ << env_steps_ << ',' << last_eval_.mean << ',' << last_eval_.std << ','
             << last_eval_.returns.size() << '\n' << std::flush;
   learner_->save(config_.train.output_dir + "/learner.pt");
-  log_progress(updates_per_second, std::chrono::duration<double>(Clock::now() - start).count());
+  log_progress(updates_per_second(), std::chrono::duration<double>(Clock::now() - start).count());
   return last_eval_;
 }
 
