@@ -16,9 +16,9 @@ std::vector<std::uint8_t> frame(int value) { return std::vector<std::uint8_t>(kH
 void fill(ReplayBuffer& buffer, int episodes, int length) {
   for (int e = 0; e < episodes; ++e) {
     buffer.add_first(frame(10 * e).data(), {10.0 * e});
+    // Discount 1 throughout: every episode ends by time limit.
     for (int t = 1; t <= length; ++t) {
-      const bool last = t == length;
-      buffer.add_step({0.1 * t}, 1.0 * t, last ? 1.0 : 1.0, frame(10 * e + t).data(), {10.0 * e + t});
+      buffer.add_step({0.1 * t}, 1.0 * t, 1.0, frame(10 * e + t).data(), {10.0 * e + t});
     }
   }
 }
