@@ -103,6 +103,7 @@ const std::vector<std::pair<std::string, Field>>& fields() {
       {"seed", field(t, &T::seed, "seed")},
       {"output_dir", field(t, &T::output_dir, "output_dir")},
       {"log_every", field(t, &T::log_every, "log_every")},
+      {"resume", field(t, &T::resume, "resume")},
   };
   return table;
 }

@@ -5,6 +5,7 @@
 #include <cmath>
 #include <fstream>
 #include <random>
+#include <sstream>
 #include <stdexcept>
 
 #include "rltsc_sim/environment.h"
@@ -236,6 +237,41 @@ TEST(Environment, RestoreRejectsStateOfAnotherTask) {
   const auto before = walker.save_state();
   EXPECT_THROW(walker.restore_state(cartpole.save_state()), std::invalid_argument);
   EXPECT_EQ(walker.save_state().qpos, before.qpos);
+}
+
+}  // namespace
+}  // namespace rltsc_sim
+
+namespace rltsc_sim {
+namespace {
+
+TEST(EnvironmentState, SerialisationRoundTripContinuesIdentically) {
+  EnvironmentConfig config;
+  config.task = "finger_spin";
+  Environment env(config);
+  env.reset(4);
+  for (int i = 0; i < 7; ++i) env.step({0.3, -0.6});
+  std::stringstream stream;
+  write_environment_state(stream, env.save_state());
+  const TimeStep expected = env.step({0.1, 0.2});
+  const EnvironmentState read = read_environment_state(stream);
+  env.restore_state(read);
+  const TimeStep replayed = env.step({0.1, 0.2});
+  EXPECT_EQ(replayed.state, expected.state);
+  EXPECT_EQ(replayed.frame, expected.frame);
+  EXPECT_EQ(read.frames.size(), 3u);
+}
+
+TEST(EnvironmentState, TruncatedStreamIsAnError) {
+  EnvironmentConfig config;
+  config.task = "cartpole_swingup";
+  config.render = false;
+  Environment env(config);
+  env.reset(0);
+  std::stringstream stream;
+  write_environment_state(stream, env.save_state());
+  std::stringstream truncated(stream.str().substr(0, stream.str().size() / 2));
+  EXPECT_THROW(read_environment_state(truncated), std::runtime_error);
 }
 
 }  // namespace

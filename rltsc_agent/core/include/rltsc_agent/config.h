@@ -63,6 +63,9 @@ struct TrainConfig {
   int seed = 1;
   std::string output_dir = "runs/default";
   int log_every = 1000;                ///< environment steps between progress lines
+  /// A checkpoint folder to continue from ("" = start fresh). The run goes
+  /// on in output_dir exactly as if it had never stopped.
+  std::string resume;
 
   void validate() const;
 };

@@ -2,6 +2,7 @@
 
 #include <cstdint>
 #include <deque>
+#include <iosfwd>
 #include <memory>
 #include <optional>
 #include <string>
@@ -81,6 +82,11 @@ struct EnvironmentState {
   bool episode_running = false;
   std::deque<Image> frames;
 };
+
+/// Binary (de)serialisation of an EnvironmentState, for checkpoints.
+/// read_environment_state throws std::runtime_error if the stream ends early.
+void write_environment_state(std::ostream& out, const EnvironmentState& state);
+EnvironmentState read_environment_state(std::istream& in);
 
 /// One task instance: physics, task logic, renderer and episode bookkeeping.
 ///
