@@ -37,7 +37,7 @@ T parse_value(const std::string& key, const std::string& text) {
 template <typename T>
 std::string format_value(const T& value) {
   if constexpr (std::is_same_v<T, std::string>) {
-    return value;
+    return value.empty() ? "\"\"" : value;  // a bare "key:" would read back as null
   } else if constexpr (std::is_same_v<T, bool>) {
     return value ? "true" : "false";
   } else {
@@ -118,6 +118,8 @@ void flatten(const YAML::Node& node, const std::string& prefix,
     const std::string key = prefix + item.first.as<std::string>();
     if (item.second.IsMap()) {
       flatten(item.second, key + ".", out, path);
+    } else if (item.second.IsNull()) {
+      out.emplace_back(key, "");  // "key:" with no value: empty
     } else if (item.second.IsScalar()) {
       out.emplace_back(key, item.second.as<std::string>());
     } else {
