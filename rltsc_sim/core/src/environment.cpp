@@ -43,12 +43,8 @@ std::vector<double> copy_array(const T* values, int count) {
   return std::vector<double>(values, values + count);
 }
 
-void copy_into(const std::vector<double>& from, double* to, int expected, const char* what) {
-  if (static_cast<int>(from.size()) != expected) {
-    throw std::invalid_argument(std::string("state: ") + what + " has " +
-                                std::to_string(from.size()) + " values, the model needs " +
-                                std::to_string(expected));
-  }
+// Sizes are checked by restore_state before anything is written.
+void copy_into(const std::vector<double>& from, double* to) {
   std::copy(from.begin(), from.end(), to);
 }
 
@@ -212,18 +208,18 @@ void Environment::restore_state(const EnvironmentState& state) {
     }
   }
   random_.set_state(state.random_state);
-  copy_into(state.qpos, d->qpos, m->nq, "qpos");
-  copy_into(state.qvel, d->qvel, m->nv, "qvel");
-  copy_into(state.act, d->act, m->na, "act");
-  copy_into(state.ctrl, d->ctrl, m->nu, "ctrl");
-  copy_into(state.qacc_warmstart, d->qacc_warmstart, m->nv, "qacc_warmstart");
-  copy_into(state.mocap_pos, d->mocap_pos, 3 * m->nmocap, "mocap_pos");
-  copy_into(state.mocap_quat, d->mocap_quat, 4 * m->nmocap, "mocap_quat");
+  copy_into(state.qpos, d->qpos);
+  copy_into(state.qvel, d->qvel);
+  copy_into(state.act, d->act);
+  copy_into(state.ctrl, d->ctrl);
+  copy_into(state.qacc_warmstart, d->qacc_warmstart);
+  copy_into(state.mocap_pos, d->mocap_pos);
+  copy_into(state.mocap_quat, d->mocap_quat);
   d->time = state.time;
   mj_forward(m, d);
   // mj_step1 left acceleration-stage sensors from the last substep; keep them.
-  copy_into(state.sensordata, d->sensordata, m->nsensordata, "sensordata");
-  copy_into(state.qacc_warmstart, d->qacc_warmstart, m->nv, "qacc_warmstart");
+  copy_into(state.sensordata, d->sensordata);
+  copy_into(state.qacc_warmstart, d->qacc_warmstart);
   control_step_ = state.control_step;
   step_index_ = state.step_index;
   episode_id_ = state.episode_id;

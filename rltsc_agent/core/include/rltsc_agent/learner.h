@@ -99,7 +99,6 @@ class Learner {
   torch::Tensor features(Encoder& encoder, const torch::Tensor& obs);
   torch::Tensor normal_noise(int64_t rows);
   void build_optimizers();
-  torch::nn::Module& registry() { return *modules_; }
 
   AgentConfig config_;
   ObservationSpec spec_;

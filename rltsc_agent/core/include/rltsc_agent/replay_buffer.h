@@ -54,7 +54,6 @@ class ReplayBuffer {
   void save(const std::string& path) const;
   void load(const std::string& path);
 
-  std::int64_t entries_written() const { return written_; }
 
  private:
   std::int64_t slot(std::int64_t entry) const { return entry % slots_; }
