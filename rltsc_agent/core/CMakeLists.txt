@@ -24,6 +24,7 @@ add_library(rltsc_agent_core STATIC
   src/augmentation.cpp
   src/networks.cpp
   src/learner.cpp
+  src/environment_source.cpp
   src/trainer.cpp
 )
 set_target_properties(rltsc_agent_core PROPERTIES POSITION_INDEPENDENT_CODE ON)

@@ -114,7 +114,7 @@ int main(int argc, char** argv) {
       else if (key == "batches") { batches.clear(); for (auto& b : split(value)) batches.push_back(std::stoi(b)); }
       else apply_setting(base, key, value);
     }
-    torch::set_num_threads(base.agent.threads);
+    prepare_training_process(base.agent);
     const double reference = matmul_gflops();
     std::printf("threads %d, 2048^3 sgemm: %.1f GFLOP/s\n", torch::get_num_threads(), reference);
     std::printf("%-13s %6s %11s %12s %9s %9s\n", "mode", "batch", "updates/s", "GFLOP/update",

@@ -92,6 +92,7 @@ const std::vector<std::pair<std::string, Field>>& fields() {
       {"aug.pad", field(a, &A::aug_pad, "aug.pad")},
       {"encoder_chunk", field(a, &A::encoder_chunk, "encoder_chunk")},
       {"bf16", field(a, &A::bf16, "bf16")},
+      {"channels_last", field(a, &A::channels_last, "channels_last")},
       {"device", field(a, &A::device, "device")},
       {"threads", field(a, &A::threads, "threads")},
       {"task", field(t, &T::task, "task")},

@@ -1,5 +1,7 @@
 #include "rltsc_agent/learner.h"
 
+#include <malloc.h>
+
 #include <cmath>
 #include <stdexcept>
 
@@ -32,6 +34,12 @@ std::string signature(const AgentConfig& c, const ObservationSpec& s) {
 
 }  // namespace
 
+void prepare_training_process(const AgentConfig& config) {
+  torch::set_num_threads(config.threads);
+  mallopt(M_MMAP_MAX, 0);                // large blocks from the heap, not fresh mappings
+  mallopt(M_TRIM_THRESHOLD, 1 << 30);    // and keep up to 1 GiB of freed heap
+}
+
 Learner::Learner(const AgentConfig& config, const ObservationSpec& spec, std::uint64_t seed)
     : config_(config),
       spec_(spec),
@@ -49,6 +57,7 @@ Learner::Learner(const AgentConfig& config, const ObservationSpec& spec, std::ui
       e->chunk = config.encoder_chunk;
       e->bf16 = config.bf16;
       initialize_weights(*e);
+      if (config.channels_last) e->use_channels_last();
       return e;
     };
     student_encoder = m.register_module("student_encoder", make_encoder());

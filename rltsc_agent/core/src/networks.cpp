@@ -51,8 +51,23 @@ EncoderImpl::EncoderImpl(bool curl, int64_t channels, int64_t height, int64_t wi
   norm = register_module("norm", nn::LayerNorm(nn::LayerNormOptions({feature_dim})));
 }
 
+void EncoderImpl::use_channels_last() {
+  channels_last = true;
+  torch::NoGradGuard no_grad;
+  auto to_nhwc = [](nn::Conv2d& conv) {
+    conv->weight.set_data(conv->weight.contiguous(torch::MemoryFormat::ChannelsLast));
+  };
+  to_nhwc(stem);
+  for (auto& module : *convs) {
+    nn::Conv2d conv(std::dynamic_pointer_cast<nn::Conv2dImpl>(module));
+    to_nhwc(conv);
+  }
+}
+
 torch::Tensor EncoderImpl::conv_features(const torch::Tensor& pixels) {
-  torch::Tensor x = stem(pixels.to(torch::kFloat) / 255.0);
+  torch::Tensor input = pixels.to(torch::kFloat) / 255.0;
+  if (channels_last) input = input.contiguous(torch::MemoryFormat::ChannelsLast);
+  torch::Tensor x = stem(input);
   if (curl_layout) {
     x = torch::relu(x);
     for (auto& module : *convs) x = torch::relu(module->as<nn::Conv2d>()->forward(x));

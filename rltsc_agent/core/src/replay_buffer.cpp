@@ -212,4 +212,21 @@ void ReplayBuffer::load(const std::string& path) {
   written_ = written;
 }
 
+Batch concatenate(const std::vector<Batch>& parts) {
+  if (parts.size() == 1) return parts.front();
+  auto cat = [&](torch::Tensor Batch::*field) {
+    std::vector<torch::Tensor> rows;
+    for (const Batch& part : parts) {
+      if ((part.*field).defined()) rows.push_back(part.*field);
+    }
+    return rows.empty() ? torch::Tensor() : torch::cat(rows);
+  };
+  Batch out;
+  for (auto field : {&Batch::obs, &Batch::next_obs, &Batch::state, &Batch::next_state,
+                     &Batch::action, &Batch::reward, &Batch::discount}) {
+    out.*field = cat(field);
+  }
+  return out;
+}
+
 }  // namespace rltsc_agent

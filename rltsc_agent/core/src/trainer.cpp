@@ -5,6 +5,7 @@
 #include <cstdio>
 #include <cstring>
 #include <filesystem>
+#include <future>
 #include <sstream>
 
 namespace rltsc_agent {
@@ -21,33 +22,31 @@ rltsc_sim::EnvironmentConfig env_config(const ResolvedConfig& c) {
   return e;
 }
 
-EvalResult summarize(std::vector<double> returns) {
-  EvalResult r;
-  for (double x : returns) r.mean += x / returns.size();
-  for (double x : returns) r.std += (x - r.mean) * (x - r.mean) / returns.size();
-  r.std = std::sqrt(r.std);
-  r.returns = std::move(returns);
-  return r;
-}
-
-ObservationSpec observation_spec(const rltsc_sim::EnvironmentSpec& spec) {
+ObservationSpec observation_spec(const rltsc_sim::EnvironmentSpec& spec, int frame_stack) {
   ObservationSpec obs;
   obs.action_dim = spec.action_dim;
   obs.state_dim = spec.state_dim;
-  obs.channels = 3 * spec.frame_stack;
+  obs.channels = 3 * frame_stack;  // the agent stacks frames itself
   obs.height = spec.image_height;
   obs.width = spec.image_width;
   return obs;
 }
 
-std::unique_ptr<ReplayBuffer> make_buffer(const ResolvedConfig& c, const rltsc_sim::EnvironmentSpec& spec) {
+std::unique_ptr<ReplayBuffer> make_buffer(const ResolvedConfig& c, const rltsc_sim::EnvironmentSpec& spec,
+                                          int streams) {
   std::vector<int64_t> frame_shape;
   if (c.agent.pixels()) frame_shape = {3, spec.image_height, spec.image_width};
-  return std::make_unique<ReplayBuffer>(c.agent.replay_capacity, frame_shape, spec.state_dim,
-                                        spec.action_dim, spec.frame_stack);
+  return std::make_unique<ReplayBuffer>(c.agent.replay_capacity / streams, frame_shape, spec.state_dim,
+                                        spec.action_dim, c.agent.frame_stack);
 }
 
-constexpr char kStateMagic[8] = {'R', 'L', 'T', 'S', 'C', 'T', 'R', '1'};
+std::vector<std::unique_ptr<EnvironmentSource>> local_sources(const ResolvedConfig& c) {
+  std::vector<std::unique_ptr<EnvironmentSource>> sources;
+  sources.push_back(std::make_unique<LocalEnvironment>(env_config(c)));
+  return sources;
+}
+
+constexpr char kStateMagic[8] = {'R', 'L', 'T', 'S', 'C', 'T', 'R', '2'};
 
 template <typename T>
 void put(std::ostream& out, const T& value) {
@@ -104,71 +103,171 @@ std::string format_duration(double seconds) {
 
 }  // namespace
 
-Trainer::Trainer(const ResolvedConfig& config) : config_(config), rng_(config.train.seed) {
-  torch::set_num_threads(config_.agent.threads);
-  env_ = std::make_unique<rltsc_sim::Environment>(env_config(config_));
-  eval_env_ = std::make_unique<rltsc_sim::Environment>(env_config(config_));
-  learner_ = std::make_unique<Learner>(config_.agent, observation_spec(env_->spec()), config_.train.seed);
-  buffer_ = make_buffer(config_, env_->spec());
+EvalResult summarize(std::vector<double> returns) {
+  EvalResult r;
+  for (double x : returns) r.mean += x / returns.size();
+  for (double x : returns) r.std += (x - r.mean) * (x - r.mean) / returns.size();
+  r.std = std::sqrt(r.std);
+  r.returns = std::move(returns);
+  return r;
 }
 
-torch::Tensor Trainer::observation(const rltsc_sim::Environment& env,
-                                   const rltsc_sim::TimeStep& step) const {
+std::string progress_line(const TrainerProgress& p) {
+  const double done = p.env_steps_total > 0 ? static_cast<double>(p.env_steps) / p.env_steps_total : 0;
+  char line[512];
+  std::snprintf(line, sizeof(line),
+                "[%s %s] env %ld/%ld (%.0f%%) | episode %d return %.1f | eval %.1f +- %.1f | "
+                "critic %.4f | alpha %.4f | %.2f updates/s | elapsed %s ETA %s",
+                p.mode.c_str(), p.task.c_str(), p.env_steps, p.env_steps_total, 100 * done, p.episodes,
+                p.last_return, p.last_eval.mean, p.last_eval.std, p.metrics.critic_loss, p.metrics.alpha,
+                p.updates_per_second, format_duration(p.elapsed_s).c_str(),
+                format_duration(p.eta_s).c_str());
+  return line;
+}
+
+Trainer::Trainer(const ResolvedConfig& config)
+    : Trainer(config, local_sources(config), std::make_unique<LocalEnvironment>(env_config(config))) {}
+
+Trainer::Trainer(const ResolvedConfig& config, std::vector<std::unique_ptr<EnvironmentSource>> training,
+                 std::unique_ptr<EnvironmentSource> evaluation)
+    : config_(config), eval_source_(std::move(evaluation)), rng_(config.train.seed) {
+  prepare_training_process(config_.agent);
+  if (training.empty()) throw std::invalid_argument("a trainer needs at least one training source");
+  if (!eval_source_) throw std::invalid_argument("a trainer needs an evaluation source");
+  const int n = static_cast<int>(training.size());
+  for (auto& source : training) {
+    Stream stream;
+    stream.source = std::move(source);
+    stream.frames = FrameStack(config_.agent.frame_stack);
+    streams_.push_back(std::move(stream));
+  }
+  check_sources();
+  const rltsc_sim::EnvironmentSpec& spec = eval_source_->spec();
+  for (Stream& stream : streams_) stream.buffer = make_buffer(config_, spec, n);
+  learner_ = std::make_unique<Learner>(config_.agent, observation_spec(spec, config_.agent.frame_stack),
+                                       config_.train.seed);
+}
+
+void Trainer::check_sources() const {
+  auto check = [&](const EnvironmentSource& source) {
+    const rltsc_sim::EnvironmentSpec& spec = source.spec();
+    auto refuse = [&](const std::string& what) {
+      throw std::invalid_argument("environment source '" + source.name() + "' " + what);
+    };
+    if (spec.task != config_.train.task) refuse("runs task '" + spec.task + "', the config says '" + config_.train.task + "'");
+    if (config_.train.action_repeat > 0 && spec.action_repeat != config_.train.action_repeat) {
+      refuse("has action repeat " + std::to_string(spec.action_repeat) + ", the config says " +
+             std::to_string(config_.train.action_repeat));
+    }
+    if (config_.agent.pixels() && (spec.image_width <= 0 || spec.image_height <= 0)) {
+      refuse("does not render, mode '" + config_.agent.mode + "' learns from pixels");
+    }
+    const rltsc_sim::EnvironmentSpec& first = eval_source_->spec();
+    if (spec.action_dim != first.action_dim || spec.state_dim != first.state_dim ||
+        spec.image_width != first.image_width || spec.image_height != first.image_height) {
+      refuse("has other action, state or image sizes than the evaluation source '" + eval_source_->name() + "'");
+    }
+  };
+  check(*eval_source_);
+  for (const Stream& stream : streams_) check(*stream.source);
+}
+
+torch::Tensor Trainer::observation(const FrameStack& frames, const rltsc_sim::TimeStep& step) const {
   if (!config_.agent.pixels()) {
     return torch::tensor(std::vector<float>(step.state.begin(), step.state.end()));
   }
-  // H x W x (3 * stack), oldest frame first -> (3 * stack) x H x W.
-  std::vector<std::uint8_t> pixels = env.stacked_pixels();
-  const auto& spec = env.spec();
-  return torch::from_blob(pixels.data(), {spec.image_height, spec.image_width, 3 * spec.frame_stack},
-                          torch::kUInt8)
-      .permute({2, 0, 1})
-      .clone();
+  return frames.observation();
 }
 
-std::vector<double> Trainer::choose_action(const rltsc_sim::TimeStep& step) {
-  const int dim = env_->spec().action_dim;
+std::vector<double> Trainer::choose_action(const Stream& stream) {
+  const int dim = eval_source_->spec().action_dim;
   std::vector<double> action(dim);
   if (agent_steps_ < config_.agent.init_random_steps) {
     std::uniform_real_distribution<double> uniform(-1.0, 1.0);
     for (double& a : action) a = uniform(rng_);
     return action;
   }
-  const std::vector<float> chosen = learner_->act(observation(*env_, step), false);
+  const std::vector<float> chosen = learner_->act(observation(stream.frames, stream.step), false);
   std::copy(chosen.begin(), chosen.end(), action.begin());
   return action;
 }
 
-void Trainer::record_first(const rltsc_sim::TimeStep& step) {
-  buffer_->add_first(step.frame.empty() ? nullptr : step.frame.rgb.data(), step.state);
+void Trainer::start_episode(Stream& stream, std::optional<std::uint64_t> seed) {
+  stream.step = stream.source->reset(seed);
+  stream.episode_return = 0;
+  stream.needs_reset = false;
+  if (config_.agent.pixels()) stream.frames.start(stream.step.frame);
+  stream.buffer->add_first(stream.step.frame.empty() ? nullptr : stream.step.frame.rgb.data(),
+                           stream.step.state);
+}
+
+Batch Trainer::sample_batch() {
+  const int batch_size = config_.agent.batch_size;
+  if (streams_.size() == 1) return streams_.front().buffer->sample(batch_size, rng_);
+  // Uniform over all stored transitions: streams in proportion to their sizes.
+  std::vector<double> sizes;
+  for (const Stream& stream : streams_) sizes.push_back(static_cast<double>(stream.buffer->size()));
+  std::discrete_distribution<int> pick(sizes.begin(), sizes.end());
+  std::vector<int> counts(streams_.size(), 0);
+  for (int i = 0; i < batch_size; ++i) ++counts[pick(rng_)];
+  std::vector<Batch> parts;
+  for (size_t s = 0; s < streams_.size(); ++s) {
+    if (counts[s] > 0) parts.push_back(streams_[s].buffer->sample(counts[s], rng_));
+  }
+  return concatenate(parts);
 }
 
 EvalResult Trainer::evaluate() {
   std::vector<double> returns;
+  FrameStack frames(config_.agent.frame_stack);
   for (int e = 0; e < config_.train.eval_episodes; ++e) {
     // Evaluation episodes have their own seeds, apart from training's.
-    rltsc_sim::TimeStep step = eval_env_->reset(1000003ULL * (config_.train.seed + 1) + 1000 * eval_index_ + e);
-    double total = 0;
-    while (!step.last()) {
-      const std::vector<float> a = learner_->act(observation(*eval_env_, step), true);
-      step = eval_env_->step(std::vector<double>(a.begin(), a.end()));
-      total += step.reward;
+    const std::uint64_t seed = 1000003ULL * (config_.train.seed + 1) + 1000 * eval_index_ + e;
+    try {
+      rltsc_sim::TimeStep step = eval_source_->reset(seed);
+      if (config_.agent.pixels()) frames.start(step.frame);
+      double total = 0;
+      while (!step.last()) {
+        const std::vector<float> a = learner_->act(observation(frames, step), true);
+        step = eval_source_->step(std::vector<double>(a.begin(), a.end()));
+        if (config_.agent.pixels()) frames.push(step.frame);
+        total += step.reward;
+      }
+      returns.push_back(total);
+    } catch (const EpisodeInterrupted& interrupted) {
+      std::fprintf(stderr, "evaluation episode %d lost (%s); running it again\n", e, interrupted.what());
+      --e;
     }
-    returns.push_back(total);
   }
   ++eval_index_;
   return summarize(returns);
 }
 
-void Trainer::log_progress(double seconds) {
+TrainerProgress Trainer::progress() const {
+  TrainerProgress p;
+  p.mode = config_.agent.mode;
+  p.task = config_.train.task;
+  p.env_steps = env_steps_;
+  p.env_steps_total = config_.train.env_steps;
+  p.agent_steps = agent_steps_;
+  p.updates = updates_;
+  p.episodes = episode_;
+  p.last_return = last_return_;
+  p.updates_per_second = updates_per_second();
+  p.elapsed_s = elapsed_;
   const double done = static_cast<double>(env_steps_) / config_.train.env_steps;
-  const double eta = done > 0 ? seconds * (1 - done) / done : 0;
-  std::printf("[%s %s] env %ld/%ld (%.0f%%) | episode %d return %.1f | eval %.1f +- %.1f | "
-              "critic %.4f | alpha %.4f | %.2f updates/s | elapsed %s ETA %s\n",
-              config_.agent.mode.c_str(), config_.train.task.c_str(), env_steps_,
-              config_.train.env_steps, 100 * done, episode_, last_return_, last_eval_.mean,
-              last_eval_.std, last_metrics_.critic_loss, last_metrics_.alpha, updates_per_second(),
-              format_duration(seconds).c_str(), format_duration(eta).c_str());
+  p.eta_s = done > 0 ? elapsed_ * (1 - done) / done : 0;
+  p.last_eval = last_eval_;
+  p.metrics = last_metrics_;
+  return p;
+}
+
+void Trainer::report_progress(double seconds) {
+  if (reported_steps_ == env_steps_) return;  // an evaluation just reported this step
+  reported_steps_ = env_steps_;
+  elapsed_ = seconds;
+  if (progress_callback_) return progress_callback_(progress());
+  std::printf("%s\n", progress_line(progress()).c_str());
   std::fflush(stdout);
 }
 
@@ -179,33 +278,55 @@ void Trainer::run_evaluation() {
   next_eval_ = env_steps_ + config_.train.eval_every;
 }
 
+void Trainer::record_step(Stream& stream, const std::vector<double>& action) {
+  stream.buffer->add_step(action, stream.step.reward, stream.step.discount,
+                          stream.step.frame.empty() ? nullptr : stream.step.frame.rgb.data(),
+                          stream.step.state);
+  if (config_.agent.pixels()) stream.frames.push(stream.step.frame);
+  stream.episode_return += stream.step.reward;
+  ++agent_steps_;
+  env_steps_ += stream.source->spec().action_repeat;
+  if (!stream.step.last()) return;
+  last_return_ = stream.episode_return;
+  train_csv_ << env_steps_ << ',' << episode_ << ',' << stream.episode_return << ','
+             << last_metrics_.critic_loss << ',' << last_metrics_.contrastive_loss << ','
+             << last_metrics_.actor_loss << ',' << last_metrics_.alpha << ','
+             << updates_per_second() << '\n' << std::flush;
+  ++episode_;
+  start_episode(stream, std::nullopt);
+}
+
 void Trainer::agent_step() {
-  const std::vector<double> action = choose_action(step_);
+  std::vector<std::vector<double>> actions;
+  for (const Stream& stream : streams_) actions.push_back(choose_action(stream));
   if (agent_steps_ >= config_.agent.init_random_steps) {
     const auto update_start = Clock::now();
-    for (int u = 0; u < config_.agent.updates_per_step; ++u) {
-      last_metrics_ = learner_->update(buffer_->sample(config_.agent.batch_size, rng_));
+    const int updates = config_.agent.updates_per_step * static_cast<int>(streams_.size());
+    for (int u = 0; u < updates; ++u) {
+      last_metrics_ = learner_->update(sample_batch());
       ++updates_;
     }
     // Throughput of the updates themselves, not diluted by acting and evaluation.
     update_seconds_ += std::chrono::duration<double>(Clock::now() - update_start).count();
   }
-  step_ = env_->step(action);
-  buffer_->add_step(action, step_.reward, step_.discount,
-                    step_.frame.empty() ? nullptr : step_.frame.rgb.data(), step_.state);
-  episode_return_ += step_.reward;
-  ++agent_steps_;
-  env_steps_ += env_->spec().action_repeat;
-  if (!step_.last()) return;
-  last_return_ = episode_return_;
-  train_csv_ << env_steps_ << ',' << episode_ << ',' << episode_return_ << ','
-             << last_metrics_.critic_loss << ',' << last_metrics_.contrastive_loss << ','
-             << last_metrics_.actor_loss << ',' << last_metrics_.alpha << ','
-             << updates_per_second() << '\n' << std::flush;
-  ++episode_;
-  episode_return_ = 0;
-  step_ = env_->reset();
-  record_first(step_);
+  // Simulators step concurrently; their transitions are stored in stream order.
+  std::vector<std::future<rltsc_sim::TimeStep>> steps;
+  for (size_t s = 0; s < streams_.size(); ++s) {
+    const auto policy = streams_.size() == 1 ? std::launch::deferred : std::launch::async;
+    steps.push_back(std::async(policy, [this, s, &actions] { return streams_[s].source->step(actions[s]); }));
+  }
+  for (size_t s = 0; s < streams_.size(); ++s) {
+    Stream& stream = streams_[s];
+    try {
+      stream.step = steps[s].get();
+    } catch (const EpisodeInterrupted& interrupted) {
+      std::fprintf(stderr, "training episode on '%s' lost (%s); starting a new one\n",
+                   stream.source->name().c_str(), interrupted.what());
+      start_episode(stream, std::nullopt);
+      continue;
+    }
+    record_step(stream, actions[s]);
+  }
 }
 
 EvalResult Trainer::run() {
@@ -228,29 +349,41 @@ EvalResult Trainer::run() {
   const auto start = Clock::now();
   auto elapsed = [&] { return std::chrono::duration<double>(Clock::now() - start).count(); };
   if (!resuming) {
-    step_ = env_->reset(config_.train.seed);
-    record_first(step_);
+    // Stream s starts from seed + s: one seed, distinct streams.
+    for (size_t s = 0; s < streams_.size(); ++s) start_episode(streams_[s], config_.train.seed + s);
     run_evaluation();
+    report_progress(elapsed());
     next_checkpoint_ = config_.train.checkpoint_every;
   }
+  for (Stream& stream : streams_) {
+    if (stream.needs_reset) start_episode(stream, std::nullopt);
+  }
   long next_log = (env_steps_ / config_.train.log_every + 1) * config_.train.log_every;
-  while (env_steps_ < config_.train.env_steps) {
+  while (env_steps_ < config_.train.env_steps && !stop_requested_) {
     agent_step();
-    if (env_steps_ >= next_eval_) run_evaluation();
+    if (env_steps_ >= next_eval_) {
+      run_evaluation();
+      report_progress(elapsed());
+    }
     if (config_.train.checkpoint_every > 0 && env_steps_ >= next_checkpoint_ &&
         env_steps_ < config_.train.env_steps) {
       save_checkpoint(dir + "/checkpoint");
       next_checkpoint_ += config_.train.checkpoint_every;
     }
     if (env_steps_ >= next_log) {
-      log_progress(elapsed());
+      report_progress(elapsed());
       next_log += config_.train.log_every;
     }
+  }
+  if (stop_requested_) {
+    save_checkpoint(dir + "/checkpoint");
+    std::printf("stopped at %ld environment steps; checkpoint in %s/checkpoint\n", env_steps_, dir.c_str());
+    return last_eval_;
   }
   if (next_eval_ != env_steps_ + config_.train.eval_every) run_evaluation();  // off-schedule end
   learner_->save(dir + "/learner.pt");
   save_checkpoint(dir + "/checkpoint");
-  log_progress(elapsed());
+  report_progress(elapsed());
   return last_eval_;
 }
 
@@ -260,14 +393,15 @@ void Trainer::save_checkpoint(const std::string& dir) {
   fs::remove_all(tmp);
   fs::create_directories(tmp);
   learner_->save(tmp + "/learner.pt");
-  buffer_->save(tmp + "/replay.bin");
+  for (size_t s = 0; s < streams_.size(); ++s) {
+    streams_[s].buffer->save(tmp + "/replay_" + std::to_string(s) + ".bin");
+  }
   {
     std::ofstream out(tmp + "/trainer.state", std::ios::binary);
     out.write(kStateMagic, sizeof(kStateMagic));
     for (long v : {env_steps_, agent_steps_, next_eval_, next_checkpoint_, updates_}) put(out, v);
     put(out, episode_);
     put(out, eval_index_);
-    put(out, episode_return_);
     put(out, last_return_);
     put(out, update_seconds_);
     put(out, last_eval_.mean);
@@ -280,10 +414,16 @@ void Trainer::save_checkpoint(const std::string& dir) {
     std::ostringstream rng;
     rng << rng_;
     put_string(out, rng.str());
-    put_doubles(out, step_.state);
     put<std::uint64_t>(out, file_size_or_zero(config_.train.output_dir + "/train.csv"));
     put<std::uint64_t>(out, file_size_or_zero(config_.train.output_dir + "/eval.csv"));
-    rltsc_sim::write_environment_state(out, env_->save_state());
+    put<std::uint64_t>(out, streams_.size());
+    for (const Stream& stream : streams_) {
+      put(out, stream.episode_return);
+      put_doubles(out, stream.step.state);
+      const bool restorable = stream.source->restorable();
+      put<std::uint8_t>(out, restorable);
+      if (restorable) rltsc_sim::write_environment_state(out, stream.source->save_state());
+    }
     if (!out) throw std::runtime_error("writing checkpoint '" + tmp + "' failed");
   }
   // Swap folders so that some whole checkpoint exists at every moment.
@@ -300,13 +440,13 @@ void Trainer::load_checkpoint(const std::string& dir) {
   char magic[8];
   in.read(magic, sizeof(magic));
   if (!in || std::memcmp(magic, kStateMagic, sizeof(magic)) != 0) {
-    throw std::runtime_error("'" + state_path + "' is not an RLTSC trainer state");
+    throw std::runtime_error("'" + state_path + "' is not an RLTSC trainer state of this version");
   }
   // Everything is read into fresh objects first: a bad file changes nothing.
   long counters[5];
   for (long& v : counters) v = take<long>(in, state_path);
   const int episode = take<int>(in, state_path), eval_index = take<int>(in, state_path);
-  const double episode_return = take<double>(in, state_path), last_return = take<double>(in, state_path);
+  const double last_return = take<double>(in, state_path);
   const double update_seconds = take<double>(in, state_path);
   EvalResult eval;
   eval.mean = take<double>(in, state_path);
@@ -319,26 +459,57 @@ void Trainer::load_checkpoint(const std::string& dir) {
   }
   std::mt19937_64 rng;
   std::istringstream(take_string(in, state_path)) >> rng;
-  const std::vector<double> state = take_doubles(in, state_path);
   const auto train_bytes = take<std::uint64_t>(in, state_path);
   const auto eval_bytes = take<std::uint64_t>(in, state_path);
-  rltsc_sim::EnvironmentState env_state;
-  try {
-    env_state = rltsc_sim::read_environment_state(in);
-  } catch (const std::runtime_error& error) {
-    throw std::runtime_error("'" + state_path + "': " + error.what());
+  const auto stream_count = take<std::uint64_t>(in, state_path);
+  if (stream_count != streams_.size()) {
+    throw std::runtime_error("'" + state_path + "' holds " + std::to_string(stream_count) +
+                             " training streams, this run has " + std::to_string(streams_.size()));
   }
-  auto learner = std::make_unique<Learner>(config_.agent, observation_spec(env_->spec()), 0);
+  struct SavedStream {
+    double episode_return;
+    std::vector<double> state;
+    std::optional<rltsc_sim::EnvironmentState> env;
+  };
+  std::vector<SavedStream> saved(stream_count);
+  for (SavedStream& s : saved) {
+    s.episode_return = take<double>(in, state_path);
+    s.state = take_doubles(in, state_path);
+    if (take<std::uint8_t>(in, state_path) == 0) continue;
+    try {
+      s.env = rltsc_sim::read_environment_state(in);
+    } catch (const std::runtime_error& error) {
+      throw std::runtime_error("'" + state_path + "': " + error.what());
+    }
+  }
+  const rltsc_sim::EnvironmentSpec& spec = eval_source_->spec();
+  auto learner = std::make_unique<Learner>(config_.agent, observation_spec(spec, config_.agent.frame_stack), 0);
   learner->load(dir + "/learner.pt");
-  auto buffer = make_buffer(config_, env_->spec());
-  buffer->load(dir + "/replay.bin");
-  try {
-    env_->restore_state(env_state);
-  } catch (const std::invalid_argument& error) {
-    throw std::runtime_error("'" + state_path + "' is for another task: " + error.what());
+  std::vector<std::unique_ptr<ReplayBuffer>> buffers;
+  for (size_t s = 0; s < streams_.size(); ++s) {
+    buffers.push_back(make_buffer(config_, spec, static_cast<int>(streams_.size())));
+    buffers.back()->load(dir + "/replay_" + std::to_string(s) + ".bin");
+  }
+  // Sources last: restoring one is the only step that changes something outside.
+  for (size_t s = 0; s < streams_.size(); ++s) {
+    Stream& stream = streams_[s];
+    stream.needs_reset = !(saved[s].env && stream.source->restorable());
+    if (stream.needs_reset) continue;
+    try {
+      stream.source->restore_state(*saved[s].env);
+      if (config_.agent.pixels()) stream.frames.assign(saved[s].env->frames);
+    } catch (const std::invalid_argument& error) {
+      throw std::runtime_error("'" + state_path + "' is for another task: " + error.what());
+    }
   }
   learner_ = std::move(learner);
-  buffer_ = std::move(buffer);
+  for (size_t s = 0; s < streams_.size(); ++s) {
+    Stream& stream = streams_[s];
+    stream.buffer = std::move(buffers[s]);
+    stream.episode_return = saved[s].episode_return;
+    stream.step = rltsc_sim::TimeStep();
+    stream.step.state = saved[s].state;
+  }
   env_steps_ = counters[0];
   agent_steps_ = counters[1];
   next_eval_ = counters[2];
@@ -346,14 +517,11 @@ void Trainer::load_checkpoint(const std::string& dir) {
   updates_ = counters[4];
   episode_ = episode;
   eval_index_ = eval_index;
-  episode_return_ = episode_return;
   last_return_ = last_return;
   update_seconds_ = update_seconds;
   last_eval_ = eval;
   last_metrics_ = metrics;
   rng_ = rng;
-  step_ = rltsc_sim::TimeStep();
-  step_.state = state;
   // Logs continue where the checkpoint was taken; later rows of the stopped run go.
   namespace fs = std::filesystem;
   const std::string& out = config_.train.output_dir;

@@ -37,6 +37,33 @@ TEST(Augmentation, HalfPixelShiftIsMeanOfNeighbours) {
   EXPECT_TRUE(torch::allclose(both.slice(2, 0, 9).slice(3, 0, 11), four, 1e-4, 1e-3));
 }
 
+// Independent reference: libtorch's general bilinear grid sampler over the
+// replicate-padded image (align_corners: index 0 -> -1, last index -> +1).
+torch::Tensor grid_sampler_reference(const torch::Tensor& x, const torch::Tensor& shifts, int pad) {
+  const int64_t b = x.size(0), h = x.size(2), w = x.size(3), hp = h + 2 * pad, wp = w + 2 * pad;
+  const torch::Tensor padded = torch::replication_pad2d(x, {pad, pad, pad, pad});
+  const torch::Tensor cols = torch::arange(w, torch::kFloat).add(pad).view({1, 1, w}) +
+                             shifts.select(1, 0).view({b, 1, 1});
+  const torch::Tensor rows = torch::arange(h, torch::kFloat).add(pad).view({1, h, 1}) +
+                             shifts.select(1, 1).view({b, 1, 1});
+  const torch::Tensor grid = torch::stack({cols.mul(2.0 / (wp - 1)).sub(1.0).expand({b, h, w}),
+                                           rows.mul(2.0 / (hp - 1)).sub(1.0).expand({b, h, w})},
+                                          3);
+  return torch::grid_sampler(padded, grid, 0, 1, true);
+}
+
+TEST(Augmentation, MatchesGeneralBilinearSampler) {
+  const torch::Tensor x = ramp_images(6);
+  const torch::Tensor shifts = torch::tensor(
+      {{0.3f, -1.7f}, {-4.0f, 4.0f}, {3.99f, -3.99f}, {-2.25f, 0.0f}, {4.0f, 2.5f}, {-0.5f, -4.0f}});
+  const torch::Tensor y = shift_images(x, shifts, 4);
+  EXPECT_TRUE(torch::allclose(y, grid_sampler_reference(x, shifts, 4), 1e-4, 1e-3));
+}
+
+TEST(Augmentation, RefusesShiftsBeyondThePadding) {
+  EXPECT_THROW(shift_images(ramp_images(1), torch::tensor({{4.5f, 0.0f}}), 4), c10::Error);
+}
+
 TEST(Augmentation, SameShiftForEveryStackedFrame) {
   // Three identical frames stay identical after a random shift.
   const torch::Tensor frame = ramp_images(4).slice(1, 0, 3);

@@ -114,5 +114,126 @@ TEST(Trainer, BadCheckpointIsRefused) {
   EXPECT_THROW(same_mode.load_checkpoint("/nonexistent/checkpoint"), std::runtime_error);
 }
 
+// Without pixels unless `render` (state-mode runs need no GL context).
+rltsc_sim::EnvironmentConfig local_config(const std::string& task = "cartpole_swingup",
+                                          bool render = false) {
+  rltsc_sim::EnvironmentConfig c;
+  c.task = task;
+  c.render = render;
+  return c;
+}
+
+TEST(FrameStack, EqualsTheEnvironmentsOwnStack) {
+  rltsc_sim::Environment env(local_config("cartpole_swingup", true));
+  FrameStack frames(3);
+  frames.start(env.reset(4).frame);
+  auto same = [&] {
+    const auto& spec = env.spec();
+    std::vector<std::uint8_t> hwc = env.stacked_pixels();
+    const torch::Tensor expected =
+        torch::from_blob(hwc.data(), {spec.image_height, spec.image_width, 9}, torch::kUInt8).permute({2, 0, 1});
+    return torch::equal(frames.observation(), expected);
+  };
+  EXPECT_TRUE(same());  // the first frame three times
+  for (int i = 0; i < 4; ++i) {
+    frames.push(env.step({0.7}).frame);
+    EXPECT_TRUE(same()) << "after step " << i;
+  }
+  EXPECT_FALSE(torch::equal(frames.observation().narrow(0, 0, 3), frames.observation().narrow(0, 6, 3)));
+  EXPECT_THROW(frames.assign(std::deque<rltsc_sim::Image>(2)), std::invalid_argument);
+}
+
+TEST(Trainer, StopRequestCheckpointsAndResumeEqualsUninterruptedRun) {
+  const std::string a = ::testing::TempDir() + "/stop_a", b = ::testing::TempDir() + "/stop_b";
+  std::filesystem::remove_all(a);
+  std::filesystem::remove_all(b);
+  const EvalResult uninterrupted = Trainer(tiny_run("sac_state", a, {"log_every=400"})).run();
+  {
+    Trainer stopped(tiny_run("sac_state", b, {"log_every=400"}));
+    long stopped_at = 0;
+    stopped.set_progress_callback([&](const TrainerProgress& p) {
+      if (p.env_steps >= 800 && !stopped.stop_requested()) {
+        stopped_at = p.env_steps;
+        stopped.request_stop();  // as the SIGINT handler does
+      }
+    });
+    stopped.run();
+    EXPECT_EQ(stopped_at, 800);  // off the checkpoint schedule (checkpoint_every 50000)
+    EXPECT_FALSE(std::filesystem::exists(b + "/learner.pt"));  // not a finished run
+  }
+  const EvalResult resumed = Trainer(tiny_run("sac_state", b, {"log_every=400", "resume=" + b + "/checkpoint"})).run();
+  EXPECT_EQ(resumed.returns, uninterrupted.returns);
+  EXPECT_EQ(read_file(b + "/eval.csv"), read_file(a + "/eval.csv"));
+  EXPECT_EQ(without_rates(read_file(b + "/train.csv")), without_rates(read_file(a + "/train.csv")));
+}
+
+TEST(Trainer, SourcesOfAnotherTaskAreRefused) {
+  std::vector<std::unique_ptr<EnvironmentSource>> training;
+  training.push_back(std::make_unique<LocalEnvironment>(local_config("reacher_easy")));
+  try {
+    Trainer(tiny_run("sac_state", ::testing::TempDir() + "/other_task"), std::move(training),
+            std::make_unique<LocalEnvironment>(local_config()));
+    FAIL();
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("reacher_easy"), std::string::npos) << e.what();
+  }
+}
+
+// Steps `inner`; the `fail_at`-th step loses the episode, once.
+class InterruptingSource : public EnvironmentSource {
+ public:
+  InterruptingSource(int fail_at) : inner_(local_config()), fail_at_(fail_at) {}
+  const rltsc_sim::EnvironmentSpec& spec() const override { return inner_.spec(); }
+  rltsc_sim::TimeStep reset(std::optional<std::uint64_t> seed) override { ++resets; return inner_.reset(seed); }
+  rltsc_sim::TimeStep step(const std::vector<double>& action) override {
+    if (++steps_ == fail_at_) throw EpisodeInterrupted("simulator restarted");
+    return inner_.step(action);
+  }
+  std::string name() const override { return "interrupting"; }
+  int resets = 0;
+
+ private:
+  LocalEnvironment inner_;
+  int steps_ = 0, fail_at_;
+};
+
+TEST(Trainer, LostEpisodeStartsANewOneAndTrainingGoesOn) {
+  const std::string dir = ::testing::TempDir() + "/interrupted";
+  std::filesystem::remove_all(dir);
+  std::vector<std::unique_ptr<EnvironmentSource>> training;
+  auto source = std::make_unique<InterruptingSource>(60);
+  InterruptingSource* flaky = source.get();
+  training.push_back(std::move(source));
+  Trainer trainer(tiny_run("sac_state", dir, {"env_steps=1600"}), std::move(training),
+                  std::make_unique<LocalEnvironment>(local_config()));
+  trainer.run();
+  EXPECT_EQ(trainer.progress().env_steps, 1600);
+  // The first episode is lost at its 60th step; the next runs its full 125 steps and ends at
+  // (59 + 125) * 8 = 1472 environment steps; a third is under way at 1600.
+  EXPECT_EQ(flaky->resets, 3);  // start, after the loss, after the full episode
+  EXPECT_EQ(count_lines(dir + "/train.csv"), 2);  // the lost episode is not logged
+}
+
+TEST(Trainer, SeveralTrainingSourcesShareOneRunDeterministically) {
+  auto run = [](const std::string& dir) {
+    std::filesystem::remove_all(dir);
+    std::vector<std::unique_ptr<EnvironmentSource>> training;
+    for (int i = 0; i < 2; ++i) training.push_back(std::make_unique<LocalEnvironment>(local_config()));
+    Trainer trainer(tiny_run("sac_state", dir, {"env_steps=2000"}), std::move(training),
+                    std::make_unique<LocalEnvironment>(local_config()));
+    const EvalResult result = trainer.run();
+    // 250 agent steps over two streams: 125 each, one episode each; two updates per round
+    // after the 150 random steps (75 rounds): (125 - 75) * 2.
+    EXPECT_EQ(trainer.progress().agent_steps, 250);
+    EXPECT_EQ(trainer.learner().update_count(), 100);
+    EXPECT_EQ(count_lines(dir + "/train.csv"), 3);
+    EXPECT_TRUE(std::filesystem::exists(dir + "/checkpoint/replay_1.bin"));
+    return std::make_pair(result.returns, without_rates(read_file(dir + "/train.csv")));
+  };
+  const auto first = run(::testing::TempDir() + "/two_streams_a");
+  const auto second = run(::testing::TempDir() + "/two_streams_b");
+  EXPECT_EQ(first, second);
+}
+
 }  // namespace
 }  // namespace rltsc_agent

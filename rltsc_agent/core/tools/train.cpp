@@ -2,11 +2,25 @@
 //   rltsc_train [--config-dir DIR] key=value ...
 // e.g. rltsc_train task=cartpole_swingup mode=sac_state env_steps=100000 output_dir=runs/sac
 
+#include <csignal>
 #include <cstdio>
 #include <string>
 #include <vector>
 
 #include "rltsc_agent/trainer.h"
+
+namespace {
+
+rltsc_agent::Trainer* running_trainer = nullptr;
+
+// Ctrl-C or a kill: finish the agent step, checkpoint, exit. A second signal
+// is left to the default action, for a run that must die now.
+void stop_training(int signal) {
+  if (running_trainer) running_trainer->request_stop();
+  std::signal(signal, SIG_DFL);
+}
+
+}  // namespace
 
 int main(int argc, char** argv) {
   std::string config_dir = rltsc_agent::default_config_dir();
@@ -28,7 +42,16 @@ int main(int argc, char** argv) {
   try {
     const auto config = rltsc_agent::resolve_config(config_dir, overrides);
     rltsc_agent::Trainer trainer(config);
+    running_trainer = &trainer;
+    std::signal(SIGINT, stop_training);
+    std::signal(SIGTERM, stop_training);
     const auto result = trainer.run();
+    running_trainer = nullptr;
+    if (trainer.stop_requested()) {
+      std::printf("resume with: rltsc_train resume=%s/checkpoint (and the same settings)\n",
+                  config.train.output_dir.c_str());
+      return 130;
+    }
     std::printf("final evaluation: %.1f +- %.1f over %zu episodes\n", result.mean, result.std,
                 result.returns.size());
   } catch (const std::exception& error) {

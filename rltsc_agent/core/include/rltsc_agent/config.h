@@ -40,6 +40,7 @@ struct AgentConfig {
   int aug_pad = 4;                     ///< aug.pad: pixels, also the shift range
   int encoder_chunk = 0;               ///< run encoders over batches in chunks (0: whole)
   bool bf16 = false;                   ///< CPU bf16 autocast for the encoders
+  bool channels_last = false;          ///< NHWC convolutions (what makes bf16 fast on CPU)
   std::string device = "cpu";          ///< cpu | cuda
   int threads = 2;                     ///< intra-op threads on CPU
 

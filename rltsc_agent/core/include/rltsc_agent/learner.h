@@ -11,6 +11,12 @@
 
 namespace rltsc_agent {
 
+/// Sets libtorch's thread count and keeps freed heap memory for reuse: an
+/// update allocates and frees tens of 30-40 MB tensors, and glibc's default
+/// (mmap and unmap each one) spends much of the update in page faults.
+/// Process-wide; called once by the programs that train.
+void prepare_training_process(const AgentConfig& config);
+
 /// Observation and action sizes the learner builds its networks from.
 struct ObservationSpec {
   int64_t action_dim = 0;

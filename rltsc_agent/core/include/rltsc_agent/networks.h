@@ -25,6 +25,11 @@ struct EncoderImpl : torch::nn::Module {
   int64_t flat_dim = 0;
   int64_t chunk = 0;   ///< >0: encode the batch in chunks of this size
   bool bf16 = false;   ///< CPU bf16 autocast for the convolutions
+  bool channels_last = false;  ///< NHWC activations and weights (see use_channels_last)
+
+  /// Stores the conv weights as NHWC and runs activations NHWC: oneDNN's
+  /// fast bf16 convolutions need that layout. Values are unchanged.
+  void use_channels_last();
 };
 TORCH_MODULE(Encoder);
 

@@ -21,6 +21,9 @@ struct Batch {
   torch::Tensor discount;           ///< float [B, 1]
 };
 
+/// The rows of several batches as one (fields absent in all stay undefined).
+Batch concatenate(const std::vector<Batch>& parts);
+
 /// Transitions stored as a stream of observations: each rendered frame is
 /// kept once (uint8, CHW) and frame stacks are rebuilt at sample time, so
 /// obs and next_obs are never copied per transition. Stacks never reach

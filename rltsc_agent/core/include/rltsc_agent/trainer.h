@@ -1,10 +1,16 @@
 #pragma once
 
+#include <atomic>
 #include <fstream>
+#include <functional>
 #include <memory>
+#include <optional>
 #include <random>
+#include <string>
+#include <vector>
 
 #include "rltsc_agent/config.h"
+#include "rltsc_agent/environment_source.h"
 #include "rltsc_agent/learner.h"
 #include "rltsc_agent/replay_buffer.h"
 #include "rltsc_sim/environment.h"
@@ -17,26 +23,65 @@ struct EvalResult {
   std::vector<double> returns;
 };
 
-/// The in-process trainer: a learner against rltsc_sim environments directly,
-/// with periodic evaluation on its own environment, CSV logs and a progress
-/// line. No ROS.
+/// Mean and population standard deviation of `returns`.
+EvalResult summarize(std::vector<double> returns);
+
+/// Where a run stands, for progress lines and the agent node's topic.
+struct TrainerProgress {
+  std::string mode, task;
+  long env_steps = 0, env_steps_total = 0, agent_steps = 0, updates = 0;
+  int episodes = 0;
+  double last_return = 0;
+  double updates_per_second = 0;
+  double elapsed_s = 0, eta_s = 0;
+  EvalResult last_eval;
+  UpdateMetrics metrics;
+};
+
+/// "[mode task] env 4000/100000 (4%) | episode ... ETA 0:09:17"
+std::string progress_line(const TrainerProgress& progress);
+
+/// The trainer: a learner against environment sources (in this process, or
+/// simulator nodes through ROS in the agent node), with periodic evaluation
+/// on a source of its own, CSV logs and a progress line.
 ///
 /// Output folder: config.yaml (the resolved config), train.csv (one row per
 /// training episode), eval.csv (one row per evaluation), learner.pt (the
 /// final networks), checkpoint/ (everything needed to resume: learner,
-/// replay buffer, environment and trainer state; replaced atomically, so an
+/// replay buffers, source and trainer state; replaced atomically, so an
 /// interrupted write leaves the previous checkpoint whole).
 ///
 /// Schedule: evaluate at 0 and every eval_every environment steps, and at
 /// the end if that is not on the schedule; checkpoint every
-/// checkpoint_every steps and at the end. A run stopped at a checkpoint and
-/// resumed with train.resume continues bit-identically.
+/// checkpoint_every steps, at the end and when stopped. A run stopped at a
+/// checkpoint and resumed with train.resume continues bit-identically if its
+/// sources are restorable (in-process); others start a new episode.
+///
+/// Several training sources are stepped concurrently, each its own
+/// transition stream (and replay buffer of capacity / N); every agent step
+/// of every stream brings updates_per_step updates.
 class Trainer {
  public:
+  /// In-process environments for training and evaluation.
   explicit Trainer(const ResolvedConfig& config);
+  /// Given sources; their specs must agree with each other and the config
+  /// (task, action repeat), else std::invalid_argument.
+  Trainer(const ResolvedConfig& config, std::vector<std::unique_ptr<EnvironmentSource>> training,
+          std::unique_ptr<EnvironmentSource> evaluation);
 
-  /// Runs to train.env_steps; returns the last evaluation.
+  /// Runs to train.env_steps, or until request_stop(); returns the last
+  /// evaluation. Either way the checkpoint is written before it returns.
   EvalResult run();
+  /// Safe from a signal handler: run() checkpoints and returns after the
+  /// agent step in progress.
+  void request_stop() { stop_requested_ = true; }
+  bool stop_requested() const { return stop_requested_; }
+  /// Called at every progress line and after every evaluation; replaces
+  /// printing the progress line to stdout.
+  void set_progress_callback(std::function<void(const TrainerProgress&)> callback) {
+    progress_callback_ = std::move(callback);
+  }
+  TrainerProgress progress() const;
 
   /// Writes the checkpoint folder `dir` atomically (via dir.tmp + rename).
   void save_checkpoint(const std::string& dir);
@@ -46,35 +91,50 @@ class Trainer {
   void load_checkpoint(const std::string& dir);
 
   /// eval_episodes episodes with the deterministic policy on unshifted
-  /// observations, on the evaluation environment.
+  /// observations, on the evaluation source.
   EvalResult evaluate();
 
   Learner& learner() { return *learner_; }
 
  private:
-  torch::Tensor observation(const rltsc_sim::Environment& env, const rltsc_sim::TimeStep& step) const;
-  std::vector<double> choose_action(const rltsc_sim::TimeStep& step);
-  void record_first(const rltsc_sim::TimeStep& step);
-  void log_progress(double seconds);
+  /// One training source and the episode it is in.
+  struct Stream {
+    std::unique_ptr<EnvironmentSource> source;
+    std::unique_ptr<ReplayBuffer> buffer;
+    FrameStack frames{0};
+    rltsc_sim::TimeStep step;
+    double episode_return = 0;
+    bool needs_reset = false;  ///< resumed from a checkpoint without its source state
+  };
+
+  void check_sources() const;
+  torch::Tensor observation(const FrameStack& frames, const rltsc_sim::TimeStep& step) const;
+  std::vector<double> choose_action(const Stream& stream);
+  void start_episode(Stream& stream, std::optional<std::uint64_t> seed);
+  void record_step(Stream& stream, const std::vector<double>& action);
+  Batch sample_batch();
+  void report_progress(double seconds);
   void run_evaluation();
   void agent_step();
   double updates_per_second() const { return update_seconds_ > 0 ? updates_ / update_seconds_ : 0; }
 
   ResolvedConfig config_;
-  std::unique_ptr<rltsc_sim::Environment> env_, eval_env_;
+  std::vector<Stream> streams_;
+  std::unique_ptr<EnvironmentSource> eval_source_;
   std::unique_ptr<Learner> learner_;
-  std::unique_ptr<ReplayBuffer> buffer_;
   std::mt19937_64 rng_;
   std::ofstream train_csv_, eval_csv_;
+  std::atomic<bool> stop_requested_{false};
+  std::function<void(const TrainerProgress&)> progress_callback_;
+  double elapsed_ = 0;
+  long reported_steps_ = -1;
   // Run state; all of it goes into checkpoints.
-  rltsc_sim::TimeStep step_;
   long env_steps_ = 0;
   long agent_steps_ = 0;
   long next_eval_ = 0;
   long next_checkpoint_ = 0;
   int episode_ = 0;
   int eval_index_ = 0;
-  double episode_return_ = 0;
   double last_return_ = 0;
   long updates_ = 0;
   double update_seconds_ = 0;
