@@ -11,9 +11,13 @@
   <arg name="frame_prefix" default="" doc="tf prefix, for several simulators"/>
   <arg name="publish_clock" default="true"/>
   <arg name="rviz" default="false"/>
+  <arg name="publish_images" default="true"/>
+  <arg name="required" default="true" doc="the launch ends if this simulator dies"/>
+  <arg name="respawn" default="false" doc="restart this simulator if it dies (not with required)"/>
 
   <group ns="$(arg ns)">
-    <node name="sim" pkg="rltsc_sim" type="rltsc_sim_node" output="screen" required="true">
+    <node name="sim" pkg="rltsc_sim" type="rltsc_sim_node" output="screen"
+          required="$(arg required)" respawn="$(arg respawn)" respawn_delay="1">
       <param name="task" value="$(arg task)"/>
       <param name="seed" value="$(arg seed)"/>
       <param name="action_repeat" value="$(arg action_repeat)"/>
@@ -22,6 +26,7 @@
       <param name="camera" value="$(arg camera)"/>
       <param name="frame_prefix" value="$(arg frame_prefix)"/>
       <param name="publish_clock" value="$(arg publish_clock)"/>
+      <param name="publish_images" value="$(arg publish_images)"/>
     </node>
   </group>
 

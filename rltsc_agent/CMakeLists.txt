@@ -7,12 +7,13 @@ if(NOT CMAKE_BUILD_TYPE)
   set(CMAKE_BUILD_TYPE Release)
 endif()
 
-find_package(catkin REQUIRED)
+find_package(catkin REQUIRED COMPONENTS roscpp rltsc_msgs)
 # Here, not only in core/: imported targets are visible to this directory's
 # test targets only if found at this level.
 find_package(Torch REQUIRED)
 find_package(yaml-cpp REQUIRED)
-catkin_package(INCLUDE_DIRS core/include LIBRARIES rltsc_agent_core)
+catkin_package(INCLUDE_DIRS include core/include LIBRARIES rltsc_agent_core rltsc_agent_ros
+  CATKIN_DEPENDS roscpp rltsc_msgs rltsc_sim)
 
 # rltsc_sim_core comes from the rltsc_sim package's source tree (same build).
 add_subdirectory(core)
@@ -21,7 +22,26 @@ set_target_properties(rltsc_agent_core PROPERTIES
 set_target_properties(rltsc_train rltsc_learner_bench PROPERTIES
   RUNTIME_OUTPUT_DIRECTORY ${CATKIN_DEVEL_PREFIX}/${CATKIN_PACKAGE_BIN_DESTINATION})
 
+# The ROS layer: simulator nodes as environment sources, and the node.
+# rltsc_sim_ros is a target of this same catkin build.
+add_library(rltsc_agent_ros src/ros_environment.cpp)
+target_include_directories(rltsc_agent_ros PUBLIC include ${catkin_INCLUDE_DIRS})
+target_link_libraries(rltsc_agent_ros PUBLIC rltsc_agent_core rltsc_sim_ros ${catkin_LIBRARIES})
+target_compile_options(rltsc_agent_ros PRIVATE -Wall -Wextra)
+add_dependencies(rltsc_agent_ros ${catkin_EXPORTED_TARGETS})
+
+add_executable(rltsc_agent_node src/agent_node.cpp)
+target_link_libraries(rltsc_agent_node PRIVATE rltsc_agent_ros)
+target_compile_options(rltsc_agent_node PRIVATE -Wall -Wextra)
+
 if(CATKIN_ENABLE_TESTING)
   catkin_add_gtest(rltsc_agent_core_test ${RLTSC_AGENT_CORE_TEST_SOURCES})
   target_link_libraries(rltsc_agent_core_test rltsc_agent_core ${GTEST_MAIN_LIBRARIES})
+
+  # The node through roslaunch: sessions, resume, ROS path = in-process,
+  # recovery from a dead simulator, SIGINT, bad parameters.
+  find_package(rostest REQUIRED)
+  add_rostest(test/train_session.test DEPENDENCIES rltsc_agent_node rltsc_train rltsc_sim_node)
+  add_rostest(test/agent_recovery.test DEPENDENCIES rltsc_agent_node rltsc_sim_node)
+  add_rostest(test/agent_bad_params.test DEPENDENCIES rltsc_agent_node)
 endif()

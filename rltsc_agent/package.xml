@@ -2,10 +2,13 @@
 <package format="2">
   <name>rltsc_agent</name>
   <version>0.1.0</version>
-  <description>The TSC-SAC learner (libtorch): replay buffer, augmentation, networks, every mode of the RLTSC paper, checkpoints and the in-process trainer, as a ROS-free core library.</description>
+  <description>The TSC-SAC learner (libtorch): replay buffer, augmentation, networks, every mode of the RLTSC paper, checkpoints and the in-process trainer, as a ROS-free core library; rltsc_agent_node trains, runs and evaluates it through simulator nodes.</description>
   <maintainer email="dev@rltsc.invalid">RLTSC developers</maintainer>
   <license>BSD</license>
 
   <buildtool_depend>catkin</buildtool_depend>
+  <depend>roscpp</depend>
+  <depend>rltsc_msgs</depend>
   <depend>rltsc_sim</depend>
+  <test_depend>rostest</test_depend>
 </package>

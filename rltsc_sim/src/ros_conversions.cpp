@@ -2,7 +2,9 @@
 
 #include <sensor_msgs/image_encodings.h>
 
+#include <algorithm>
 #include <cmath>
+#include <stdexcept>
 
 namespace rltsc_sim {
 namespace {
@@ -161,6 +163,42 @@ rltsc_msgs::EnvironmentSpec to_spec_msg(const EnvironmentSpec& spec, const std::
   msg.episode_agent_steps = spec.episode_agent_steps;
   msg.camera_frame_id = camera_frame;
   return msg;
+}
+
+Image from_image_msg(const sensor_msgs::Image& msg) {
+  Image image;
+  if (msg.width == 0 && msg.height == 0 && msg.data.empty()) return image;
+  if (msg.encoding != sensor_msgs::image_encodings::RGB8) {
+    throw std::invalid_argument("image encoding '" + msg.encoding + "', expected rgb8");
+  }
+  const std::size_t row = static_cast<std::size_t>(msg.width) * 3;
+  if (msg.step < row || msg.data.size() != static_cast<std::size_t>(msg.step) * msg.height) {
+    throw std::invalid_argument("image of " + std::to_string(msg.width) + "x" + std::to_string(msg.height) +
+                                " with step " + std::to_string(msg.step) + " carries " +
+                                std::to_string(msg.data.size()) + " bytes");
+  }
+  image.width = static_cast<int>(msg.width);
+  image.height = static_cast<int>(msg.height);
+  image.rgb.resize(row * msg.height);
+  for (std::uint32_t r = 0; r < msg.height; ++r) {
+    std::copy_n(msg.data.begin() + static_cast<std::size_t>(r) * msg.step, row, image.rgb.begin() + r * row);
+  }
+  return image;
+}
+
+EnvironmentSpec from_spec_msg(const rltsc_msgs::EnvironmentSpec& msg) {
+  EnvironmentSpec spec;
+  spec.task = msg.task;
+  spec.action_dim = msg.action_dim;
+  spec.state_dim = msg.state_dim;
+  spec.image_width = msg.image_width;
+  spec.image_height = msg.image_height;
+  spec.image_channels = msg.image_channels;
+  spec.frame_stack = msg.frame_stack;
+  spec.action_repeat = msg.action_repeat;
+  spec.control_timestep = msg.control_timestep;
+  spec.episode_agent_steps = msg.episode_agent_steps;
+  return spec;
 }
 
 }  // namespace rltsc_sim

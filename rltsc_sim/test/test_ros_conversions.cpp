@@ -52,6 +52,22 @@ TEST(RosConversions, ImageIsRgb8TopFirst) {
   EXPECT_EQ(msg.header.stamp, ros::Time(1.5));
 }
 
+TEST(RosConversions, ImageMessageRoundTripAndBadImages) {
+  const Image image{2, 2, {1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12}};
+  auto msg = to_image_msg(image, ros::Time(1), "cam");
+  EXPECT_EQ(from_image_msg(msg), image);
+  // Padded rows (step > 3 * width) are unpadded.
+  msg.step = 8;
+  msg.data = {1, 2, 3, 4, 5, 6, 0, 0, 7, 8, 9, 10, 11, 12, 0, 0};
+  EXPECT_EQ(from_image_msg(msg), image);
+  msg.data.pop_back();
+  EXPECT_THROW(from_image_msg(msg), std::invalid_argument);
+  msg = to_image_msg(image, ros::Time(1), "cam");
+  msg.encoding = "bgr8";
+  EXPECT_THROW(from_image_msg(msg), std::invalid_argument);
+  EXPECT_TRUE(from_image_msg(sensor_msgs::Image()).empty());
+}
+
 TEST(RosConversions, CameraInfoFromFovy) {
   Environment env(config_for("cartpole_swingup"));
   const auto info = make_camera_info(env.physics().model(), 0, 84, 84, ros::Time(2), "optical");
@@ -138,6 +154,16 @@ TEST(RosConversions, SpecMessage) {
   EXPECT_EQ(msg.action_repeat, 2);
   EXPECT_EQ(msg.episode_agent_steps, 500);
   EXPECT_EQ(msg.camera_frame_id, "cam0_camera_optical_frame");
+  const EnvironmentSpec back = from_spec_msg(msg);
+  EXPECT_EQ(back.task, env.spec().task);
+  EXPECT_EQ(back.action_dim, env.spec().action_dim);
+  EXPECT_EQ(back.state_dim, env.spec().state_dim);
+  EXPECT_EQ(back.image_width, env.spec().image_width);
+  EXPECT_EQ(back.image_height, env.spec().image_height);
+  EXPECT_EQ(back.frame_stack, env.spec().frame_stack);
+  EXPECT_EQ(back.action_repeat, env.spec().action_repeat);
+  EXPECT_DOUBLE_EQ(back.control_timestep, env.spec().control_timestep);
+  EXPECT_EQ(back.episode_agent_steps, env.spec().episode_agent_steps);
 }
 
 TEST(RosConversions, NegativeSimTimeClampsToZero) {

@@ -131,6 +131,12 @@ void flatten(const YAML::Node& node, const std::string& prefix,
 
 }  // namespace
 
+std::vector<std::string> config_keys() {
+  std::vector<std::string> keys;
+  for (const auto& entry : fields()) keys.push_back(entry.first);
+  return keys;
+}
+
 void AgentConfig::validate() const {
   require(mode == "curl" || mode == "rltsc_no_tsc" || mode == "rltsc" || mode == "sac_state",
           "mode must be curl, rltsc_no_tsc, rltsc or sac_state, not '" + mode + "'");

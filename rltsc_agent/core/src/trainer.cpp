@@ -217,30 +217,43 @@ Batch Trainer::sample_batch() {
   return concatenate(parts);
 }
 
-EvalResult Trainer::evaluate() {
+EvalResult evaluate_policy(Learner& learner, EnvironmentSource& source, int frame_stack, int episodes,
+                           const std::function<std::uint64_t(int)>& seed_of) {
+  const bool pixels = learner.config().pixels();
+  auto observation = [&](const FrameStack& frames, const rltsc_sim::TimeStep& step) {
+    return pixels ? frames.observation() : torch::tensor(std::vector<float>(step.state.begin(), step.state.end()));
+  };
   std::vector<double> returns;
-  FrameStack frames(config_.agent.frame_stack);
-  for (int e = 0; e < config_.train.eval_episodes; ++e) {
-    // Evaluation episodes have their own seeds, apart from training's.
-    const std::uint64_t seed = 1000003ULL * (config_.train.seed + 1) + 1000 * eval_index_ + e;
+  FrameStack frames(frame_stack);
+  for (int e = 0; e < episodes; ++e) {
     try {
-      rltsc_sim::TimeStep step = eval_source_->reset(seed);
-      if (config_.agent.pixels()) frames.start(step.frame);
+      rltsc_sim::TimeStep step = source.reset(seed_of(e));
+      if (pixels) frames.start(step.frame);
       double total = 0;
       while (!step.last()) {
-        const std::vector<float> a = learner_->act(observation(frames, step), true);
-        step = eval_source_->step(std::vector<double>(a.begin(), a.end()));
-        if (config_.agent.pixels()) frames.push(step.frame);
+        const std::vector<float> a = learner.act(observation(frames, step), true);
+        step = source.step(std::vector<double>(a.begin(), a.end()));
+        if (pixels) frames.push(step.frame);
         total += step.reward;
       }
       returns.push_back(total);
     } catch (const EpisodeInterrupted& interrupted) {
-      std::fprintf(stderr, "evaluation episode %d lost (%s); running it again\n", e, interrupted.what());
+      std::fprintf(stderr, "evaluation episode %d on '%s' lost (%s); running it again\n", e,
+                   source.name().c_str(), interrupted.what());
       --e;
     }
   }
-  ++eval_index_;
   return summarize(returns);
+}
+
+EvalResult Trainer::evaluate() {
+  // Evaluation episodes have their own seeds, apart from training's.
+  const std::uint64_t base = 1000003ULL * (config_.train.seed + 1) + 1000ULL * eval_index_;
+  const EvalResult result = evaluate_policy(*learner_, *eval_source_, config_.agent.frame_stack,
+                                            config_.train.eval_episodes,
+                                            [base](int e) { return base + e; });
+  ++eval_index_;
+  return result;
 }
 
 TrainerProgress Trainer::progress() const {
@@ -258,6 +271,7 @@ TrainerProgress Trainer::progress() const {
   const double done = static_cast<double>(env_steps_) / config_.train.env_steps;
   p.eta_s = done > 0 ? elapsed_ * (1 - done) / done : 0;
   p.last_eval = last_eval_;
+  p.last_eval_env_steps = last_eval_steps_;
   p.metrics = last_metrics_;
   return p;
 }
@@ -273,6 +287,7 @@ void Trainer::report_progress(double seconds) {
 
 void Trainer::run_evaluation() {
   last_eval_ = evaluate();
+  last_eval_steps_ = env_steps_;
   eval_csv_ << env_steps_ << ',' << last_eval_.mean << ',' << last_eval_.std << ','
             << last_eval_.returns.size() << '\n' << std::flush;
   next_eval_ = env_steps_ + config_.train.eval_every;
@@ -324,6 +339,8 @@ void Trainer::agent_step() {
                    stream.source->name().c_str(), interrupted.what());
       start_episode(stream, std::nullopt);
       continue;
+    } catch (const std::runtime_error& error) {
+      throw SourceFailed("training source '" + stream.source->name() + "': " + error.what());
     }
     record_step(stream, actions[s]);
   }
@@ -360,7 +377,14 @@ EvalResult Trainer::run() {
   }
   long next_log = (env_steps_ / config_.train.log_every + 1) * config_.train.log_every;
   while (env_steps_ < config_.train.env_steps && !stop_requested_) {
-    agent_step();
+    try {
+      agent_step();
+    } catch (const SourceFailed& failure) {
+      // Every transition stored so far is kept; a stop (Ctrl-C) often takes the simulators too.
+      save_checkpoint(dir + "/checkpoint");
+      if (stop_requested_) break;
+      throw;
+    }
     if (env_steps_ >= next_eval_) {
       run_evaluation();
       report_progress(elapsed());
@@ -406,6 +430,7 @@ void Trainer::save_checkpoint(const std::string& dir) {
     put(out, update_seconds_);
     put(out, last_eval_.mean);
     put(out, last_eval_.std);
+    put(out, last_eval_steps_);
     put_doubles(out, last_eval_.returns);
     for (double v : {last_metrics_.critic_loss, last_metrics_.contrastive_loss, last_metrics_.actor_loss,
                      last_metrics_.alpha_loss, last_metrics_.alpha, last_metrics_.q_mean}) {
@@ -451,6 +476,7 @@ void Trainer::load_checkpoint(const std::string& dir) {
   EvalResult eval;
   eval.mean = take<double>(in, state_path);
   eval.std = take<double>(in, state_path);
+  const long eval_steps = take<long>(in, state_path);
   eval.returns = take_doubles(in, state_path);
   UpdateMetrics metrics;
   for (double* v : {&metrics.critic_loss, &metrics.contrastive_loss, &metrics.actor_loss,
@@ -520,6 +546,7 @@ void Trainer::load_checkpoint(const std::string& dir) {
   last_return_ = last_return;
   update_seconds_ = update_seconds;
   last_eval_ = eval;
+  last_eval_steps_ = eval_steps;
   last_metrics_ = metrics;
   rng_ = rng;
   // Logs continue where the checkpoint was taken; later rows of the stopped run go.

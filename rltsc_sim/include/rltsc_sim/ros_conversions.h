@@ -56,4 +56,12 @@ sensor_msgs::JointState make_joint_state(const mjModel* model, const mjData* dat
 
 rltsc_msgs::EnvironmentSpec to_spec_msg(const EnvironmentSpec& spec, const std::string& camera_frame);
 
+/// The inverse of to_image_msg. Throws std::invalid_argument naming the
+/// problem for an encoding other than rgb8 or a data size that does not
+/// match width, height and step. An empty message gives an empty Image.
+Image from_image_msg(const sensor_msgs::Image& msg);
+
+/// The inverse of to_spec_msg (the camera frame is dropped).
+EnvironmentSpec from_spec_msg(const rltsc_msgs::EnvironmentSpec& msg);
+
 }  // namespace rltsc_sim

@@ -85,6 +85,9 @@ void apply_setting(ResolvedConfig& config, const std::string& key, const std::st
 /// Throws std::runtime_error naming the file if it is missing or malformed.
 void apply_yaml_file(ResolvedConfig& config, const std::string& path);
 
+/// Every settable key ("mode", "tsc.teacher_grad", ...), in table order.
+std::vector<std::string> config_keys();
+
 /// The project's config folder: defaults.yaml, then tasks/<task>.yaml.
 std::string default_config_dir();
 

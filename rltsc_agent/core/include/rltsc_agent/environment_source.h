@@ -19,6 +19,12 @@ struct EpisodeInterrupted : std::runtime_error {
   using std::runtime_error::runtime_error;
 };
 
+/// Thrown by the trainer when a source failed for good (after its own
+/// waiting); the trainer has checkpointed before it is thrown.
+struct SourceFailed : std::runtime_error {
+  using std::runtime_error::runtime_error;
+};
+
 /// What the trainer acts in: an rltsc_sim environment in this process
 /// (LocalEnvironment) or a simulator node behind ROS services (the agent
 /// node's). Same seeds, same actions -> same time steps, whichever it is.

@@ -85,6 +85,8 @@ class Learner {
   /// The learner's RNG (augmentation shifts, policy noise); tests replay it.
   at::Generator& generator() { return generator_; }
   std::int64_t update_count() const { return update_count_; }
+  const AgentConfig& config() const { return config_; }
+  const ObservationSpec& spec() const { return spec_; }
 
   /// Writes/reads networks, optimisers, counters and RNG state. load()
   /// reads everything into fresh objects first and throws

@@ -26,6 +26,12 @@ struct EvalResult {
 /// Mean and population standard deviation of `returns`.
 EvalResult summarize(std::vector<double> returns);
 
+/// `episodes` episodes of the learner's deterministic policy on unshifted
+/// observations from `source`; episode e starts from seed_of(e). An episode
+/// the source loses (EpisodeInterrupted) is run again with its seed.
+EvalResult evaluate_policy(Learner& learner, EnvironmentSource& source, int frame_stack, int episodes,
+                           const std::function<std::uint64_t(int)>& seed_of);
+
 /// Where a run stands, for progress lines and the agent node's topic.
 struct TrainerProgress {
   std::string mode, task;
@@ -35,6 +41,7 @@ struct TrainerProgress {
   double updates_per_second = 0;
   double elapsed_s = 0, eta_s = 0;
   EvalResult last_eval;
+  long last_eval_env_steps = 0;
   UpdateMetrics metrics;
 };
 
@@ -70,7 +77,8 @@ class Trainer {
           std::unique_ptr<EnvironmentSource> evaluation);
 
   /// Runs to train.env_steps, or until request_stop(); returns the last
-  /// evaluation. Either way the checkpoint is written before it returns.
+  /// evaluation. Either way the checkpoint is written before it returns. A
+  /// source that fails for good: checkpoint, then SourceFailed.
   EvalResult run();
   /// Safe from a signal handler: run() checkpoints and returns after the
   /// agent step in progress.
@@ -139,6 +147,7 @@ class Trainer {
   long updates_ = 0;
   double update_seconds_ = 0;
   EvalResult last_eval_;
+  long last_eval_steps_ = 0;
   UpdateMetrics last_metrics_;
 };
 

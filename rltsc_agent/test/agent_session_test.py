@@ -1,0 +1,182 @@
+#!/usr/bin/python3
+"""rostest cases for rltsc_agent_node, run against the simulators (and, for
+the session case, the agent) that the .test file launches. Which cases run
+is chosen by the ~suite parameter: session, recovery or bad_params."""
+
+import filecmp
+import os
+import shutil
+import signal
+import subprocess
+import time
+import unittest
+
+import rosnode
+import rospy
+import rostest
+from rltsc_msgs.msg import TrainingProgress
+
+TINY = ("eval_episodes=1 eval_every=800 init_random_steps=100 batch_size=16 hidden_dim=32 "
+        "feature_dim=8 projection_dim=8 projection_hidden=16 residual_blocks=1 "
+        "replay_capacity=2000 threads=1 log_every=400")
+
+
+def wait_for(predicate, timeout, what):
+    deadline = time.time() + timeout
+    while time.time() < deadline:
+        if predicate():
+            return
+        time.sleep(0.2)
+    raise AssertionError("timed out after %d s waiting for %s" % (timeout, what))
+
+
+def csv_rows(path, drop_last_column=False):
+    with open(path) as f:
+        rows = [line.rstrip("\n") for line in f][1:]
+    return [r.rsplit(",", 1)[0] if drop_last_column else r for r in rows]
+
+
+def agent(name, *params, **kwargs):
+    """rltsc_agent_node under `name` with private params ("key:=value")."""
+    args = ["rosrun", "rltsc_agent", "rltsc_agent_node", "__name:=" + name]
+    args += ["_" + p for p in params]
+    return subprocess.Popen(args, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, **kwargs)
+
+
+class ProgressListener:
+    def __init__(self, topic):
+        self.messages = []
+        self.sub = rospy.Subscriber(topic, TrainingProgress, self.messages.append)
+
+    def last_steps(self):
+        return self.messages[-1].env_steps if self.messages else -1
+
+
+class SessionTest(unittest.TestCase):
+    """train.launch with a tiny config: finishes, resumes, equals in-process."""
+
+    @classmethod
+    def setUpClass(cls):
+        cls.out = rospy.get_param("~output_dir")
+        cls.mode = rospy.get_param("~mode")
+        cls.env_steps = rospy.get_param("~env_steps")
+        cls.progress = ProgressListener("/agent/progress")
+
+    def test_1_session_writes_progress_log_and_checkpoint(self):
+        wait_for(lambda: os.path.exists(self.out + "/learner.pt"), 300, "the session to finish")
+        time.sleep(1.0)
+        shutil.copytree(self.out, self.out + "_first")  # as the first session left it
+        self.assertTrue(self.progress.messages, "no message on /agent/progress")
+        last = self.progress.messages[-1]
+        self.assertEqual(last.env_steps, self.env_steps)
+        self.assertEqual(last.env_steps_total, self.env_steps)
+        self.assertEqual(last.mode, self.mode)
+        self.assertGreater(last.updates, 0)
+        for name in ("trainer.state", "learner.pt", "replay_0.bin"):
+            self.assertTrue(os.path.exists(self.out + "/checkpoint/" + name), name)
+        self.assertGreaterEqual(len(csv_rows(self.out + "/train.csv")), 1)
+        self.assertEqual(csv_rows(self.out + "/eval.csv")[-1].split(",")[0], str(self.env_steps))
+
+    def test_2_second_session_resumes_and_continues_the_step_count(self):
+        listener = ProgressListener("/agent_resumed/progress")
+        total = self.env_steps + 800
+        proc = agent("agent_resumed", "run_mode:=train", "mode:=" + self.mode, "seed:=1",
+                     "env_steps:=%d" % total, "output_dir:=" + self.out, "settings:=" + TINY,
+                     "resume:=" + self.out + "/checkpoint")
+        output, _ = proc.communicate(timeout=300)
+        self.assertEqual(proc.returncode, 0, output)
+        self.assertIn("resumed from", output)
+        self.assertTrue(listener.messages, "no progress from the resumed agent")
+        self.assertGreater(listener.messages[0].env_steps, self.env_steps - 1)
+        self.assertEqual(listener.messages[-1].env_steps, total)
+        evals = [int(r.split(",")[0]) for r in csv_rows(self.out + "/eval.csv")]
+        self.assertEqual(evals, sorted(evals))
+        self.assertEqual(evals[-1], total)
+
+    def test_3_ros_path_equals_in_process_trainer(self):
+        local = self.out + "_in_process"
+        shutil.rmtree(local, ignore_errors=True)
+        result = subprocess.run(["rosrun", "rltsc_agent", "rltsc_train", "mode=" + self.mode, "seed=1", "task=cartpole_swingup",
+                                 "env_steps=%d" % self.env_steps, "output_dir=" + local] + TINY.split(),
+                                stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, timeout=300)
+        self.assertEqual(result.returncode, 0, result.stdout)
+        first = self.out + "_first"
+        # Same transitions (every frame, action, reward), same losses, same evaluations.
+        self.assertTrue(filecmp.cmp(first + "/checkpoint/replay_0.bin", local + "/checkpoint/replay_0.bin",
+                                    shallow=False), "replay buffers differ")
+        self.assertEqual(csv_rows(first + "/train.csv", True), csv_rows(local + "/train.csv", True))
+        self.assertEqual(csv_rows(first + "/eval.csv"), csv_rows(local + "/eval.csv"))
+
+
+class RecoveryTest(unittest.TestCase):
+    """A simulator killed mid-episode; an agent stopped with SIGINT."""
+
+    def test_killed_simulator_is_waited_for_and_training_goes_on(self):
+        out = rospy.get_param("~output_dir") + "/killed_sim"
+        shutil.rmtree(out, ignore_errors=True)
+        listener = ProgressListener("/agent_a/progress")
+        proc = agent("agent_a", "run_mode:=train", "mode:=sac_state", "env_steps:=4000",
+                     "output_dir:=" + out, "settings:=" + TINY, "sim_timeout:=60")
+        wait_for(lambda: listener.last_steps() >= 800, 120, "training to get going")
+        rosnode.kill_nodes(["/sim_0/sim"])  # respawned by roslaunch a second later
+        output, _ = proc.communicate(timeout=300)
+        self.assertEqual(proc.returncode, 0, output)
+        self.assertIn("stopped answering", output)
+        self.assertIn("is back", output)
+        self.assertEqual(listener.messages[-1].env_steps, 4000)
+        self.assertTrue(os.path.exists(out + "/learner.pt"))
+
+    def test_sigint_leaves_a_checkpoint_that_resumes(self):
+        out = rospy.get_param("~output_dir") + "/sigint"
+        shutil.rmtree(out, ignore_errors=True)
+        listener = ProgressListener("/agent_b/progress")
+        proc = agent("agent_b", "run_mode:=train", "mode:=sac_state", "env_steps:=100000",
+                     "output_dir:=" + out, "settings:=" + TINY)
+        wait_for(lambda: listener.last_steps() >= 1200, 120, "training to get going")
+        proc.send_signal(signal.SIGINT)
+        output, _ = proc.communicate(timeout=60)
+        self.assertEqual(proc.returncode, 0, output)
+        self.assertIn("resume with", output)
+        self.assertFalse(os.path.exists(out + "/learner.pt"))  # not finished
+        resumed = agent("agent_c", "run_mode:=train", "mode:=sac_state", "env_steps:=2400",
+                        "output_dir:=" + out, "settings:=" + TINY, "resume:=" + out + "/checkpoint")
+        output, _ = resumed.communicate(timeout=300)
+        self.assertEqual(resumed.returncode, 0, output)
+        self.assertIn("resumed from", output)
+        self.assertTrue(os.path.exists(out + "/learner.pt"))
+
+
+class BadParamsTest(unittest.TestCase):
+    """Each bad parameter: non-zero exit and a message that names it."""
+
+    runs = 0
+
+    def expect_failure(self, expected, *params):
+        # A fresh name each time: "_key:=value" params stay on the parameter server.
+        BadParamsTest.runs += 1
+        proc = agent("agent_bad_%d" % BadParamsTest.runs, *params)
+        output, _ = proc.communicate(timeout=120)
+        self.assertNotEqual(proc.returncode, 0, output)
+        self.assertIn(expected, output)
+
+    def test_unknown_learner_mode(self):
+        self.expect_failure("mode", "mode:=bogus")
+
+    def test_unknown_run_mode(self):
+        self.expect_failure("~run_mode 'sleep'", "run_mode:=sleep")
+
+    def test_missing_checkpoint(self):
+        self.expect_failure("does not exist", "run_mode:=eval", "checkpoint:=/nonexistent/checkpoint")
+
+    def test_simulator_that_does_not_exist(self):
+        self.expect_failure("no simulator at '/no_such_sim'", "simulators:=no_such_sim", "sim_timeout:=2")
+
+    def test_unknown_setting(self):
+        self.expect_failure("unknown", "settings:=no_such_key=1")
+
+
+if __name__ == "__main__":
+    rospy.init_node("agent_session_test")
+    suite = rospy.get_param("~suite")
+    case = {"session": SessionTest, "recovery": RecoveryTest, "bad_params": BadParamsTest}[suite]
+    rostest.rosrun("rltsc_agent", "agent_" + suite, case)
