@@ -1,13 +1,17 @@
 #!/usr/bin/env bash
 # RLTSC entry point. Installs what is missing, builds, then runs a job.
 #
-#   ./rltsc.sh train [key=value ...]   short in-process training session (rltsc, cartpole
-#                                      swingup, from pixels); keys override, e.g. env_steps=100000
+#   ./rltsc.sh train [roslaunch args]  short training session through ROS (train.launch: rltsc,
+#                                      cartpole swingup, from pixels; ends by itself, log and
+#                                      checkpoint in runs/quickstart), e.g. env_steps:=100000
+#   ./rltsc.sh train-local [k=v ...]   the same in one process (rltsc_train), e.g. env_steps=100000
+#   ./rltsc.sh eval checkpoint:=DIR    a checkpoint evaluated for 10 episodes (eval.launch)
 #   ./rltsc.sh demo [roslaunch args]   short simulator session through ROS (random policy)
 #   ./rltsc.sh test                    every test; last line "N passed, N failed"
 #   ./rltsc.sh viz [roslaunch args]    the demo with rviz (installs rviz)
 #   ./rltsc.sh bench                   simulator benchmark (core vs ROS Step)
 #   ./rltsc.sh bench-learner [k=v ...] learner benchmark (updates/s, GFLOP/s per mode)
+#   ./rltsc.sh bench-agent [args]      trainer env steps/s through ROS vs in-process, 1/2/4 sims
 #   ./rltsc.sh build                   install and build only
 #   ./rltsc.sh shell                   a bash with the workspace sourced
 set -euo pipefail
@@ -89,18 +93,24 @@ mkdir -p "$BUILD"
 case "$cmd" in
   build) build ;;
   train)
+    build; source_workspace
+    # A short session by default; the user's args come later and win.
+    exec roslaunch "$ROOT/launch/train.launch" task:=cartpole_swingup mode:=rltsc env_steps:=10000 \
+      settings:="batch_size=128 eval_episodes=5" output_dir:="$ROOT/runs/quickstart" "$@" ;;
+  train-local)
     build
-    # A short session by default; later keys win, so the user's override these.
     exec "$BUILD/devel/lib/rltsc_agent/rltsc_train" task=cartpole_swingup mode=rltsc \
       env_steps=10000 batch_size=128 eval_every=10000 eval_episodes=5 log_every=1000 \
-      output_dir="$ROOT/runs/quickstart" "$@" ;;
+      output_dir="$ROOT/runs/quickstart_local" "$@" ;;
+  eval) build; source_workspace; exec roslaunch "$ROOT/launch/eval.launch" "$@" ;;
   demo) build; source_workspace; exec roslaunch "$ROOT/launch/sim_demo.launch" "$@" ;;
   viz)
     install_packages "${VIZ_PACKAGES[@]}"
     build; source_workspace; exec roslaunch "$ROOT/launch/sim_demo.launch" rviz:=true "$@" ;;
   bench) build; source_workspace; exec roslaunch "$ROOT/launch/sim_bench.launch" "$@" ;;
   bench-learner) build; exec "$BUILD/devel/lib/rltsc_agent/rltsc_learner_bench" "$@" ;;
+  bench-agent) build; source_workspace; exec roslaunch "$ROOT/launch/agent_bench.launch" "$@" ;;
   test) run_tests ;;
   shell) build; source_workspace; exec bash -i ;;
-  *) sed -n '2,13p' "$0"; exit 2 ;;
+  *) sed -n '2,17p' "$0"; exit 2 ;;
 esac

@@ -14,10 +14,12 @@
   <arg name="publish_images" default="true"/>
   <arg name="required" default="true" doc="the launch ends if this simulator dies"/>
   <arg name="respawn" default="false" doc="restart this simulator if it dies (not with required)"/>
+  <arg name="machine" default="" doc="a &lt;machine&gt; declared by the including launch file ('' = this host)"/>
 
   <group ns="$(arg ns)">
     <node name="sim" pkg="rltsc_sim" type="rltsc_sim_node" output="screen"
-          required="$(arg required)" respawn="$(arg respawn)" respawn_delay="1">
+          required="$(arg required)" respawn="$(arg respawn)" respawn_delay="1"
+          machine="$(arg machine)">
       <param name="task" value="$(arg task)"/>
       <param name="seed" value="$(arg seed)"/>
       <param name="action_repeat" value="$(arg action_repeat)"/>

@@ -34,6 +34,10 @@ add_executable(rltsc_agent_node src/agent_node.cpp)
 target_link_libraries(rltsc_agent_node PRIVATE rltsc_agent_ros)
 target_compile_options(rltsc_agent_node PRIVATE -Wall -Wextra)
 
+add_executable(rltsc_agent_bench bench/agent_bench.cpp)
+target_link_libraries(rltsc_agent_bench PRIVATE rltsc_agent_ros)
+target_compile_options(rltsc_agent_bench PRIVATE -Wall -Wextra)
+
 if(CATKIN_ENABLE_TESTING)
   catkin_add_gtest(rltsc_agent_core_test ${RLTSC_AGENT_CORE_TEST_SOURCES})
   target_link_libraries(rltsc_agent_core_test rltsc_agent_core ${GTEST_MAIN_LIBRARIES})

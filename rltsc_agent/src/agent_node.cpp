@@ -202,11 +202,12 @@ int run_policy(ros::NodeHandle& params, bool evaluate_only, const std::vector<st
                                               : simulator_names(params).front();
   prepare_training_process(config.agent);
   RosEnvironment source(simulator, params.param("sim_timeout", 30.0), stop_requested);
-  const auto& spec = source.spec();
-  if (spec.task != config.train.task) {
-    throw std::invalid_argument("checkpoint '" + learner_path + "' is for task '" + config.train.task +
-                                "', simulator '" + source.name() + "' runs '" + spec.task + "'");
+  if (source.spec().task != config.train.task || source.spec().action_repeat != config.train.action_repeat) {
+    ROS_INFO("simulator '%s' runs %s; loading the checkpoint's task %s", source.name().c_str(),
+             source.spec().task.c_str(), config.train.task.c_str());
+    source.load_task(config.train.task, config.train.action_repeat);
   }
+  const auto& spec = source.spec();
   Learner learner(config.agent,
                   ObservationSpec{spec.action_dim, spec.state_dim, 3 * config.agent.frame_stack,
                                   spec.image_height, spec.image_width},

@@ -1,6 +1,7 @@
 #include "rltsc_agent/ros_environment.h"
 
 #include <rltsc_msgs/GetSpec.h>
+#include <rltsc_msgs/LoadTask.h>
 #include <rltsc_msgs/Reset.h>
 #include <rltsc_msgs/Step.h>
 
@@ -23,6 +24,20 @@ RosEnvironment::RosEnvironment(const std::string& ns, double timeout_s, const st
   }
   spec_ = rltsc_sim::from_spec_msg(get_spec.response.spec);
   connect();
+}
+
+void RosEnvironment::load_task(const std::string& task, int action_repeat) {
+  rltsc_msgs::LoadTask call;
+  call.request.task = task;
+  call.request.action_repeat = action_repeat;
+  if (!ros::service::call(ns_ + "/load_task", call)) {
+    throw std::runtime_error("simulator '" + ns_ + "' did not answer load_task");
+  }
+  if (!call.response.success) {
+    throw std::runtime_error("simulator '" + ns_ + "' cannot load task '" + task + "': " + call.response.message);
+  }
+  spec_ = rltsc_sim::from_spec_msg(call.response.spec);
+  episode_id_ = -1;
 }
 
 void RosEnvironment::connect() {

@@ -14,7 +14,7 @@ import unittest
 import rosnode
 import rospy
 import rostest
-from rltsc_msgs.msg import TrainingProgress
+from rltsc_msgs.msg import EvaluationResult, TrainingProgress
 
 TINY = ("eval_episodes=1 eval_every=800 init_random_steps=100 batch_size=16 hidden_dim=32 "
         "feature_dim=8 projection_dim=8 projection_hidden=16 residual_blocks=1 "
@@ -106,6 +106,21 @@ class SessionTest(unittest.TestCase):
                                     shallow=False), "replay buffers differ")
         self.assertEqual(csv_rows(first + "/train.csv", True), csv_rows(local + "/train.csv", True))
         self.assertEqual(csv_rows(first + "/eval.csv"), csv_rows(local + "/eval.csv"))
+
+
+    def test_4_eval_mode_publishes_the_checkpoints_evaluation(self):
+        results = []
+        sub = rospy.Subscriber("/agent_eval/evaluation", EvaluationResult, results.append)
+        proc = agent("agent_eval", "run_mode:=eval", "checkpoint:=" + self.out + "/checkpoint",
+                     "episodes:=2", "eval_simulator:=sim_eval")
+        output, _ = proc.communicate(timeout=300)
+        self.assertEqual(proc.returncode, 0, output)
+        self.assertIn("evaluation of " + self.out + "/checkpoint/learner.pt on /sim_eval", output)
+        wait_for(lambda: results, 10, "the latched evaluation")
+        self.assertEqual(len(results[0].returns), 2)
+        self.assertAlmostEqual(results[0].mean, sum(results[0].returns) / 2)
+        self.assertEqual(results[0].task, "cartpole_swingup")
+        sub.unregister()
 
 
 class RecoveryTest(unittest.TestCase):

@@ -27,6 +27,9 @@ class RosEnvironment : public EnvironmentSource {
   /// An action it refuses: std::invalid_argument with its message.
   rltsc_sim::TimeStep step(const std::vector<double>& action) override;
   std::string name() const override { return ns_; }
+  /// Makes the simulator load `task` (action_repeat 0: the task's default);
+  /// std::runtime_error with the simulator's message if it cannot.
+  void load_task(const std::string& task, int action_repeat);
 
  private:
   void connect();
