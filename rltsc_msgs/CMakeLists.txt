@@ -3,7 +3,7 @@ project(rltsc_msgs)
 
 find_package(catkin REQUIRED COMPONENTS message_generation std_msgs sensor_msgs)
 
-add_message_files(FILES EnvironmentSpec.msg TrainingProgress.msg EvaluationResult.msg)
+add_message_files(FILES EnvironmentSpec.msg TrainingProgress.msg EvaluationResult.msg EpisodeStart.msg StepRecord.msg)
 add_service_files(FILES Step.srv Reset.srv LoadTask.srv GetSpec.srv)
 generate_messages(DEPENDENCIES std_msgs sensor_msgs)
 

@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <sstream>
 #include <stdexcept>
 
 namespace rltsc_sim {
@@ -199,6 +200,41 @@ EnvironmentSpec from_spec_msg(const rltsc_msgs::EnvironmentSpec& msg) {
   spec.control_timestep = msg.control_timestep;
   spec.episode_agent_steps = msg.episode_agent_steps;
   return spec;
+}
+
+rltsc_msgs::EpisodeStart make_episode_start(const Environment& env, const TimeStep& first,
+                                            std::optional<std::uint64_t> seed) {
+  rltsc_msgs::EpisodeStart msg;
+  msg.header.stamp = to_ros_time(first.sim_time);
+  msg.task = env.spec().task;
+  msg.action_repeat = env.spec().action_repeat;
+  msg.seed = seed ? static_cast<std::int64_t>(*seed) : -1;
+  msg.episode_id = first.episode_id;
+  msg.image_width = env.spec().image_width;
+  msg.image_height = env.spec().image_height;
+  msg.camera = env.config().camera;
+  std::ostringstream state(std::ios::binary);
+  write_environment_state(state, env.save_state());
+  const std::string bytes = state.str();
+  msg.initial_state.assign(bytes.begin(), bytes.end());
+  return msg;
+}
+
+EnvironmentState episode_start_state(const rltsc_msgs::EpisodeStart& msg) {
+  std::istringstream in(std::string(msg.initial_state.begin(), msg.initial_state.end()), std::ios::binary);
+  return read_environment_state(in);
+}
+
+rltsc_msgs::StepRecord make_step_record(const TimeStep& step, const std::vector<double>& action) {
+  rltsc_msgs::StepRecord msg;
+  msg.header.stamp = to_ros_time(step.sim_time);
+  msg.episode_id = step.episode_id;
+  msg.step_index = step.step_index;
+  msg.action = action;
+  msg.reward = step.reward;
+  msg.discount = step.discount;
+  msg.step_type = static_cast<std::uint8_t>(step.step_type);
+  return msg;
 }
 
 }  // namespace rltsc_sim

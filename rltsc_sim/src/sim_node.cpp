@@ -58,11 +58,14 @@ class SimNode {
   SimNode(ros::NodeHandle& node, SimNodeConfig config) : config_(std::move(config)) {
     names_.prefix = config_.frame_prefix;
     load(config_.env);
-    image_pub_ = node.advertise<sensor_msgs::Image>("camera/image_raw", 2);
-    info_pub_ = node.advertise<sensor_msgs::CameraInfo>("camera/camera_info", 2);
-    joint_pub_ = node.advertise<sensor_msgs::JointState>("joint_states", 2);
+    // Queues deep enough for a recorder that falls a few hundred ms behind.
+    image_pub_ = node.advertise<sensor_msgs::Image>("camera/image_raw", 50);
+    info_pub_ = node.advertise<sensor_msgs::CameraInfo>("camera/camera_info", 50);
+    joint_pub_ = node.advertise<sensor_msgs::JointState>("joint_states", 50);
+    episode_pub_ = node.advertise<rltsc_msgs::EpisodeStart>("episode_start", 50);
+    record_pub_ = node.advertise<rltsc_msgs::StepRecord>("step_record", 1000);
     if (config_.publish_clock) clock_pub_ = node.advertise<rosgraph_msgs::Clock>("/clock", 2);
-    tf_pub_ = node.advertise<tf2_msgs::TFMessage>("/tf", 10);
+    tf_pub_ = node.advertise<tf2_msgs::TFMessage>("/tf", 100);
     step_srv_ = node.advertiseService("step", &SimNode::on_step, this);
     reset_srv_ = node.advertiseService("reset", &SimNode::on_reset, this);
     load_srv_ = node.advertiseService("load_task", &SimNode::on_load_task, this);
@@ -123,6 +126,7 @@ class SimNode {
       res.sim_time = stamp;
       res.success = true;
       publish(step);
+      publish_record(step, req.action);
     } catch (const std::exception& error) {
       res.success = false;
       res.message = error.what();
@@ -137,6 +141,7 @@ class SimNode {
     try {
       const auto seed = req.seed >= 0 ? std::optional<std::uint64_t>(req.seed) : std::nullopt;
       const TimeStep first = env_->reset(seed);
+      publish_episode_start(first, seed);
       const ros::Time stamp = to_ros_time(first.sim_time);
       res.image = to_image_msg(first.frame, stamp, camera_frame());
       res.state = first.state;
@@ -166,7 +171,9 @@ class SimNode {
     }
     res.success = true;
     res.spec = to_spec_msg(env_->spec(), camera_frame());
-    publish(env_->reset(config_.seed));
+    const TimeStep first = env_->reset(config_.seed);
+    publish_episode_start(first, config_.seed);
+    publish(first);
     ROS_INFO("rltsc_sim: loaded task %s", req.task.c_str());
     return true;
   }
@@ -186,11 +193,25 @@ class SimNode {
       return;
     }
     try {
-      if (!env_->episode_running()) publish(env_->reset());
-      publish(env_->step(command.data));
+      if (!env_->episode_running()) {
+        const TimeStep first = env_->reset();
+        publish_episode_start(first, std::nullopt);
+        publish(first);
+      }
+      const TimeStep step = env_->step(command.data);
+      publish(step);
+      publish_record(step, command.data);
     } catch (const std::exception& error) {
       ROS_ERROR_THROTTLE(1.0, "rltsc_sim: command rejected: %s", error.what());
     }
+  }
+
+  // For recorders: the episode's start state, then every action and reward.
+  void publish_episode_start(const TimeStep& first, std::optional<std::uint64_t> seed) {
+    if (episode_pub_.getNumSubscribers() > 0) episode_pub_.publish(make_episode_start(*env_, first, seed));
+  }
+  void publish_record(const TimeStep& step, const std::vector<double>& action) {
+    if (record_pub_.getNumSubscribers() > 0) record_pub_.publish(make_step_record(step, action));
   }
 
   void publish(const TimeStep& step) {
@@ -223,7 +244,7 @@ class SimNode {
   std::unique_ptr<Environment> env_;
   std::string load_error_;
   ros::WallTime last_service_call_;
-  ros::Publisher image_pub_, info_pub_, joint_pub_, clock_pub_, tf_pub_;
+  ros::Publisher image_pub_, info_pub_, joint_pub_, clock_pub_, tf_pub_, episode_pub_, record_pub_;
   ros::ServiceServer step_srv_, reset_srv_, load_srv_, spec_srv_;
   ros::Subscriber command_sub_;
 };

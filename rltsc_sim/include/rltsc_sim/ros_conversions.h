@@ -6,10 +6,13 @@
 #include <geometry_msgs/TransformStamped.h>
 #include <ros/time.h>
 #include <rltsc_msgs/EnvironmentSpec.h>
+#include <rltsc_msgs/EpisodeStart.h>
+#include <rltsc_msgs/StepRecord.h>
 #include <sensor_msgs/CameraInfo.h>
 #include <sensor_msgs/Image.h>
 #include <sensor_msgs/JointState.h>
 
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -55,6 +58,16 @@ sensor_msgs::JointState make_joint_state(const mjModel* model, const mjData* dat
                                          const ros::Time& stamp);
 
 rltsc_msgs::EnvironmentSpec to_spec_msg(const EnvironmentSpec& spec, const std::string& camera_frame);
+
+/// The episode `env` has just been reset into (seed: the reset's, if any),
+/// with its full state for re-simulation.
+rltsc_msgs::EpisodeStart make_episode_start(const Environment& env, const TimeStep& first,
+                                            std::optional<std::uint64_t> seed);
+/// The state carried by an EpisodeStart; std::runtime_error if corrupt.
+EnvironmentState episode_start_state(const rltsc_msgs::EpisodeStart& msg);
+
+/// One step's record: the action taken and what it brought.
+rltsc_msgs::StepRecord make_step_record(const TimeStep& step, const std::vector<double>& action);
 
 /// The inverse of to_image_msg. Throws std::invalid_argument naming the
 /// problem for an encoding other than rgb8 or a data size that does not

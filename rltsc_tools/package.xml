@@ -1,0 +1,17 @@
+<?xml version="1.0"?>
+<package format="2">
+  <name>rltsc_tools</name>
+  <version>0.1.0</version>
+  <description>Tools around RLTSC sessions: an episode recorder writing rosbags, deterministic re-simulation of recorded episodes, and learning-curve plots.</description>
+  <maintainer email="dev@rltsc.invalid">RLTSC developers</maintainer>
+  <license>BSD</license>
+
+  <buildtool_depend>catkin</buildtool_depend>
+  <depend>roscpp</depend>
+  <build_depend>librosbag-storage-dev</build_depend>
+  <depend>sensor_msgs</depend>
+  <depend>tf2_msgs</depend>
+  <depend>rltsc_msgs</depend>
+  <depend>rltsc_sim</depend>
+  <test_depend>rostest</test_depend>
+</package>

@@ -1,0 +1,127 @@
+// rltsc_recorder: writes a simulator's episodes into rosbags. Parameters:
+//   ~sim               simulator namespace                      (sim_0)
+//   ~output_dir        where bags go                            (required)
+//   ~prefix            bag names: <prefix>_<YYYYmmdd-HHMMSS>_<n>.bag   (rltsc)
+//   ~episodes_per_bag  a new bag every N episodes; 0: one per session (0)
+//   ~compression       lz4 | bz2 | none                         (lz4)
+//   ~images            record camera images and camera_info     (true)
+// Recorded topics (names as published): <sim>/episode_start (metadata and
+// the initial simulator state), <sim>/step_record (action, reward, end
+// marker), <sim>/camera/image_raw, <sim>/camera/camera_info,
+// <sim>/joint_states, /tf. Bag time is wall time; message stamps are
+// simulated time.
+
+#include <ros/ros.h>
+#include <rosbag/bag.h>
+#include <rltsc_msgs/EpisodeStart.h>
+#include <rltsc_msgs/StepRecord.h>
+#include <sensor_msgs/CameraInfo.h>
+#include <sensor_msgs/Image.h>
+#include <sensor_msgs/JointState.h>
+#include <tf2_msgs/TFMessage.h>
+
+#include <csignal>
+#include <ctime>
+#include <filesystem>
+#include <memory>
+
+namespace {
+
+rosbag::compression::CompressionType compression_from(const std::string& name) {
+  if (name == "lz4") return rosbag::compression::LZ4;
+  if (name == "bz2") return rosbag::compression::BZ2;
+  if (name == "none") return rosbag::compression::Uncompressed;
+  throw std::invalid_argument("~compression '" + name + "' is not lz4, bz2 or none");
+}
+
+class Recorder {
+ public:
+  explicit Recorder(ros::NodeHandle& params) {
+    sim_ = ros::names::resolve(params.param<std::string>("sim", "sim_0"));
+    if (!params.getParam("output_dir", output_dir_)) throw std::invalid_argument("~output_dir is not set");
+    prefix_ = params.param<std::string>("prefix", "rltsc");
+    episodes_per_bag_ = params.param("episodes_per_bag", 0);
+    if (episodes_per_bag_ < 0) throw std::invalid_argument("~episodes_per_bag must be >= 0");
+    compression_ = compression_from(params.param<std::string>("compression", "lz4"));
+    std::filesystem::create_directories(output_dir_);
+    char stamp[32];
+    const std::time_t now = std::time(nullptr);
+    std::strftime(stamp, sizeof(stamp), "%Y%m%d-%H%M%S", std::localtime(&now));
+    session_ = stamp;
+
+    ros::NodeHandle node;
+    const uint32_t deep = 1000;  // never drop a record because the disk was slow for a moment
+    subs_.push_back(node.subscribe(sim_ + "/episode_start", deep, &Recorder::on_episode_start, this));
+    subs_.push_back(node.subscribe(sim_ + "/step_record", deep, &Recorder::on_step_record, this));
+    subs_.push_back(node.subscribe(sim_ + "/joint_states", deep, &Recorder::write<sensor_msgs::JointState>, this));
+    subs_.push_back(node.subscribe("/tf", deep, &Recorder::write<tf2_msgs::TFMessage>, this));
+    if (params.param("images", true)) {
+      subs_.push_back(node.subscribe(sim_ + "/camera/image_raw", deep, &Recorder::write<sensor_msgs::Image>, this));
+      subs_.push_back(node.subscribe(sim_ + "/camera/camera_info", deep, &Recorder::write<sensor_msgs::CameraInfo>, this));
+    }
+    ROS_INFO("rltsc_recorder: recording %s into %s/%s_%s_*.bag", sim_.c_str(), output_dir_.c_str(),
+             prefix_.c_str(), session_.c_str());
+  }
+
+  ~Recorder() { close(); }
+
+  void close() {
+    if (!bag_) return;
+    bag_->close();
+    std::filesystem::rename(path_ + ".active", path_);
+    ROS_INFO("rltsc_recorder: closed %s (%d complete episodes)", path_.c_str(), episodes_in_bag_);
+    bag_.reset();
+  }
+
+ private:
+  void on_episode_start(const ros::MessageEvent<rltsc_msgs::EpisodeStart const>& event) {
+    // A new bag begins with an episode, never in the middle of one.
+    if (episodes_per_bag_ > 0 && episodes_in_bag_ >= episodes_per_bag_) close();
+    write(event);
+  }
+
+  void on_step_record(const ros::MessageEvent<rltsc_msgs::StepRecord const>& event) {
+    write(event);
+    if (event.getMessage()->step_type == 2) ++episodes_in_bag_;
+  }
+
+  template <typename M>
+  void write(const ros::MessageEvent<M const>& event) {
+    if (!bag_) open();
+    const ros::WallTime now = ros::WallTime::now();
+    bag_->write(event.getConnectionHeader().at("topic"), ros::Time(now.sec, now.nsec), event.getMessage());
+  }
+
+  void open() {
+    path_ = output_dir_ + "/" + prefix_ + "_" + session_ + "_" + std::to_string(bag_index_++) + ".bag";
+    bag_ = std::make_unique<rosbag::Bag>();
+    bag_->setCompression(compression_);
+    // Written as .bag.active and renamed when closed with its index, as rosbag
+    // record does: a .active file is a bag cut short (rosbag reindex it).
+    bag_->open(path_ + ".active", rosbag::bagmode::Write);
+    episodes_in_bag_ = 0;
+    ROS_INFO("rltsc_recorder: writing %s", path_.c_str());
+  }
+
+  std::string sim_, output_dir_, prefix_, session_, path_;
+  int episodes_per_bag_ = 0, episodes_in_bag_ = 0, bag_index_ = 0;
+  rosbag::compression::CompressionType compression_ = rosbag::compression::LZ4;
+  std::unique_ptr<rosbag::Bag> bag_;
+  std::vector<ros::Subscriber> subs_;
+};
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  ros::init(argc, argv, "recorder");
+  ros::NodeHandle params("~");
+  try {
+    Recorder recorder(params);
+    ros::spin();  // SIGINT / rosnode kill end the spin; the bag is closed with its index
+    recorder.close();
+  } catch (const std::exception& error) {
+    ROS_FATAL("rltsc_recorder: %s", error.what());
+    return 1;
+  }
+  return 0;
+}

@@ -1,0 +1,138 @@
+#!/usr/bin/python3
+"""Records two episodes from a running simulator, reads the bag back
+(message counts, episode markers, metadata) and re-simulates it; bad bags
+are refused with a non-zero exit and a message naming the problem."""
+
+import glob
+import os
+import shutil
+import subprocess
+import time
+import unittest
+
+import rosbag
+import rosgraph
+import rosnode
+import rospy
+import rostest
+from std_msgs.msg import String
+
+
+def wait_for(predicate, timeout, what):
+    deadline = time.time() + timeout
+    while time.time() < deadline:
+        if predicate():
+            return
+        time.sleep(0.2)
+    raise AssertionError("timed out after %d s waiting for %s" % (timeout, what))
+
+
+def subscribers(topic):
+    _, subs, _ = rosgraph.Master("/record_test").getSystemState()
+    return next((nodes for name, nodes in subs if name == topic), [])
+
+
+def resim(*bags):
+    return subprocess.run(["rosrun", "rltsc_tools", "rltsc_resim"] + list(bags), stdout=subprocess.PIPE,
+                          stderr=subprocess.STDOUT, text=True, timeout=300)
+
+
+class RecordTest(unittest.TestCase):
+    @classmethod
+    def setUpClass(cls):
+        cls.out = rospy.get_param("~output_dir")
+        wait_for(lambda: "/recorder" in subscribers("/sim_0/step_record") and
+                 "/recorder" in subscribers("/sim_0/camera/image_raw"), 60, "the recorder to subscribe")
+        policy = subprocess.run(["rosrun", "rltsc_sim", "rltsc_scripted_policy", "__name:=policy",
+                                 "_sim:=/sim_0", "_episodes:=2", "_seed:=5"],
+                                stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, timeout=300)
+        assert policy.returncode == 0, policy.stdout
+        time.sleep(2.0)  # the last messages reach the recorder
+        rosnode.kill_nodes(["/recorder"])  # a clean stop closes the bag with its index
+        wait_for(lambda: "/recorder" not in rosnode.get_node_names(), 30, "the recorder to exit")
+        wait_for(lambda: glob.glob(cls.out + "/*.bag") and not glob.glob(cls.out + "/*.active"), 30,
+                 "the bag to be closed")
+        cls.bag_path = sorted(glob.glob(cls.out + "/test_*.bag"))[0]
+
+    def test_bag_holds_both_episodes_with_markers_and_metadata(self):
+        counts = {}
+        starts, records, image_stamps, tf_stamps = [], [], set(), set()
+        with rosbag.Bag(self.bag_path) as bag:
+            self.assertEqual(bag.get_compression_info().compression, "lz4")
+            for topic, msg, _ in bag.read_messages():
+                counts[topic] = counts.get(topic, 0) + 1
+                if topic == "/sim_0/episode_start":
+                    starts.append(msg)
+                elif topic == "/sim_0/step_record":
+                    records.append(msg)
+                elif topic == "/sim_0/camera/image_raw":
+                    image_stamps.add(msg.header.stamp)
+                elif topic == "/tf":
+                    tf_stamps.add(msg.transforms[0].header.stamp)
+        self.assertEqual(len(starts), 2)
+        self.assertEqual([s.seed for s in starts], [5, -1])
+        for start in starts:
+            self.assertEqual(start.task, "cartpole_swingup")
+            self.assertEqual(start.action_repeat, 8)
+            self.assertEqual((start.image_width, start.image_height), (84, 84))
+            self.assertGreater(len(start.initial_state), 1000)
+        # cartpole: 1000 control steps / action repeat 8 = 125 agent steps per episode.
+        self.assertEqual(len(records), 250)
+        self.assertEqual([r.step_type for r in records].count(2), 2)  # the end markers
+        for episode in (starts[0].episode_id, starts[1].episode_id):
+            steps = [r.step_index for r in records if r.episode_id == episode]
+            self.assertEqual(steps, list(range(1, 126)))
+        # A frame, camera_info, joint state and tf for every reset and step (the simulator's
+        # own start-up reset may add one more before the first episode).
+        stamps = {m.header.stamp for m in starts + records}
+        self.assertEqual(len(stamps), 252)
+        self.assertTrue(stamps <= image_stamps)
+        self.assertTrue(stamps <= tf_stamps)
+        for topic in ("/sim_0/camera/image_raw", "/sim_0/camera/camera_info", "/sim_0/joint_states", "/tf"):
+            self.assertIn(counts[topic], (252, 253), topic)
+
+    def test_rosbag_info_reads_it(self):
+        info = subprocess.run(["rosbag", "info", self.bag_path], stdout=subprocess.PIPE,
+                              stderr=subprocess.STDOUT, text=True)
+        self.assertEqual(info.returncode, 0, info.stdout)
+        self.assertIn("rltsc_msgs/StepRecord", info.stdout)
+        self.assertIn("lz4", info.stdout)
+
+    def test_resimulation_matches_exactly(self):
+        result = resim(self.bag_path)
+        self.assertEqual(result.returncode, 0, result.stdout)
+        self.assertIn("2 episodes, 250 steps re-simulated, 0 differ", result.stdout)
+        self.assertNotIn("DIFFERS", result.stdout)
+
+    def test_a_changed_reward_is_reported_at_its_step(self):
+        changed = self.out + "/changed.bag"
+        with rosbag.Bag(self.bag_path) as bag, rosbag.Bag(changed, "w") as out:
+            for topic, msg, t in bag.read_messages():
+                if topic == "/sim_0/step_record" and msg.step_index == 40 and msg.episode_id == 1:
+                    msg.reward += 0.01
+                out.write(topic, msg, t)
+        result = resim(changed)
+        self.assertEqual(result.returncode, 2, result.stdout)
+        self.assertIn("DIFFERS at step 40: reward", result.stdout)
+
+    def test_bad_bags_are_refused(self):
+        missing = resim(self.out + "/no_such.bag")
+        self.assertEqual(missing.returncode, 1)
+        self.assertIn("cannot read bag '%s/no_such.bag'" % self.out, missing.stdout)
+        truncated = self.out + "/truncated.bag"
+        with open(self.bag_path, "rb") as f, open(truncated, "wb") as g:
+            g.write(f.read(3000))
+        cut = resim(truncated)
+        self.assertEqual(cut.returncode, 1, cut.stdout)
+        self.assertIn(truncated, cut.stdout)
+        other = self.out + "/other.bag"
+        with rosbag.Bag(other, "w") as bag:
+            bag.write("/chatter", String(data="hello"), rospy.Time(1))
+        schema = resim(other)
+        self.assertEqual(schema.returncode, 1)
+        self.assertIn("holds no episodes", schema.stdout)
+
+
+if __name__ == "__main__":
+    rospy.init_node("record_test")
+    rostest.rosrun("rltsc_tools", "record_and_resimulate", RecordTest)
