@@ -170,6 +170,20 @@ TEST(Learner, EveryModeUpdatesWithFiniteLosses) {
   }
 }
 
+TEST(Learner, Bf16ChannelsLastUpdateStaysCloseToFp32) {
+  AgentConfig fast = tiny("rltsc");
+  fast.bf16 = true;
+  fast.channels_last = true;
+  Learner reference(tiny("rltsc"), tiny_spec(), 21), low(fast, tiny_spec(), 21);
+  for (int i = 0; i < 2; ++i) {
+    const Batch batch = tiny_batch(30 + i);
+    const UpdateMetrics a = reference.update(batch), b = low.update(batch);
+    EXPECT_TRUE(std::isfinite(b.critic_loss) && std::isfinite(b.contrastive_loss));
+    EXPECT_NEAR(b.critic_loss, a.critic_loss, 0.05 * std::abs(a.critic_loss) + 1e-3) << "update " << i;
+    EXPECT_NEAR(b.contrastive_loss, a.contrastive_loss, 0.05 * std::abs(a.contrastive_loss)) << "update " << i;
+  }
+}
+
 TEST(Learner, CurlModeUsesPlainEncoderAndNoHeads) {
   Learner learner(tiny("curl"), tiny_spec(), 16);
   EXPECT_TRUE(learner.student_encoder->curl_layout);

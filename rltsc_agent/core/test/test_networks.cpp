@@ -53,6 +53,24 @@ TEST(Networks, ChunkedEncodingEqualsWholeBatch) {
   EXPECT_TRUE(torch::allclose(encoder->forward(x), whole, 1e-5, 1e-5));
 }
 
+TEST(Networks, ChannelsLastChangesLayoutNotValues) {
+  torch::manual_seed(3);
+  Encoder encoder(false, 9, 20, 20, 8, 1);
+  const auto x = torch::randint(0, 256, {4, 9, 20, 20}, torch::kUInt8);
+  const auto nchw = encoder->forward(x);
+  const auto parameters_before = encoder->stem->weight.clone();
+  encoder->use_channels_last();
+  EXPECT_TRUE(encoder->stem->weight.is_contiguous(torch::MemoryFormat::ChannelsLast));
+  EXPECT_TRUE(torch::equal(encoder->stem->weight, parameters_before));
+  EXPECT_TRUE(torch::allclose(encoder->forward(x), nchw, 1e-4, 1e-5));
+  // bf16 autocast: close to fp32 (bf16 keeps ~3 significant digits), output still fp32.
+  encoder->bf16 = true;
+  const auto low = encoder->forward(x);
+  EXPECT_EQ(low.scalar_type(), torch::kFloat);
+  EXPECT_LT((low - nchw).abs().max().item<float>(), 0.1f);
+  EXPECT_GT(torch::cosine_similarity(low.flatten(), nchw.flatten(), 0).item<float>(), 0.999f);
+}
+
 TEST(Networks, Initialisation) {
   Encoder encoder(false, 9, 16, 16, 8, 1);
   initialize_weights(*encoder);
