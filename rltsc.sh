@@ -12,6 +12,8 @@
 #   ./rltsc.sh bench                   simulator benchmark (core vs ROS Step)
 #   ./rltsc.sh bench-learner [k=v ...] learner benchmark (updates/s, GFLOP/s per mode)
 #   ./rltsc.sh bench-agent [args]      trainer env steps/s through ROS vs in-process, 1/2/4 sims
+#   ./rltsc.sh plot RUN [RUN ...]      learning curves (PNG) + score table (Markdown) of run folders
+#   ./rltsc.sh resim BAG [BAG ...]     re-simulate recorded episodes, report the first difference
 #   ./rltsc.sh build                   install and build only
 #   ./rltsc.sh shell                   a bash with the workspace sourced
 set -euo pipefail
@@ -24,7 +26,7 @@ PACKAGES=(
   g++ cmake make pkg-config
   catkin ros-core-dev ros-core rosbash rosout
   python3-rostest python3-roslaunch python3-rosbag python3-rostopic python3-rosservice
-  python3-rosnode python3-rosparam
+  python3-rosnode python3-rosparam python3-matplotlib
   libroscpp-dev librosbag-dev libtf2-ros-dev libtf2-dev libtf2-msgs-dev
   libsensor-msgs-dev libgeometry-msgs-dev libstd-msgs-dev libstd-srvs-dev
   libros-rosgraph-msgs-dev
@@ -110,7 +112,9 @@ case "$cmd" in
   bench) build; source_workspace; exec roslaunch "$ROOT/launch/sim_bench.launch" "$@" ;;
   bench-learner) build; exec "$BUILD/devel/lib/rltsc_agent/rltsc_learner_bench" "$@" ;;
   bench-agent) build; source_workspace; exec roslaunch "$ROOT/launch/agent_bench.launch" "$@" ;;
+  plot) build; exec /usr/bin/python3 "$ROOT/rltsc_tools/scripts/rltsc_plot" "$@" ;;
+  resim) build; exec "$BUILD/devel/lib/rltsc_tools/rltsc_resim" "$@" ;;
   test) run_tests ;;
   shell) build; source_workspace; exec bash -i ;;
-  *) sed -n '2,17p' "$0"; exit 2 ;;
+  *) sed -n '2,19p' "$0"; exit 2 ;;
 esac

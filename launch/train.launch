@@ -14,7 +14,8 @@
   <arg name="settings" default="" doc="more settings, 'key=value key=value' (config/defaults.yaml)"/>
   <arg name="sim_timeout" default="30" doc="seconds the agent waits for a simulator that went away"/>
   <arg name="rviz" default="false" doc="watch sim_0's camera and tf"/>
-  <arg name="record" default="false" doc="record episodes to rosbags (rltsc_tools; not available yet)"/>
+  <arg name="record" default="false" doc="record sim_0's episodes to rosbags in output_dir/bags"/>
+  <arg name="episodes_per_bag" default="0" doc="with record: a new bag every N episodes (0: one per session)"/>
   <arg name="agent_required" default="true" doc="the session ends when the agent does"/>
 
   <include file="$(dirname)/sim.launch" pass_all_args="false">
@@ -50,6 +51,12 @@
     <param name="output_dir" value="$(arg output_dir)"/>
     <param name="resume" value="$(arg resume)"/>
     <param name="settings" value="$(arg settings)"/>
+  </node>
+
+  <node if="$(arg record)" name="recorder" pkg="rltsc_tools" type="rltsc_recorder" output="screen">
+    <param name="sim" value="sim_0"/>
+    <param name="output_dir" value="$(arg output_dir)/bags"/>
+    <param name="episodes_per_bag" value="$(arg episodes_per_bag)"/>
   </node>
 
   <group if="$(arg rviz)">

@@ -8,4 +8,5 @@ int64 episode_id
 int32 image_width           # 0 if the simulator does not render
 int32 image_height
 string camera               # camera name or index of the observations
+float64[] state             # the first physical-state observation
 uint8[] initial_state       # the environment state right after the reset (rltsc_sim binary format)

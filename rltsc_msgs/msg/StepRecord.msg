@@ -4,6 +4,7 @@ Header header               # stamp: simulated time of the resulting observation
 int64 episode_id
 int64 step_index            # agent steps taken in this episode, this one included
 float64[] action            # as received (the actuators clamp to [-1, 1])
+float64[] state             # the physical-state observation reached
 float64 reward
 float64 discount
 uint8 step_type             # 1 MID, 2 LAST (EnvironmentSpec/Step.srv constants)

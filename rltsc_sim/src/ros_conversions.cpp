@@ -213,6 +213,7 @@ rltsc_msgs::EpisodeStart make_episode_start(const Environment& env, const TimeSt
   msg.image_width = env.spec().image_width;
   msg.image_height = env.spec().image_height;
   msg.camera = env.config().camera;
+  msg.state = first.state;
   std::ostringstream state(std::ios::binary);
   write_environment_state(state, env.save_state());
   const std::string bytes = state.str();
@@ -231,6 +232,7 @@ rltsc_msgs::StepRecord make_step_record(const TimeStep& step, const std::vector<
   msg.episode_id = step.episode_id;
   msg.step_index = step.step_index;
   msg.action = action;
+  msg.state = step.state;
   msg.reward = step.reward;
   msg.discount = step.discount;
   msg.step_type = static_cast<std::uint8_t>(step.step_type);

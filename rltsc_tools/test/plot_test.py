@@ -1,0 +1,51 @@
+#!/usr/bin/python3
+"""rltsc_plot on fixture runs: the table's numbers, the PNG, bad input."""
+
+import os
+import subprocess
+import tempfile
+import unittest
+
+import rostest
+
+HERE = os.path.dirname(os.path.realpath(__file__))
+PLOT = os.path.join(HERE, "..", "scripts", "rltsc_plot")
+FIXTURES = os.path.join(HERE, "fixtures")
+
+
+def plot(*args):
+    return subprocess.run([PLOT] + list(args), stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+                          timeout=120)
+
+
+class PlotTest(unittest.TestCase):
+    def test_curves_and_table_from_two_seeds(self):
+        out = os.path.join(tempfile.mkdtemp(), "curves")
+        runs = [os.path.join(FIXTURES, d) for d in ("cartpole_rltsc_s1", "cartpole_rltsc_s2", "cartpole_sac_s1")]
+        result = plot(*runs, "--out", out)
+        self.assertEqual(result.returncode, 0, result.stdout)
+        with open(out + ".png", "rb") as f:
+            self.assertEqual(f.read(8), b"\x89PNG\r\n\x1a\n")
+        with open(out + ".md") as f:
+            table = f.read()
+        # Seeds 800 and 900 at 100k: 850 +- 50; published (Table I) rltsc 856, curl 582, drq 759, state-SAC 835.
+        self.assertIn("| cartpole_swingup | rltsc | 100k | 2 | 850.0 ± 50.0 | 856 | 582 | 759 | 835 |", table)
+        self.assertIn("| cartpole_swingup | rltsc | 500k | - | not reached (ran to 100k) | 857 |", table)
+        self.assertIn("| cartpole_swingup | sac_state | 100k | - | not reached (ran to 30k) |", table)
+
+    def test_bad_runs_are_refused_naming_the_file(self):
+        missing = plot("/nonexistent/run")
+        self.assertEqual(missing.returncode, 1)
+        self.assertIn("/nonexistent/run: no config.yaml", missing.stdout)
+        broken = tempfile.mkdtemp()
+        with open(os.path.join(broken, "config.yaml"), "w") as f:
+            f.write("mode: rltsc\ntask: cartpole_swingup\nseed: 1\n")
+        with open(os.path.join(broken, "eval.csv"), "w") as f:
+            f.write("steps,score\n1,2\n")
+        result = plot(broken)
+        self.assertEqual(result.returncode, 1)
+        self.assertIn("eval.csv: not an eval.csv", result.stdout)
+
+
+if __name__ == "__main__":
+    rostest.rosrun("rltsc_tools", "plot", PlotTest)
