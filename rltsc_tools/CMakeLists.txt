@@ -8,6 +8,10 @@ if(NOT CMAKE_BUILD_TYPE)
 endif()
 
 find_package(catkin REQUIRED COMPONENTS roscpp sensor_msgs tf2_msgs rltsc_msgs)
+# rltsc_agent_core's imported dependencies must be found in every directory
+# that links it.
+find_package(Torch REQUIRED)
+find_package(yaml-cpp REQUIRED)
 catkin_package(CATKIN_DEPENDS roscpp sensor_msgs tf2_msgs rltsc_msgs rltsc_sim)
 # Debian's rosbag CMake config drags in ROS 2's pluginlib (ament), which a
 # catkin build cannot configure; the library and headers are used directly.
@@ -28,7 +32,13 @@ foreach(lib class_loader rcpputils rcutils ament_index_cpp tinyxml2)
 endforeach()
 set(rosbag_LIBRARIES ${ROSBAG_STORAGE_LIBRARY})
 
-# rltsc_sim_ros (conversions, simulator core) is a target of this same catkin build.
+# rltsc_sim_ros (conversions, simulator core) and rltsc_agent_core are
+# targets of this same catkin build.
+add_library(rltsc_recording src/recording.cpp)
+target_include_directories(rltsc_recording PUBLIC include ${catkin_INCLUDE_DIRS} ${rosbag_INCLUDE_DIRS})
+target_link_libraries(rltsc_recording PUBLIC ${rosbag_LIBRARIES} ${catkin_LIBRARIES})
+add_dependencies(rltsc_recording ${catkin_EXPORTED_TARGETS})
+
 add_executable(rltsc_recorder src/recorder_node.cpp)
 target_include_directories(rltsc_recorder PRIVATE ${catkin_INCLUDE_DIRS} ${rosbag_INCLUDE_DIRS})
 target_link_libraries(rltsc_recorder PRIVATE rltsc_sim_ros ${rosbag_LIBRARIES} ${catkin_LIBRARIES})
@@ -36,14 +46,18 @@ target_compile_options(rltsc_recorder PRIVATE -Wall -Wextra)
 add_dependencies(rltsc_recorder ${catkin_EXPORTED_TARGETS})
 
 add_executable(rltsc_resim src/resim.cpp)
-target_include_directories(rltsc_resim PRIVATE ${catkin_INCLUDE_DIRS} ${rosbag_INCLUDE_DIRS})
-target_link_libraries(rltsc_resim PRIVATE rltsc_sim_ros ${rosbag_LIBRARIES} ${catkin_LIBRARIES})
+target_link_libraries(rltsc_resim PRIVATE rltsc_recording rltsc_sim_ros)
 target_compile_options(rltsc_resim PRIVATE -Wall -Wextra)
 add_dependencies(rltsc_resim ${catkin_EXPORTED_TARGETS})
+
+add_executable(rltsc_offline_eval src/offline_eval.cpp)
+target_link_libraries(rltsc_offline_eval PRIVATE rltsc_recording rltsc_agent_core rltsc_sim_ros)
+target_compile_options(rltsc_offline_eval PRIVATE -Wall -Wextra)
 
 
 if(CATKIN_ENABLE_TESTING)
   find_package(rostest REQUIRED)
   add_rostest(test/record.test DEPENDENCIES rltsc_recorder rltsc_resim rltsc_sim_node rltsc_scripted_policy)
   add_rostest(test/plot.test)
+  add_rostest(test/offline_eval.test DEPENDENCIES rltsc_offline_eval rltsc_recorder rltsc_sim_node rltsc_agent_node rltsc_train)
 endif()

@@ -2,7 +2,7 @@
 <package format="2">
   <name>rltsc_tools</name>
   <version>0.1.0</version>
-  <description>Tools around RLTSC sessions: an episode recorder writing rosbags, deterministic re-simulation of recorded episodes, and learning-curve plots.</description>
+  <description>Tools around RLTSC sessions: an episode recorder writing rosbags, deterministic re-simulation of recorded episodes, offline evaluation of checkpoints on them, and learning-curve plots.</description>
   <maintainer email="dev@rltsc.invalid">RLTSC developers</maintainer>
   <license>BSD</license>
 
@@ -13,5 +13,6 @@
   <depend>tf2_msgs</depend>
   <depend>rltsc_msgs</depend>
   <depend>rltsc_sim</depend>
+  <depend>rltsc_agent</depend>
   <test_depend>rostest</test_depend>
 </package>

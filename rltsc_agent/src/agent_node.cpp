@@ -136,32 +136,6 @@ rltsc_msgs::EvaluationResult to_msg(const EvalResult& result, const std::string&
   return msg;
 }
 
-// The run's config for a checkpoint: config.yaml beside learner.pt, or in
-// the run folder that holds the checkpoint folder.
-std::pair<ResolvedConfig, std::string> checkpoint_config(const std::string& checkpoint,
-                                                         const std::vector<std::string>& settings) {
-  namespace fs = std::filesystem;
-  if (checkpoint.empty()) throw std::invalid_argument("~checkpoint is not set");
-  if (!fs::exists(checkpoint)) throw std::runtime_error("checkpoint '" + checkpoint + "' does not exist");
-  const fs::path learner = fs::is_directory(checkpoint) ? fs::path(checkpoint) / "learner.pt" : fs::path(checkpoint);
-  if (!fs::exists(learner)) throw std::runtime_error("checkpoint '" + checkpoint + "' has no learner.pt");
-  fs::path yaml;
-  for (const fs::path& dir : {learner.parent_path(), learner.parent_path().parent_path()}) {
-    if (fs::exists(dir / "config.yaml")) { yaml = dir / "config.yaml"; break; }
-  }
-  if (yaml.empty()) throw std::runtime_error("no config.yaml beside or above '" + learner.string() + "'");
-  ResolvedConfig config;
-  apply_yaml_file(config, yaml.string());
-  for (const std::string& s : settings) {
-    const auto eq = s.find('=');
-    if (eq == std::string::npos) throw std::invalid_argument("setting '" + s + "' is not key=value");
-    apply_setting(config, s.substr(0, eq), s.substr(eq + 1));
-  }
-  config.agent.validate();
-  config.train.validate();
-  return {config, learner.string()};
-}
-
 int train(ros::NodeHandle& params, const ResolvedConfig& config) {
   const double timeout = params.param("sim_timeout", 30.0);
   std::vector<std::unique_ptr<EnvironmentSource>> training;
@@ -197,7 +171,9 @@ int train(ros::NodeHandle& params, const ResolvedConfig& config) {
 
 // act (episodes 0: until shutdown) and eval: the checkpoint's deterministic policy.
 int run_policy(ros::NodeHandle& params, bool evaluate_only, const std::vector<std::string>& settings) {
-  const auto [config, learner_path] = checkpoint_config(params.param<std::string>("checkpoint", ""), settings);
+  const CheckpointRun run = checkpoint_run(params.param<std::string>("checkpoint", ""), settings);
+  const ResolvedConfig& config = run.config;
+  const std::string& learner_path = run.learner_path;
   const std::string simulator = evaluate_only ? params.param<std::string>("eval_simulator", "sim_eval")
                                               : simulator_names(params).front();
   prepare_training_process(config.agent);

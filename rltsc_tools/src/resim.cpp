@@ -5,73 +5,19 @@
 // recorded step matches; 2: something differs; 1: a bag cannot be used
 // (missing, truncated, another schema, no episodes).
 
-#include <rosbag/bag.h>
-#include <rosbag/view.h>
-#include <rltsc_msgs/EpisodeStart.h>
-#include <rltsc_msgs/StepRecord.h>
-#include <sensor_msgs/Image.h>
-
 #include <cstdio>
-#include <map>
 #include <optional>
 
 #include "rltsc_sim/environment.h"
 #include "rltsc_sim/ros_conversions.h"
+#include "rltsc_tools/recording.h"
 
 namespace {
 
 using namespace rltsc_sim;
 
-struct RecordedEpisode {
-  rltsc_msgs::EpisodeStart start;
-  std::map<std::int64_t, rltsc_msgs::StepRecord> steps;  // by step_index
-};
-
-struct Recording {
-  std::map<std::int64_t, RecordedEpisode> episodes;  // by episode_id
-  std::map<ros::Time, sensor_msgs::Image> frames;    // by simulated time
-};
-
-// Everything an rltsc bag holds that re-simulation needs; runtime_error
-// naming the bag for anything unreadable.
-void read_bag(const std::string& path, Recording& out) {
-  rosbag::Bag bag;
-  try {
-    bag.open(path, rosbag::bagmode::Read);
-  } catch (const rosbag::BagException& error) {
-    throw std::runtime_error("cannot read bag '" + path + "': " + error.what() +
-                             " (a bag cut short by a crash: `rosbag reindex` it first)");
-  }
-  std::size_t starts = 0, records = 0;
-  std::map<std::int64_t, rltsc_msgs::StepRecord> orphan_steps;
-  try {
-    for (const rosbag::MessageInstance& m : rosbag::View(bag)) {
-      const std::string& type = m.getDataType();
-      if (type == "rltsc_msgs/EpisodeStart") {
-        auto msg = m.instantiate<rltsc_msgs::EpisodeStart>();
-        if (!msg) throw std::runtime_error(m.getTopic() + " is EpisodeStart of another version");
-        out.episodes[msg->episode_id].start = *msg;
-        ++starts;
-      } else if (type == "rltsc_msgs/StepRecord") {
-        auto msg = m.instantiate<rltsc_msgs::StepRecord>();
-        if (!msg) throw std::runtime_error(m.getTopic() + " is StepRecord of another version");
-        out.episodes[msg->episode_id].steps[msg->step_index] = *msg;
-        ++records;
-      } else if (type == "sensor_msgs/Image") {
-        auto msg = m.instantiate<sensor_msgs::Image>();
-        if (msg) out.frames[msg->header.stamp] = *msg;
-      }
-    }
-  } catch (const rosbag::BagException& error) {
-    throw std::runtime_error("bag '" + path + "' is damaged: " + error.what());
-  } catch (const std::runtime_error& error) {
-    throw std::runtime_error("bag '" + path + "': " + error.what());
-  }
-  if (starts == 0) {
-    throw std::runtime_error("bag '" + path + "' holds no episodes (no rltsc_msgs/EpisodeStart; " +
-                             std::to_string(records) + " step records)");
-  }
-}
+using rltsc_tools::Recording;
+using rltsc_tools::RecordedEpisode;
 
 struct Verdict {
   std::size_t steps = 0, frames_compared = 0;
@@ -140,7 +86,7 @@ int main(int argc, char** argv) {
   }
   Recording recording;
   try {
-    for (int i = 1; i < argc; ++i) read_bag(argv[i], recording);
+    for (int i = 1; i < argc; ++i) rltsc_tools::read_bag(argv[i], recording);
   } catch (const std::exception& error) {
     std::fprintf(stderr, "rltsc_resim: %s\n", error.what());
     return 1;
@@ -149,7 +95,7 @@ int main(int argc, char** argv) {
   std::size_t total_steps = 0;
   std::printf("%-8s %-18s %6s %7s %10s  %s\n", "episode", "task", "steps", "frames", "return", "re-simulation");
   for (const auto& [id, episode] : recording.episodes) {
-    if (episode.start.task.empty()) {
+    if (!episode.has_start()) {
       std::printf("%-8ld %-18s %6zu %7s %10s  skipped: its start is not in these bags\n", static_cast<long>(id),
                   "?", episode.steps.size(), "-", "-");
       continue;

@@ -231,4 +231,32 @@ std::string to_yaml(const ResolvedConfig& config) {
   return out;
 }
 
+CheckpointRun checkpoint_run(const std::string& checkpoint, const std::vector<std::string>& settings) {
+  namespace fs = std::filesystem;
+  if (checkpoint.empty()) throw std::invalid_argument("no checkpoint given");
+  if (!fs::exists(checkpoint)) throw std::runtime_error("checkpoint '" + checkpoint + "' does not exist");
+  const fs::path learner =
+      fs::is_directory(checkpoint) ? fs::path(checkpoint) / "learner.pt" : fs::path(checkpoint);
+  if (!fs::exists(learner)) throw std::runtime_error("checkpoint '" + checkpoint + "' has no learner.pt");
+  fs::path yaml;
+  for (const fs::path& dir : {learner.parent_path(), learner.parent_path().parent_path()}) {
+    if (fs::exists(dir / "config.yaml")) {
+      yaml = dir / "config.yaml";
+      break;
+    }
+  }
+  if (yaml.empty()) throw std::runtime_error("no config.yaml beside or above '" + learner.string() + "'");
+  CheckpointRun run;
+  apply_yaml_file(run.config, yaml.string());
+  for (const std::string& setting : settings) {
+    const auto eq = setting.find('=');
+    if (eq == std::string::npos) throw std::invalid_argument("setting '" + setting + "' is not key=value");
+    apply_setting(run.config, setting.substr(0, eq), setting.substr(eq + 1));
+  }
+  run.config.agent.validate();
+  run.config.train.validate();
+  run.learner_path = learner.string();
+  return run;
+}
+
 }  // namespace rltsc_agent

@@ -277,6 +277,27 @@ std::vector<float> Learner::act(const torch::Tensor& observation, bool determini
   return std::vector<float>(action.data_ptr<float>(), action.data_ptr<float>() + spec_.action_dim);
 }
 
+torch::Tensor Learner::encode_observations(const torch::Tensor& observations) {
+  torch::NoGradGuard no_grad;
+  const torch::Tensor obs = observations.to(device_);
+  return config_.pixels() ? student_encoder->forward(obs) : obs.to(torch::kFloat);
+}
+
+torch::Tensor Learner::deterministic_actions(const torch::Tensor& features) {
+  torch::NoGradGuard no_grad;
+  return actor->forward(features, torch::zeros({features.size(0), spec_.action_dim}, device_)).mean_action;
+}
+
+torch::Tensor Learner::value_estimate(const torch::Tensor& observations, const torch::Tensor& actions) {
+  torch::NoGradGuard no_grad;
+  Encodings h;
+  const torch::Tensor obs = observations.to(device_);
+  h.student = features(student_encoder, obs);
+  if (config_.pixels()) h.teacher = teacher_encoder->forward(obs);
+  const auto [q1, q2] = critic_estimates(h, actions.to(device_));
+  return torch::min(q1, q2);
+}
+
 void Learner::save(const std::string& path) const {
   torch::serialize::OutputArchive archive;
   archive.write("signature", c10::IValue(signature(config_, spec_)));

@@ -96,6 +96,16 @@ std::string default_config_dir();
 ResolvedConfig resolve_config(const std::string& config_dir,
                               const std::vector<std::string>& overrides);
 
+/// The config a checkpoint was trained with and its learner file: for
+/// `checkpoint` a checkpoint folder or a learner.pt, the run's config.yaml
+/// beside or above it, then "key=value" `settings` (device, threads, ...).
+/// std::runtime_error naming the path if something is missing.
+struct CheckpointRun {
+  ResolvedConfig config;
+  std::string learner_path;
+};
+CheckpointRun checkpoint_run(const std::string& checkpoint, const std::vector<std::string>& settings = {});
+
 /// Every key and its value, one "key: value" per line (logged and saved
 /// with every checkpoint).
 std::string to_yaml(const ResolvedConfig& config);

@@ -65,6 +65,15 @@ class Learner {
   /// float state [S]. Deterministic = tanh of the mean.
   std::vector<float> act(const torch::Tensor& observation, bool deterministic);
 
+  // Offline evaluation (batched, unaugmented, no gradient).
+  /// Student features of observations [B, ...] (states pass through).
+  torch::Tensor encode_observations(const torch::Tensor& observations);
+  /// The deterministic action tanh(mu) for features [B, F].
+  torch::Tensor deterministic_actions(const torch::Tensor& features);
+  /// The critic's estimate min_j q_j for observations and actions, with the
+  /// TSC average of student and teacher in the TSC modes.
+  torch::Tensor value_estimate(const torch::Tensor& observations, const torch::Tensor& actions);
+
   /// The pieces of update(), public so that tests can check each equation.
   AugmentedBatch augment(const Batch& batch);
   struct Encodings {

@@ -1,0 +1,321 @@
+// rltsc_offline_eval: a checkpoint's policy judged on recorded episodes, no
+// simulator. Per episode and overall: the recorded return; the policy's
+// deterministic action on every recorded observation against the recorded
+// action (mean squared difference, per dimension); the critic's estimate at
+// the first step against the realised discounted return; a fitted-Q
+// evaluation (FQE) of the policy from the recorded transitions.
+//   rltsc_offline_eval --checkpoint DIR|learner.pt [--out PREFIX] [--fqe-iterations N]
+//                      [--seed S] BAG [BAG ...]
+// Writes PREFIX.csv and PREFIX.json. Exit 1 with a message naming the file
+// for a bag or checkpoint that cannot be used (missing, truncated, another
+// schema, another task or observation shape, no episodes).
+
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <sstream>
+
+#include "rltsc_agent/environment_source.h"
+#include "rltsc_agent/learner.h"
+#include "rltsc_sim/ros_conversions.h"
+#include "rltsc_tools/recording.h"
+
+namespace {
+
+using namespace rltsc_agent;
+using rltsc_tools::RecordedEpisode;
+using rltsc_tools::Recording;
+
+struct Options {
+  std::string checkpoint, out = "offline_eval";
+  int fqe_iterations = 20000;
+  int seed = 1;
+  std::vector<std::string> bags;
+};
+
+Options parse(int argc, char** argv) {
+  Options o;
+  for (int i = 1; i < argc; ++i) {
+    const std::string arg = argv[i];
+    auto value = [&]() -> std::string {
+      if (i + 1 >= argc) throw std::invalid_argument(arg + " needs a value");
+      return argv[++i];
+    };
+    if (arg == "--checkpoint") o.checkpoint = value();
+    else if (arg == "--out") o.out = value();
+    else if (arg == "--fqe-iterations") o.fqe_iterations = std::stoi(value());
+    else if (arg == "--seed") o.seed = std::stoi(value());
+    else if (arg.rfind("--", 0) == 0) throw std::invalid_argument("unknown option " + arg);
+    else o.bags.push_back(arg);
+  }
+  if (o.checkpoint.empty() || o.bags.empty()) {
+    throw std::invalid_argument("usage: rltsc_offline_eval --checkpoint DIR [--out PREFIX] BAG [BAG ...]");
+  }
+  if (o.fqe_iterations < 0) throw std::invalid_argument("--fqe-iterations must be >= 0");
+  return o;
+}
+
+/// One recorded episode as the learner sees it.
+struct Episode {
+  std::int64_t id = 0;
+  bool complete = false;
+  std::vector<torch::Tensor> observations;  // T + 1: o_0 .. o_T
+  std::vector<std::vector<double>> actions;  // T, clamped to [-1, 1] as the actuators do
+  std::vector<double> rewards, discounts;    // T
+};
+
+Episode prepare(const RecordedEpisode& recorded, const Recording& recording, const ResolvedConfig& config,
+                std::int64_t id) {
+  Episode e;
+  e.id = id;
+  e.complete = recorded.complete();
+  const bool pixels = config.agent.pixels();
+  FrameStack frames(config.agent.frame_stack);
+  auto frame_at = [&](const ros::Time& stamp, std::int64_t step) {
+    const auto found = recording.frames.find(stamp);
+    if (found == recording.frames.end()) {
+      throw std::runtime_error("episode " + std::to_string(id) + " step " + std::to_string(step) +
+                               " has no camera frame in the bags (recorded without images?)");
+    }
+    return rltsc_sim::from_image_msg(found->second);
+  };
+  auto state_tensor = [](const std::vector<double>& state) {
+    return torch::tensor(std::vector<float>(state.begin(), state.end()));
+  };
+  if (pixels) {
+    frames.start(frame_at(recorded.start.header.stamp, 0));
+    e.observations.push_back(frames.observation());
+  } else {
+    e.observations.push_back(state_tensor(recorded.start.state));
+  }
+  std::int64_t expected = 1;
+  for (const auto& [index, record] : recorded.steps) {
+    if (index != expected++) break;  // a gap: the episode is used up to it
+    std::vector<double> action = record.action;
+    for (double& a : action) a = std::clamp(a, -1.0, 1.0);
+    e.actions.push_back(action);
+    e.rewards.push_back(record.reward);
+    e.discounts.push_back(record.discount);
+    if (pixels) {
+      frames.push(frame_at(record.header.stamp, index));
+      e.observations.push_back(frames.observation());
+    } else {
+      e.observations.push_back(state_tensor(record.state));
+    }
+  }
+  return e;
+}
+
+struct EpisodeReport {
+  std::int64_t id;
+  std::size_t steps;
+  bool complete;
+  double recorded_return = 0, discounted_return = 0;
+  std::vector<double> action_mse;  // per dimension
+  double q_first = 0, fqe_first = 0;
+};
+
+torch::Tensor stack_rows(const std::vector<std::vector<double>>& rows) {
+  std::vector<float> flat;
+  for (const auto& row : rows) flat.insert(flat.end(), row.begin(), row.end());
+  return torch::tensor(flat).view({static_cast<long>(rows.size()), -1});
+}
+
+torch::Tensor encode_all(Learner& learner, const std::vector<torch::Tensor>& observations) {
+  std::vector<torch::Tensor> parts;
+  for (std::size_t start = 0; start < observations.size(); start += 256) {
+    const std::size_t end = std::min(observations.size(), start + 256);
+    std::vector<torch::Tensor> chunk(observations.begin() + start, observations.begin() + end);
+    parts.push_back(learner.encode_observations(torch::stack(chunk)));
+  }
+  return torch::cat(parts);
+}
+
+// Fitted-Q evaluation of the learner's deterministic policy on its frozen
+// features: Q_{k+1} regresses r + gamma d Q_k(phi', pi(phi')) on (phi, a)
+// by minibatch Adam; the regression target is refreshed every 100
+// iterations (200 backups by default). Time-limit ends bootstrap (d = 1), as in training.
+std::vector<double> fitted_q_evaluation(Learner& learner, const std::vector<Episode>& episodes, double gamma,
+                                        int iterations, int seed) {
+  torch::manual_seed(seed);
+  std::vector<torch::Tensor> obs, next_obs;
+  std::vector<std::vector<double>> actions;
+  std::vector<float> rewards, discounts;
+  std::vector<torch::Tensor> first_obs;
+  for (const Episode& e : episodes) {
+    first_obs.push_back(e.observations.front());
+    for (std::size_t t = 0; t < e.actions.size(); ++t) {
+      obs.push_back(e.observations[t]);
+      next_obs.push_back(e.observations[t + 1]);
+      actions.push_back(e.actions[t]);
+      rewards.push_back(static_cast<float>(e.rewards[t]));
+      discounts.push_back(static_cast<float>(e.discounts[t]));
+    }
+  }
+  const torch::Tensor phi = encode_all(learner, obs), phi_next = encode_all(learner, next_obs);
+  const torch::Tensor a = stack_rows(actions), r = torch::tensor(rewards).unsqueeze(1),
+                      d = torch::tensor(discounts).unsqueeze(1);
+  const torch::Tensor a_next = learner.deterministic_actions(phi_next);
+  const torch::Tensor phi_first = encode_all(learner, first_obs);
+  const torch::Tensor a_first = learner.deterministic_actions(phi_first);
+  const int64_t in = phi.size(1) + a.size(1);
+  auto make_net = [&] {
+    return torch::nn::Sequential(torch::nn::Linear(in, 256), torch::nn::ReLU(), torch::nn::Linear(256, 256),
+                                 torch::nn::ReLU(), torch::nn::Linear(256, 1));
+  };
+  torch::nn::Sequential q = make_net(), target = make_net();
+  auto refresh = [&] {
+    torch::NoGradGuard no_grad;
+    for (std::size_t i = 0; i < q->parameters().size(); ++i) target->parameters()[i].copy_(q->parameters()[i]);
+  };
+  refresh();
+  torch::optim::Adam optimizer(q->parameters(), torch::optim::AdamOptions(3e-4));
+  const int64_t n = phi.size(0), batch = std::min<int64_t>(256, n);
+  for (int it = 0; it < iterations; ++it) {
+    const torch::Tensor idx = torch::randint(n, {batch}, torch::kLong);
+    torch::Tensor y;
+    {
+      torch::NoGradGuard no_grad;
+      y = r.index_select(0, idx) + gamma * d.index_select(0, idx) *
+                                       target->forward(torch::cat({phi_next.index_select(0, idx),
+                                                                   a_next.index_select(0, idx)}, 1));
+    }
+    const torch::Tensor loss =
+        torch::mse_loss(q->forward(torch::cat({phi.index_select(0, idx), a.index_select(0, idx)}, 1)), y);
+    optimizer.zero_grad();
+    loss.backward();
+    optimizer.step();
+    if ((it + 1) % 100 == 0) refresh();
+  }
+  torch::NoGradGuard no_grad;
+  const torch::Tensor estimate = q->forward(torch::cat({phi_first, a_first}, 1)).squeeze(1).contiguous();
+  return std::vector<double>(estimate.data_ptr<float>(), estimate.data_ptr<float>() + estimate.numel());
+}
+
+std::string json_number(double v) {
+  std::ostringstream out;
+  out.precision(10);
+  out << v;
+  return out.str();
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  try {
+    const Options options = parse(argc, argv);
+    const CheckpointRun run = checkpoint_run(options.checkpoint);
+    const ResolvedConfig& config = run.config;
+    prepare_training_process(config.agent);
+    Recording recording;
+    for (const std::string& bag : options.bags) rltsc_tools::read_bag(bag, recording);
+
+    std::vector<Episode> episodes;
+    for (const auto& [id, recorded] : recording.episodes) {
+      if (!recorded.has_start() || recorded.steps.empty()) continue;  // nothing to judge
+      if (recorded.start.task != config.train.task || recorded.start.action_repeat != config.train.action_repeat) {
+        throw std::runtime_error("checkpoint '" + run.learner_path + "' is for " + config.train.task +
+                                 " (action repeat " + std::to_string(config.train.action_repeat) +
+                                 "), the bags' episode " + std::to_string(id) + " is " + recorded.start.task +
+                                 " (action repeat " + std::to_string(recorded.start.action_repeat) + ")");
+      }
+      episodes.push_back(prepare(recorded, recording, config, id));
+    }
+    if (episodes.empty()) throw std::runtime_error("the bags hold no episode with its start and steps");
+
+    const RecordedEpisode& any = recording.episodes.at(episodes.front().id);
+    ObservationSpec spec;
+    spec.action_dim = static_cast<int64_t>(any.steps.begin()->second.action.size());
+    spec.state_dim = static_cast<int64_t>(any.start.state.size());
+    spec.channels = 3 * config.agent.frame_stack;
+    spec.height = any.start.image_height;
+    spec.width = any.start.image_width;
+    Learner learner(config.agent, spec, 0);
+    learner.load(run.learner_path);  // another observation shape: refused, naming the file
+
+    const double gamma = config.agent.gamma;
+    std::vector<EpisodeReport> reports;
+    for (const Episode& e : episodes) {
+      EpisodeReport report{e.id, e.actions.size(), e.complete, 0, 0, std::vector<double>(spec.action_dim, 0.0)};
+      double weight = 1;
+      for (std::size_t t = 0; t < e.actions.size(); ++t) {
+        report.recorded_return += e.rewards[t];
+        report.discounted_return += weight * e.rewards[t];
+        weight *= gamma;
+        const std::vector<float> chosen = learner.act(e.observations[t], true);
+        for (int64_t k = 0; k < spec.action_dim; ++k) {
+          const double diff = static_cast<double>(chosen[k]) - e.actions[t][k];
+          report.action_mse[k] += diff * diff / e.actions.size();
+        }
+      }
+      const torch::Tensor first = e.observations.front().unsqueeze(0);
+      const torch::Tensor first_action = learner.deterministic_actions(learner.encode_observations(first));
+      report.q_first = learner.value_estimate(first, first_action).item<double>();
+      reports.push_back(report);
+    }
+    const std::vector<double> fqe = fitted_q_evaluation(learner, episodes, gamma, options.fqe_iterations, options.seed);
+    for (std::size_t i = 0; i < reports.size(); ++i) reports[i].fqe_first = fqe[i];
+
+    // Overall: means over episodes (action MSE weighted by steps).
+    EpisodeReport all{-1, 0, true, 0, 0, std::vector<double>(spec.action_dim, 0.0)};
+    for (const EpisodeReport& r : reports) all.steps += r.steps;
+    for (const EpisodeReport& r : reports) {
+      all.complete = all.complete && r.complete;
+      all.recorded_return += r.recorded_return / reports.size();
+      all.discounted_return += r.discounted_return / reports.size();
+      all.q_first += r.q_first / reports.size();
+      all.fqe_first += r.fqe_first / reports.size();
+      for (int64_t k = 0; k < spec.action_dim; ++k) {
+        all.action_mse[k] += r.action_mse[k] * r.steps / all.steps;
+      }
+    }
+
+    auto mean_mse = [](const EpisodeReport& r) {
+      double sum = 0;
+      for (double v : r.action_mse) sum += v / r.action_mse.size();
+      return sum;
+    };
+    std::printf("checkpoint %s (%s, %s), %zu episodes from %zu bag(s), gamma %.3f, FQE %d iterations\n",
+                run.learner_path.c_str(), config.agent.mode.c_str(), config.train.task.c_str(), reports.size(),
+                options.bags.size(), gamma, options.fqe_iterations);
+    std::printf("%-8s %6s %9s %11s %11s %10s %10s\n", "episode", "steps", "return", "disc.return", "action MSE",
+                "Q(s0)", "FQE(s0)");
+    std::ofstream csv(options.out + ".csv");
+    csv << "episode,steps,complete,recorded_return,discounted_return,action_mse";
+    for (int64_t k = 0; k < spec.action_dim; ++k) csv << ",action_mse_" << k;
+    csv << ",q_first,fqe_first\n";
+    std::ostringstream json;
+    json << "{\n  \"checkpoint\": \"" << run.learner_path << "\",\n  \"task\": \"" << config.train.task
+         << "\",\n  \"gamma\": " << gamma << ",\n  \"episodes\": [\n";
+    auto emit = [&](const EpisodeReport& r, const std::string& label) {
+      std::printf("%-8s %6zu %9.2f %11.2f %11.3g %10.2f %10.2f%s\n", label.c_str(), r.steps, r.recorded_return,
+                  r.discounted_return, mean_mse(r), r.q_first, r.fqe_first, r.complete ? "" : "  (incomplete)");
+      csv << label << ',' << r.steps << ',' << (r.complete ? 1 : 0) << ',' << json_number(r.recorded_return) << ','
+          << json_number(r.discounted_return) << ',' << json_number(mean_mse(r));
+      for (double v : r.action_mse) csv << ',' << json_number(v);
+      csv << ',' << json_number(r.q_first) << ',' << json_number(r.fqe_first) << '\n';
+      json << "    {\"episode\": \"" << label << "\", \"steps\": " << r.steps << ", \"complete\": "
+           << (r.complete ? "true" : "false") << ", \"recorded_return\": " << json_number(r.recorded_return)
+           << ", \"discounted_return\": " << json_number(r.discounted_return) << ", \"action_mse\": ["
+           << [&] {
+                std::string list;
+                for (double v : r.action_mse) list += (list.empty() ? "" : ", ") + json_number(v);
+                return list;
+              }()
+           << "], \"q_first\": " << json_number(r.q_first) << ", \"fqe_first\": " << json_number(r.fqe_first) << "}";
+    };
+    for (std::size_t i = 0; i < reports.size(); ++i) {
+      emit(reports[i], std::to_string(reports[i].id));
+      json << ",\n";
+    }
+    emit(all, "all");
+    json << "\n  ]\n}\n";
+    std::ofstream(options.out + ".json") << json.str();
+    if (!csv) throw std::runtime_error("cannot write '" + options.out + ".csv'");
+    std::printf("wrote %s.csv and %s.json\n", options.out.c_str(), options.out.c_str());
+  } catch (const std::exception& error) {
+    std::fprintf(stderr, "rltsc_offline_eval: %s\n", error.what());
+    return 1;
+  }
+  return 0;
+}
