@@ -96,6 +96,7 @@ class Recorder {
     path_ = output_dir_ + "/" + prefix_ + "_" + session_ + "_" + std::to_string(bag_index_++) + ".bag";
     bag_ = std::make_unique<rosbag::Bag>();
     bag_->setCompression(compression_);
+    bag_->setChunkThreshold(256 * 1024);  // what a crash can lose: the chunk being written
     // Written as .bag.active and renamed when closed with its index, as rosbag
     // record does: a .active file is a bag cut short (rosbag reindex it).
     bag_->open(path_ + ".active", rosbag::bagmode::Write);

@@ -52,6 +52,7 @@ class OfflineEvalTest(unittest.TestCase):
         assert trained.returncode == 0, trained.stdout
         wait_for(lambda: "/recorder" in subscribers("/sim_0/step_record") and
                  "/recorder" in subscribers("/sim_0/camera/image_raw"), 60, "the recorder to subscribe")
+        time.sleep(2.0)  # registered with the master; the connections to the simulator take a moment more
         actor = run("rosrun", "rltsc_agent", "rltsc_agent_node", "__name:=actor", "_run_mode:=act",
                     "_checkpoint:=" + cls.run_dir + "/checkpoint", "_episodes:=2", "_simulators:=sim_0")
         assert actor.returncode == 0, actor.stdout

@@ -5,6 +5,7 @@ are refused with a non-zero exit and a message naming the problem."""
 
 import glob
 import os
+import re
 import shutil
 import subprocess
 import time
@@ -43,6 +44,7 @@ class RecordTest(unittest.TestCase):
         cls.out = rospy.get_param("~output_dir")
         wait_for(lambda: "/recorder" in subscribers("/sim_0/step_record") and
                  "/recorder" in subscribers("/sim_0/camera/image_raw"), 60, "the recorder to subscribe")
+        time.sleep(2.0)  # registered with the master; the connections to the simulator take a moment more
         policy = subprocess.run(["rosrun", "rltsc_sim", "rltsc_scripted_policy", "__name:=policy",
                                  "_sim:=/sim_0", "_episodes:=2", "_seed:=5"],
                                 stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, timeout=300)
@@ -114,6 +116,33 @@ class RecordTest(unittest.TestCase):
         result = resim(changed)
         self.assertEqual(result.returncode, 2, result.stdout)
         self.assertIn("DIFFERS at step 40: reward", result.stdout)
+
+    def test_bag_of_a_killed_recorder_is_reindexed_and_resimulated(self):
+        out = self.out + "/crash"
+        recorder = subprocess.Popen(["rosrun", "rltsc_tools", "rltsc_recorder", "__name:=crashing",
+                                     "_sim:=sim_0", "_output_dir:=" + out])
+        wait_for(lambda: "/crashing" in subscribers("/sim_0/step_record"), 60, "the second recorder")
+        time.sleep(2.0)
+        policy = subprocess.run(["rosrun", "rltsc_sim", "rltsc_scripted_policy", "__name:=policy2",
+                                 "_sim:=/sim_0", "_episodes:=1", "_seed:=9"],
+                                stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, timeout=300)
+        self.assertEqual(policy.returncode, 0, policy.stdout)
+        time.sleep(2.0)
+        subprocess.run(["pkill", "-KILL", "-f", "__name:=crashing"])  # no chance to write the index
+        recorder.wait(timeout=30)
+        active = glob.glob(out + "/*.bag.active")
+        self.assertEqual(len(active), 1, os.listdir(out))
+        self.assertEqual(resim(active[0]).returncode, 1)  # unindexed: refused, with the advice
+        self.assertIn("rosbag reindex", resim(active[0]).stdout)
+        reindex = subprocess.run(["rosbag", "reindex", active[0]], stdout=subprocess.PIPE,
+                                 stderr=subprocess.STDOUT, text=True, timeout=120)
+        self.assertEqual(reindex.returncode, 0, reindex.stdout)
+        # Readable up to the last chunk written before the kill (chunks of 256 kB: a few
+        # dozen steps at most are lost), and what is there re-simulates exactly.
+        result = resim(active[0])
+        self.assertEqual(result.returncode, 0, result.stdout)
+        steps = int(re.search(r"1 episodes, (\d+) steps re-simulated, 0 differ", result.stdout).group(1))
+        self.assertGreaterEqual(steps, 80, result.stdout)
 
     def test_bad_bags_are_refused(self):
         missing = resim(self.out + "/no_such.bag")
