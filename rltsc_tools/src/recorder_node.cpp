@@ -5,6 +5,8 @@
 //   ~episodes_per_bag  a new bag every N episodes; 0: one per session (0)
 //   ~compression       lz4 | bz2 | none                         (lz4)
 //   ~images            record camera images and camera_info     (true)
+// Sets ~connected to true once linked to every publisher (for scripts that
+// must not start a session before the recorder listens).
 // Recorded topics (names as published): <sim>/episode_start (metadata and
 // the initial simulator state), <sim>/step_record (action, reward, end
 // marker), <sim>/camera/image_raw, <sim>/camera/camera_info,
@@ -61,6 +63,17 @@ class Recorder {
     }
     ROS_INFO("rltsc_recorder: recording %s into %s/%s_%s_*.bag", sim_.c_str(), output_dir_.c_str(),
              prefix_.c_str(), session_.c_str());
+    // ~connected turns true once every subscription has its publisher linked:
+    // from then on nothing the simulator publishes is missed.
+    params.setParam("connected", false);
+    connection_check_ = node.createWallTimer(ros::WallDuration(0.1), [this, params](const ros::WallTimerEvent&) {
+      for (const ros::Subscriber& sub : subs_) {
+        if (sub.getNumPublishers() == 0) return;
+      }
+      params.setParam("connected", true);
+      ROS_INFO("rltsc_recorder: connected to %s", sim_.c_str());
+      connection_check_.stop();
+    });
   }
 
   ~Recorder() { close(); }
@@ -109,6 +122,7 @@ class Recorder {
   rosbag::compression::CompressionType compression_ = rosbag::compression::LZ4;
   std::unique_ptr<rosbag::Bag> bag_;
   std::vector<ros::Subscriber> subs_;
+  ros::WallTimer connection_check_;
 };
 
 }  // namespace

@@ -14,32 +14,22 @@ import time
 import unittest
 
 import rosbag
-import rosgraph
 import rosnode
 import rospy
 import rostest
+from rostest_helpers import wait_for, wait_for_recorder
 
 TINY = ["eval_episodes=1", "eval_every=800", "init_random_steps=100", "batch_size=16", "hidden_dim=32",
         "feature_dim=8", "projection_dim=8", "projection_hidden=16", "residual_blocks=1",
         "replay_capacity=2000", "threads=1"]
 
 
-def wait_for(predicate, timeout, what):
-    deadline = time.time() + timeout
-    while time.time() < deadline:
-        if predicate():
-            return
-        time.sleep(0.2)
-    raise AssertionError("timed out after %d s waiting for %s" % (timeout, what))
 
 
 def run(*args, timeout=300):
     return subprocess.run(list(args), stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, timeout=timeout)
 
 
-def subscribers(topic):
-    _, subs, _ = rosgraph.Master("/offline_eval_test").getSystemState()
-    return next((nodes for name, nodes in subs if name == topic), [])
 
 
 class OfflineEvalTest(unittest.TestCase):
@@ -50,9 +40,7 @@ class OfflineEvalTest(unittest.TestCase):
         trained = run("rosrun", "rltsc_agent", "rltsc_train", "mode=rltsc", "env_steps=1200",
                       "output_dir=" + cls.run_dir, *TINY)
         assert trained.returncode == 0, trained.stdout
-        wait_for(lambda: "/recorder" in subscribers("/sim_0/step_record") and
-                 "/recorder" in subscribers("/sim_0/camera/image_raw"), 60, "the recorder to subscribe")
-        time.sleep(2.0)  # registered with the master; the connections to the simulator take a moment more
+        wait_for_recorder("/recorder")
         actor = run("rosrun", "rltsc_agent", "rltsc_agent_node", "__name:=actor", "_run_mode:=act",
                     "_checkpoint:=" + cls.run_dir + "/checkpoint", "_episodes:=2", "_simulators:=sim_0")
         assert actor.returncode == 0, actor.stdout

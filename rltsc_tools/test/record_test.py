@@ -12,25 +12,15 @@ import time
 import unittest
 
 import rosbag
-import rosgraph
 import rosnode
 import rospy
 import rostest
+from rostest_helpers import wait_for, wait_for_recorder
 from std_msgs.msg import String
 
 
-def wait_for(predicate, timeout, what):
-    deadline = time.time() + timeout
-    while time.time() < deadline:
-        if predicate():
-            return
-        time.sleep(0.2)
-    raise AssertionError("timed out after %d s waiting for %s" % (timeout, what))
 
 
-def subscribers(topic):
-    _, subs, _ = rosgraph.Master("/record_test").getSystemState()
-    return next((nodes for name, nodes in subs if name == topic), [])
 
 
 def resim(*bags):
@@ -42,9 +32,7 @@ class RecordTest(unittest.TestCase):
     @classmethod
     def setUpClass(cls):
         cls.out = rospy.get_param("~output_dir")
-        wait_for(lambda: "/recorder" in subscribers("/sim_0/step_record") and
-                 "/recorder" in subscribers("/sim_0/camera/image_raw"), 60, "the recorder to subscribe")
-        time.sleep(2.0)  # registered with the master; the connections to the simulator take a moment more
+        wait_for_recorder("/recorder")
         policy = subprocess.run(["rosrun", "rltsc_sim", "rltsc_scripted_policy", "__name:=policy",
                                  "_sim:=/sim_0", "_episodes:=2", "_seed:=5"],
                                 stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, timeout=300)
@@ -121,8 +109,7 @@ class RecordTest(unittest.TestCase):
         out = self.out + "/crash"
         recorder = subprocess.Popen(["rosrun", "rltsc_tools", "rltsc_recorder", "__name:=crashing",
                                      "_sim:=sim_0", "_output_dir:=" + out])
-        wait_for(lambda: "/crashing" in subscribers("/sim_0/step_record"), 60, "the second recorder")
-        time.sleep(2.0)
+        wait_for_recorder("/crashing")
         policy = subprocess.run(["rosrun", "rltsc_sim", "rltsc_scripted_policy", "__name:=policy2",
                                  "_sim:=/sim_0", "_episodes:=1", "_seed:=9"],
                                 stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, timeout=300)
