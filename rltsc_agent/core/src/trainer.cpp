@@ -8,6 +8,8 @@
 #include <future>
 #include <sstream>
 
+#include "rltsc_sim/statistics.h"
+
 namespace rltsc_agent {
 namespace {
 
@@ -104,10 +106,10 @@ std::string format_duration(double seconds) {
 }  // namespace
 
 EvalResult summarize(std::vector<double> returns) {
+  const rltsc_sim::MeanStd stats = rltsc_sim::mean_and_std(returns);
   EvalResult r;
-  for (double x : returns) r.mean += x / returns.size();
-  for (double x : returns) r.std += (x - r.mean) * (x - r.mean) / returns.size();
-  r.std = std::sqrt(r.std);
+  r.mean = stats.mean;
+  r.std = stats.std;
   r.returns = std::move(returns);
   return r;
 }

@@ -3,8 +3,11 @@
 #include <cmath>
 #include <stdexcept>
 
+#include "rltsc_sim/statistics.h"
 #include "rltsc_sim/tolerance.h"
 
+using rltsc_sim::mean_and_std;
+using rltsc_sim::MeanStd;
 using rltsc_sim::Sigmoid;
 using rltsc_sim::tolerance;
 
@@ -13,6 +16,14 @@ namespace {
 const Sigmoid kAll[] = {Sigmoid::kGaussian, Sigmoid::kHyperbolic, Sigmoid::kLongTail,
                         Sigmoid::kReciprocal, Sigmoid::kCosine, Sigmoid::kLinear,
                         Sigmoid::kQuadratic, Sigmoid::kTanhSquared};
+
+TEST(Statistics, MeanAndPopulationStd) {
+  const MeanStd s = mean_and_std({1.0, 2.0, 3.0, 4.0});
+  EXPECT_DOUBLE_EQ(s.mean, 2.5);
+  EXPECT_DOUBLE_EQ(s.std, std::sqrt(1.25));  // (2.25 + 0.25 + 0.25 + 2.25) / 4
+  EXPECT_DOUBLE_EQ(mean_and_std({7.0}).std, 0.0);
+  EXPECT_DOUBLE_EQ(mean_and_std({}).mean, 0.0);
+}
 
 TEST(Tolerance, OneInsideBounds) {
   for (Sigmoid s : kAll) {

@@ -11,6 +11,7 @@
 #include <string>
 
 #include "rltsc_sim/environment.h"
+#include "rltsc_sim/statistics.h"
 #include "rltsc_sim/png_writer.h"
 
 namespace {
@@ -113,11 +114,8 @@ int main(int argc, char** argv) {
       returns.push_back(episode_return);
       std::printf("episode %d return %.3f\n", episode, episode_return);
     }
-    double mean = 0, square = 0;
-    for (double r : returns) mean += r / returns.size();
-    for (double r : returns) square += (r - mean) * (r - mean) / returns.size();
-    std::printf("mean return over %d episodes: %.3f (std %.3f)\n", options.episodes, mean,
-                std::sqrt(square));
+    const rltsc_sim::MeanStd stats = rltsc_sim::mean_and_std(returns);
+    std::printf("mean return over %d episodes: %.3f (std %.3f)\n", options.episodes, stats.mean, stats.std);
   } catch (const std::exception& error) {
     std::fprintf(stderr, "rltsc_rollout: %s\n", error.what());
     return 1;
