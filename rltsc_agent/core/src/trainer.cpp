@@ -49,6 +49,9 @@ std::vector<std::unique_ptr<EnvironmentSource>> local_sources(const ResolvedConf
 }
 
 constexpr char kStateMagic[8] = {'R', 'L', 'T', 'S', 'C', 'T', 'R', '2'};
+// Version 1: one training stream, its replay buffer in replay.bin. Still read,
+// so that runs checkpointed before several streams existed can go on.
+constexpr char kStateMagicV1[8] = {'R', 'L', 'T', 'S', 'C', 'T', 'R', '1'};
 
 template <typename T>
 void put(std::ostream& out, const T& value) {
@@ -466,19 +469,34 @@ void Trainer::load_checkpoint(const std::string& dir) {
   if (!in) throw std::runtime_error("checkpoint '" + dir + "' has no readable trainer.state");
   char magic[8];
   in.read(magic, sizeof(magic));
-  if (!in || std::memcmp(magic, kStateMagic, sizeof(magic)) != 0) {
+  const bool version1 = in && std::memcmp(magic, kStateMagicV1, sizeof(magic)) == 0;
+  if (!in || (!version1 && std::memcmp(magic, kStateMagic, sizeof(magic)) != 0)) {
     throw std::runtime_error("'" + state_path + "' is not an RLTSC trainer state of this version");
   }
+  struct SavedStream {
+    double episode_return = 0;
+    std::vector<double> state;
+    std::optional<rltsc_sim::EnvironmentState> env;
+  };
+  auto take_env = [&]() {
+    try {
+      return rltsc_sim::read_environment_state(in);
+    } catch (const std::runtime_error& error) {
+      throw std::runtime_error("'" + state_path + "': " + error.what());
+    }
+  };
   // Everything is read into fresh objects first: a bad file changes nothing.
   long counters[5];
   for (long& v : counters) v = take<long>(in, state_path);
   const int episode = take<int>(in, state_path), eval_index = take<int>(in, state_path);
+  std::vector<SavedStream> saved(version1 ? 1 : 0);
+  if (version1) saved[0].episode_return = take<double>(in, state_path);
   const double last_return = take<double>(in, state_path);
   const double update_seconds = take<double>(in, state_path);
   EvalResult eval;
   eval.mean = take<double>(in, state_path);
   eval.std = take<double>(in, state_path);
-  const long eval_steps = take<long>(in, state_path);
+  const long eval_steps = version1 ? counters[2] - config_.train.eval_every : take<long>(in, state_path);
   eval.returns = take_doubles(in, state_path);
   UpdateMetrics metrics;
   for (double* v : {&metrics.critic_loss, &metrics.contrastive_loss, &metrics.actor_loss,
@@ -487,36 +505,36 @@ void Trainer::load_checkpoint(const std::string& dir) {
   }
   std::mt19937_64 rng;
   std::istringstream(take_string(in, state_path)) >> rng;
+  if (version1) saved[0].state = take_doubles(in, state_path);
   const auto train_bytes = take<std::uint64_t>(in, state_path);
   const auto eval_bytes = take<std::uint64_t>(in, state_path);
-  const auto stream_count = take<std::uint64_t>(in, state_path);
-  if (stream_count != streams_.size()) {
-    throw std::runtime_error("'" + state_path + "' holds " + std::to_string(stream_count) +
-                             " training streams, this run has " + std::to_string(streams_.size()));
-  }
-  struct SavedStream {
-    double episode_return;
-    std::vector<double> state;
-    std::optional<rltsc_sim::EnvironmentState> env;
-  };
-  std::vector<SavedStream> saved(stream_count);
-  for (SavedStream& s : saved) {
-    s.episode_return = take<double>(in, state_path);
-    s.state = take_doubles(in, state_path);
-    if (take<std::uint8_t>(in, state_path) == 0) continue;
-    try {
-      s.env = rltsc_sim::read_environment_state(in);
-    } catch (const std::runtime_error& error) {
-      throw std::runtime_error("'" + state_path + "': " + error.what());
+  if (version1) {
+    saved[0].env = take_env();
+  } else {
+    const auto count = take<std::uint64_t>(in, state_path);
+    if (count == 0 || count > 64) throw std::runtime_error("'" + state_path + "' is corrupt (stream count)");
+    saved.resize(count);
+    for (SavedStream& stream : saved) {
+      if (!in) break;
+      stream.episode_return = take<double>(in, state_path);
+      stream.state = take_doubles(in, state_path);
+      if (take<std::uint8_t>(in, state_path) != 0) stream.env = take_env();
     }
   }
+  if (saved.size() != streams_.size()) {
+    throw std::runtime_error("'" + state_path + "' holds " + std::to_string(saved.size()) +
+                             " training streams, this run has " + std::to_string(streams_.size()));
+  }
+  auto replay_file = [&](size_t s) {
+    return dir + (version1 ? std::string("/replay.bin") : "/replay_" + std::to_string(s) + ".bin");
+  };
   const rltsc_sim::EnvironmentSpec& spec = eval_source_->spec();
   auto learner = std::make_unique<Learner>(config_.agent, observation_spec(spec, config_.agent.frame_stack), 0);
   learner->load(dir + "/learner.pt");
   std::vector<std::unique_ptr<ReplayBuffer>> buffers;
   for (size_t s = 0; s < streams_.size(); ++s) {
     buffers.push_back(make_buffer(config_, spec, static_cast<int>(streams_.size())));
-    buffers.back()->load(dir + "/replay_" + std::to_string(s) + ".bin");
+    buffers.back()->load(replay_file(s));
   }
   // Sources last: restoring one is the only step that changes something outside.
   for (size_t s = 0; s < streams_.size(); ++s) {
