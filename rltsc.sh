@@ -67,6 +67,13 @@ build() {
   log "building the catkin workspace in $BUILD"
   : >"$BUILD/build.log"
   catkin_make_workspace
+  # catkin caches the environment at configure time; on a first build the
+  # generated Python messages did not exist yet (PYTHONPATH cached empty, so
+  # rostest scripts cannot import rltsc_msgs): configure once more.
+  if grep -q "^export PYTHONPATH=''" "$BUILD/catkin/catkin_generated/setup_cached.sh" 2>/dev/null; then
+    log "configuring once more: catkin's cached environment predates the generated messages"
+    catkin_make_workspace --force-cmake
+  fi
 }
 
 source_workspace() {
