@@ -279,8 +279,7 @@ std::vector<float> Learner::act(const torch::Tensor& observation, bool determini
 
 torch::Tensor Learner::encode_observations(const torch::Tensor& observations) {
   torch::NoGradGuard no_grad;
-  const torch::Tensor obs = observations.to(device_);
-  return config_.pixels() ? student_encoder->forward(obs) : obs.to(torch::kFloat);
+  return features(student_encoder, observations.to(device_));
 }
 
 torch::Tensor Learner::deterministic_actions(const torch::Tensor& features) {

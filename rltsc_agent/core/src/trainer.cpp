@@ -106,6 +106,12 @@ std::string format_duration(double seconds) {
   return text;
 }
 
+// What the learner acts on: the stacked frames, or the state vector.
+torch::Tensor agent_observation(bool pixels, const FrameStack& frames, const rltsc_sim::TimeStep& step) {
+  if (!pixels) return torch::tensor(std::vector<float>(step.state.begin(), step.state.end()));
+  return frames.observation();
+}
+
 }  // namespace
 
 EvalResult summarize(std::vector<double> returns) {
@@ -177,13 +183,6 @@ void Trainer::check_sources() const {
   for (const Stream& stream : streams_) check(*stream.source);
 }
 
-torch::Tensor Trainer::observation(const FrameStack& frames, const rltsc_sim::TimeStep& step) const {
-  if (!config_.agent.pixels()) {
-    return torch::tensor(std::vector<float>(step.state.begin(), step.state.end()));
-  }
-  return frames.observation();
-}
-
 std::vector<double> Trainer::choose_action(const Stream& stream) {
   const int dim = eval_source_->spec().action_dim;
   std::vector<double> action(dim);
@@ -192,7 +191,8 @@ std::vector<double> Trainer::choose_action(const Stream& stream) {
     for (double& a : action) a = uniform(rng_);
     return action;
   }
-  const std::vector<float> chosen = learner_->act(observation(stream.frames, stream.step), false);
+  const std::vector<float> chosen =
+      learner_->act(agent_observation(config_.agent.pixels(), stream.frames, stream.step), false);
   std::copy(chosen.begin(), chosen.end(), action.begin());
   return action;
 }
@@ -225,9 +225,6 @@ Batch Trainer::sample_batch() {
 EvalResult evaluate_policy(Learner& learner, EnvironmentSource& source, int frame_stack, int episodes,
                            const std::function<std::uint64_t(int)>& seed_of) {
   const bool pixels = learner.config().pixels();
-  auto observation = [&](const FrameStack& frames, const rltsc_sim::TimeStep& step) {
-    return pixels ? frames.observation() : torch::tensor(std::vector<float>(step.state.begin(), step.state.end()));
-  };
   std::vector<double> returns;
   FrameStack frames(frame_stack);
   for (int e = 0; e < episodes; ++e) {
@@ -236,7 +233,7 @@ EvalResult evaluate_policy(Learner& learner, EnvironmentSource& source, int fram
       if (pixels) frames.start(step.frame);
       double total = 0;
       while (!step.last()) {
-        const std::vector<float> a = learner.act(observation(frames, step), true);
+        const std::vector<float> a = learner.act(agent_observation(pixels, frames, step), true);
         step = source.step(std::vector<double>(a.begin(), a.end()));
         if (pixels) frames.push(step.frame);
         total += step.reward;

@@ -116,7 +116,6 @@ class Trainer {
   };
 
   void check_sources() const;
-  torch::Tensor observation(const FrameStack& frames, const rltsc_sim::TimeStep& step) const;
   std::vector<double> choose_action(const Stream& stream);
   void start_episode(Stream& stream, std::optional<std::uint64_t> seed);
   void record_step(Stream& stream, const std::vector<double>& action);
