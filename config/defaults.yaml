@@ -27,6 +27,10 @@ aug:
   pad: 4
 device: cpu
 threads: 2
+# OpenBLAS (libtorch's fp32 matrix products on Debian) runs its own pthreads;
+# they compete for the cores with the OpenMP threads oneDNN and ATen leave
+# spinning, and on 2 cores 1 is measured fastest (1.7 -> 2.4 rltsc updates/s).
+blas_threads: 1
 
 env_steps: 100000
 eval_every: 10000

@@ -32,7 +32,7 @@ target_include_directories(rltsc_agent_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/i
 target_compile_options(rltsc_agent_core PRIVATE -Wall -Wextra)
 target_compile_definitions(rltsc_agent_core PRIVATE
   RLTSC_AGENT_CONFIG_DIR="${CMAKE_CURRENT_SOURCE_DIR}/../../config")
-target_link_libraries(rltsc_agent_core PUBLIC rltsc_sim_core ${TORCH_LIBRARIES} yaml-cpp)
+target_link_libraries(rltsc_agent_core PUBLIC rltsc_sim_core ${TORCH_LIBRARIES} yaml-cpp ${CMAKE_DL_LIBS})
 
 add_executable(rltsc_train tools/train.cpp)
 target_link_libraries(rltsc_train PRIVATE rltsc_agent_core)

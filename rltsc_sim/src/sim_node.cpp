@@ -109,10 +109,26 @@ class SimNode {
     return env_ ? names_.camera_optical(env_->physics().model(), env_->camera_id()) : "";
   }
 
-  bool on_step(rltsc_msgs::Step::Request& req, rltsc_msgs::Step::Response& res) {
+  // A lockstep service call: refused without a task, and an exception from
+  // the environment (bad action, NaN, ...) becomes success = false with its
+  // message; the node keeps serving.
+  template <typename Response, typename Body>
+  bool answer(Response& res, const char* failure, Body body) {
     last_service_call_ = ros::WallTime::now();
     if (!have_env(res)) return true;
     try {
+      body();
+      res.success = true;
+    } catch (const std::exception& error) {
+      res.success = false;
+      res.message = error.what();
+      ROS_ERROR("rltsc_sim: %s: %s", failure, error.what());
+    }
+    return true;
+  }
+
+  bool on_step(rltsc_msgs::Step::Request& req, rltsc_msgs::Step::Response& res) {
+    return answer(res, "step rejected", [&] {
       const TimeStep step = env_->step(req.action);
       const ros::Time stamp = to_ros_time(step.sim_time);
       res.image = to_image_msg(step.frame, stamp, camera_frame());
@@ -124,21 +140,13 @@ class SimNode {
       res.step_index = step.step_index;
       res.episode_id = step.episode_id;
       res.sim_time = stamp;
-      res.success = true;
       publish(step);
       publish_record(step, req.action);
-    } catch (const std::exception& error) {
-      res.success = false;
-      res.message = error.what();
-      ROS_ERROR("rltsc_sim: step rejected: %s", error.what());
-    }
-    return true;
+    });
   }
 
   bool on_reset(rltsc_msgs::Reset::Request& req, rltsc_msgs::Reset::Response& res) {
-    last_service_call_ = ros::WallTime::now();
-    if (!have_env(res)) return true;
-    try {
+    return answer(res, "reset failed", [&] {
       const auto seed = req.seed >= 0 ? std::optional<std::uint64_t>(req.seed) : std::nullopt;
       const TimeStep first = env_->reset(seed);
       publish_episode_start(first, seed);
@@ -147,14 +155,8 @@ class SimNode {
       res.state = first.state;
       res.episode_id = first.episode_id;
       res.sim_time = stamp;
-      res.success = true;
       publish(first);
-    } catch (const std::exception& error) {
-      res.success = false;
-      res.message = error.what();
-      ROS_ERROR("rltsc_sim: reset failed: %s", error.what());
-    }
-    return true;
+    });
   }
 
   bool on_load_task(rltsc_msgs::LoadTask::Request& req, rltsc_msgs::LoadTask::Response& res) {

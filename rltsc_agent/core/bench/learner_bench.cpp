@@ -115,8 +115,13 @@ int main(int argc, char** argv) {
       else apply_setting(base, key, value);
     }
     prepare_training_process(base.agent);
+    // The reference product uses every thread (BLAS included), whatever the
+    // updates are given.
+    set_blas_threads(base.agent.threads);
     const double reference = matmul_gflops();
-    std::printf("threads %d, 2048^3 sgemm: %.1f GFLOP/s\n", torch::get_num_threads(), reference);
+    set_blas_threads(base.agent.blas_threads);
+    std::printf("threads %d (BLAS %d in updates), 2048^3 sgemm on %d threads: %.1f GFLOP/s\n",
+                torch::get_num_threads(), base.agent.blas_threads, base.agent.threads, reference);
     std::printf("%-13s %6s %11s %12s %9s %9s\n", "mode", "batch", "updates/s", "GFLOP/update",
                 "GFLOP/s", "vs sgemm");
     for (const std::string& mode : modes) {

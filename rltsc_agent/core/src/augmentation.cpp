@@ -1,6 +1,11 @@
 #include "rltsc_agent/augmentation.h"
 
+#include <ATen/Parallel.h>
+
+#include <algorithm>
 #include <cmath>
+#include <cstdint>
+#include <vector>
 
 namespace rltsc_agent {
 
@@ -22,26 +27,89 @@ torch::Tensor shift_along(const torch::Tensor& image, int64_t dim, double offset
   return window.narrow(dim, 0, size).lerp(window.narrow(dim, 1, size), weight);
 }
 
+// One sample [C, H, W] resampled at (y + dy, x + dx), positions clamped to the
+// image (= replicate padding): rows blended first, then columns. Written as
+// plain loops because on a CPU the equivalent tensor ops (a gather and a lerp
+// per axis, per sample) cost ~10x more than this, a large share of an update.
+template <typename Pixel>
+void shift_one_sample(const Pixel* image, float* out, int64_t channels, int64_t height,
+                      int64_t width, double dx, double dy) {
+  const double row_start = std::floor(dy), col_start = std::floor(dx);
+  const float row_weight = static_cast<float>(dy - row_start);
+  const float col_weight = static_cast<float>(dx - col_start);
+  const int64_t row_offset = static_cast<int64_t>(row_start);
+  const int64_t col_offset = static_cast<int64_t>(col_start);
+  auto clamp = [](int64_t i, int64_t size) { return std::min(std::max(i, int64_t{0}), size - 1); };
+  std::vector<int64_t> left(width), right(width);
+  for (int64_t x = 0; x < width; ++x) {
+    left[x] = clamp(x + col_offset, width);
+    right[x] = clamp(x + col_offset + 1, width);
+  }
+  std::vector<float> blended_row(width);
+  for (int64_t c = 0; c < channels; ++c) {
+    const Pixel* plane = image + c * height * width;
+    for (int64_t y = 0; y < height; ++y) {
+      const Pixel* top = plane + clamp(y + row_offset, height) * width;
+      const Pixel* bottom = plane + clamp(y + row_offset + 1, height) * width;
+      for (int64_t x = 0; x < width; ++x) {
+        const float a = static_cast<float>(top[x]), b = static_cast<float>(bottom[x]);
+        blended_row[x] = a + row_weight * (b - a);
+      }
+      float* out_row = out + (c * height + y) * width;
+      for (int64_t x = 0; x < width; ++x) {
+        const float a = blended_row[left[x]], b = blended_row[right[x]];
+        out_row[x] = a + col_weight * (b - a);
+      }
+    }
+  }
+}
+
+template <typename Pixel>
+void shift_batch_on_cpu(const torch::Tensor& images, const torch::Tensor& shifts, torch::Tensor& out) {
+  const int64_t channels = images.size(1), height = images.size(2), width = images.size(3);
+  const int64_t sample_size = channels * height * width;
+  const Pixel* in = images.data_ptr<Pixel>();
+  float* result = out.data_ptr<float>();
+  const auto shift = shifts.accessor<double, 2>();
+  at::parallel_for(0, images.size(0), 1, [&](int64_t begin, int64_t end) {
+    for (int64_t i = begin; i < end; ++i) {
+      shift_one_sample(in + i * sample_size, result + i * sample_size, channels, height, width,
+                       shift[i][0], shift[i][1]);
+    }
+  });
+}
+
 }  // namespace
+
+torch::Tensor shift_images_with_tensor_ops(const torch::Tensor& images, const torch::Tensor& shifts) {
+  const torch::Tensor s = shifts.to(torch::kCPU, torch::kDouble).contiguous();
+  const auto shift = s.accessor<double, 2>();
+  torch::Tensor out = torch::empty(images.sizes(), images.options().dtype(torch::kFloat));
+  for (int64_t i = 0; i < images.size(0); ++i) {
+    const torch::Tensor rows = shift_along(images[i], 1, shift[i][1]);
+    out[i].copy_(shift_along(rows, 2, shift[i][0]));
+  }
+  return out;
+}
 
 torch::Tensor shift_images(const torch::Tensor& images, const torch::Tensor& shifts, int pad) {
   TORCH_CHECK(images.dim() == 4, "shift_images: images must be [B, C, H, W]");
   TORCH_CHECK(shifts.sizes() == torch::IntArrayRef({images.size(0), 2}),
               "shift_images: shifts must be [B, 2]");
-  const auto options = torch::TensorOptions().dtype(torch::kFloat).device(images.device());
-  if (pad == 0) return images.to(options);
+  if (pad == 0) return images.to(torch::kFloat);
   TORCH_CHECK(shifts.abs().max().item<double>() <= pad, "shift_images: shifts outside [-pad, pad]");
   // One shift per sample moves every pixel by the same amount, so bilinear
-  // resampling of the padded image is a blend of two row windows, then of two
-  // column windows. Gathering rows with clamped indices is the padding; no
-  // padded copy of the batch is made (on a CPU that copy and a general grid
-  // sampler cost more than the encoder's forward pass).
+  // resampling of the padded image is a blend of two rows, then of two
+  // columns; clamping the indices is the padding (no padded copy is made).
+  if (!images.is_cpu()) return shift_images_with_tensor_ops(images, shifts);
+  const torch::Tensor input = images.scalar_type() == torch::kByte ? images.contiguous()
+                                                                   : images.to(torch::kFloat).contiguous();
   const torch::Tensor s = shifts.to(torch::kCPU, torch::kDouble).contiguous();
-  const auto shift = s.accessor<double, 2>();
-  torch::Tensor out = torch::empty(images.sizes(), options);
-  for (int64_t i = 0; i < images.size(0); ++i) {
-    const torch::Tensor rows = shift_along(images[i], 1, shift[i][1]);
-    out[i].copy_(shift_along(rows, 2, shift[i][0]));
+  torch::Tensor out = torch::empty(images.sizes(), images.options().dtype(torch::kFloat));
+  if (input.scalar_type() == torch::kByte) {
+    shift_batch_on_cpu<std::uint8_t>(input, s, out);
+  } else {
+    shift_batch_on_cpu<float>(input, s, out);
   }
   return out;
 }

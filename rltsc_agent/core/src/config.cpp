@@ -95,6 +95,7 @@ const std::vector<std::pair<std::string, Field>>& fields() {
       {"channels_last", field(a, &A::channels_last, "channels_last")},
       {"device", field(a, &A::device, "device")},
       {"threads", field(a, &A::threads, "threads")},
+      {"blas_threads", field(a, &A::blas_threads, "blas_threads")},
       {"task", field(t, &T::task, "task")},
       {"action_repeat", field(t, &T::action_repeat, "action_repeat")},
       {"env_steps", field(t, &T::env_steps, "env_steps")},
@@ -152,8 +153,9 @@ void AgentConfig::validate() const {
   require(critic_tau >= 0 && critic_tau <= 1, "critic_tau must be in [0, 1]");
   require(actor_update_every >= 1 && target_update_every >= 1 && updates_per_step >= 1,
           "update periods must be >= 1");
-  require(init_random_steps >= 0 && aug_pad >= 0 && encoder_chunk >= 0 && threads >= 1,
+  require(init_random_steps >= 0 && aug_pad >= 0 && encoder_chunk >= 0,
           "counts must be non-negative");
+  require(threads >= 1 && blas_threads >= 1, "threads and blas_threads must be >= 1");
   require(log_std_min < log_std_max, "log_std_min must be below log_std_max");
   require(init_temperature > 0, "init_temperature must be positive");
 }

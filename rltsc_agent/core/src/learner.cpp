@@ -1,5 +1,6 @@
 #include "rltsc_agent/learner.h"
 
+#include <dlfcn.h>
 #include <malloc.h>
 
 #include <cmath>
@@ -34,8 +35,17 @@ std::string signature(const AgentConfig& c, const ObservationSpec& s) {
 
 }  // namespace
 
+bool set_blas_threads(int threads) {
+  using SetThreads = void (*)(int);
+  auto* set = reinterpret_cast<SetThreads>(dlsym(RTLD_DEFAULT, "openblas_set_num_threads"));
+  if (set == nullptr) return false;
+  set(threads);
+  return true;
+}
+
 void prepare_training_process(const AgentConfig& config) {
   torch::set_num_threads(config.threads);
+  set_blas_threads(config.blas_threads);
   mallopt(M_MMAP_MAX, 0);                // large blocks from the heap, not fresh mappings
   mallopt(M_TRIM_THRESHOLD, 1 << 30);    // and keep up to 1 GiB of freed heap
 }

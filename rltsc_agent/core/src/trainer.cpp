@@ -258,6 +258,12 @@ EvalResult Trainer::evaluate() {
   return result;
 }
 
+double estimate_remaining_seconds(double elapsed, long session_start_steps, long steps, long total) {
+  const long done_here = steps - session_start_steps;
+  if (done_here <= 0 || steps >= total) return 0;
+  return elapsed * static_cast<double>(total - steps) / done_here;
+}
+
 TrainerProgress Trainer::progress() const {
   TrainerProgress p;
   p.mode = config_.agent.mode;
@@ -270,8 +276,8 @@ TrainerProgress Trainer::progress() const {
   p.last_return = last_return_;
   p.updates_per_second = updates_per_second();
   p.elapsed_s = elapsed_;
-  const double done = static_cast<double>(env_steps_) / config_.train.env_steps;
-  p.eta_s = done > 0 ? elapsed_ * (1 - done) / done : 0;
+  p.eta_s = estimate_remaining_seconds(elapsed_, session_start_env_steps_, env_steps_,
+                                       config_.train.env_steps);
   p.last_eval = last_eval_;
   p.last_eval_env_steps = last_eval_steps_;
   p.metrics = last_metrics_;
@@ -354,6 +360,7 @@ EvalResult Trainer::run() {
   const bool resuming = !config_.train.resume.empty();
   if (resuming) {
     load_checkpoint(config_.train.resume);
+    session_start_env_steps_ = env_steps_;
   } else {
     std::ofstream(dir + "/train.csv") << "env_steps,episode,episode_return,critic_loss,"
                                          "contrastive_loss,actor_loss,alpha,updates_per_s\n";

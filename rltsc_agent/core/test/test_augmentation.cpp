@@ -60,6 +60,28 @@ TEST(Augmentation, MatchesGeneralBilinearSampler) {
   EXPECT_TRUE(torch::allclose(y, grid_sampler_reference(x, shifts, 4), 1e-4, 1e-3));
 }
 
+TEST(Augmentation, PixelLoopsMatchTensorOpsForBytesAndFloats) {
+  auto generator = at::detail::createCPUGenerator(7);
+  const torch::Tensor bytes = torch::randint(0, 256, {5, 9, 84, 84}, generator, torch::kByte);
+  const torch::Tensor shifts = draw_shifts(5, 4, true, generator);
+  const torch::Tensor from_bytes = shift_images(bytes, shifts, 4);
+  EXPECT_EQ(from_bytes.scalar_type(), torch::kFloat);
+  EXPECT_TRUE(torch::allclose(from_bytes, shift_images_with_tensor_ops(bytes, shifts), 1e-5, 1e-3));
+  EXPECT_TRUE(torch::allclose(from_bytes, shift_images(bytes.to(torch::kFloat), shifts, 4), 1e-5, 1e-4));
+  // A non-contiguous view reads the same pixels as its contiguous copy.
+  const torch::Tensor strided = bytes.transpose(2, 3);
+  EXPECT_TRUE(torch::equal(shift_images(strided, shifts, 4), shift_images(strided.contiguous(), shifts, 4)));
+  EXPECT_TRUE(torch::allclose(shift_images_with_tensor_ops(strided, shifts),
+                              shift_images(strided, shifts, 4), 1e-5, 1e-3));
+}
+
+TEST(Augmentation, TensorOpsMatchGeneralBilinearSampler) {
+  const torch::Tensor x = ramp_images(3);
+  const torch::Tensor shifts = torch::tensor({{0.3f, -1.7f}, {-4.0f, 4.0f}, {2.5f, 0.0f}});
+  EXPECT_TRUE(torch::allclose(shift_images_with_tensor_ops(x, shifts),
+                              grid_sampler_reference(x, shifts, 4), 1e-4, 1e-3));
+}
+
 TEST(Augmentation, RefusesShiftsBeyondThePadding) {
   EXPECT_THROW(shift_images(ramp_images(1), torch::tensor({{4.5f, 0.0f}}), 4), c10::Error);
 }

@@ -11,6 +11,8 @@ TEST(Config, DefaultsAndTaskFile) {
   const auto c = resolve_config(default_config_dir(), {"task=cheetah_run"});
   EXPECT_EQ(c.agent.mode, "rltsc");
   EXPECT_EQ(c.agent.batch_size, 512);
+  EXPECT_EQ(c.agent.threads, 2);
+  EXPECT_EQ(c.agent.blas_threads, 1);
   EXPECT_DOUBLE_EQ(c.agent.encoder_momentum, 0.95);
   EXPECT_TRUE(c.agent.tsc_teacher_grad);
   EXPECT_EQ(c.train.action_repeat, 4);
@@ -39,6 +41,7 @@ TEST(Config, BadInputNamesTheProblem) {
   EXPECT_THROW(resolve_config(default_config_dir(), {"batch_size=many"}), std::invalid_argument);
   EXPECT_THROW(resolve_config(default_config_dir(), {"mode=dreamer"}), std::invalid_argument);
   EXPECT_THROW(resolve_config(default_config_dir(), {"gamma"}), std::invalid_argument);
+  EXPECT_THROW(resolve_config(default_config_dir(), {"blas_threads=0"}), std::invalid_argument);
   EXPECT_THROW(resolve_config("/nonexistent", {}), std::runtime_error);
 }
 

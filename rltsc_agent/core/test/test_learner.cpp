@@ -1,5 +1,7 @@
 #include <gtest/gtest.h>
 
+#include <dlfcn.h>
+
 #include <fstream>
 
 #include "rltsc_agent/learner.h"
@@ -182,6 +184,21 @@ TEST(Learner, Bf16ChannelsLastUpdateStaysCloseToFp32) {
     EXPECT_NEAR(b.critic_loss, a.critic_loss, 0.05 * std::abs(a.critic_loss) + 1e-3) << "update " << i;
     EXPECT_NEAR(b.contrastive_loss, a.contrastive_loss, 0.05 * std::abs(a.contrastive_loss)) << "update " << i;
   }
+}
+
+TEST(Learner, BlasThreadsReachOpenBlasPool) {
+  using GetThreads = int (*)();
+  auto* get = reinterpret_cast<GetThreads>(dlsym(RTLD_DEFAULT, "openblas_get_num_threads"));
+  if (get == nullptr) {
+    EXPECT_FALSE(set_blas_threads(1));
+    GTEST_SKIP() << "libtorch's BLAS is not OpenBLAS here";
+  }
+  const int before = get();
+  ASSERT_TRUE(set_blas_threads(1));
+  EXPECT_EQ(get(), 1);
+  ASSERT_TRUE(set_blas_threads(2));
+  EXPECT_EQ(get(), 2);
+  set_blas_threads(before);
 }
 
 TEST(Learner, CurlModeUsesPlainEncoderAndNoHeads) {

@@ -12,6 +12,11 @@ namespace rltsc_agent {
 /// float (dx, dy) in [-pad, pad]. Returns float [B, C, H, W] on images' device.
 torch::Tensor shift_images(const torch::Tensor& images, const torch::Tensor& shifts, int pad);
 
+/// The same resampling as shift_images for shifts within the padding, built
+/// from tensor ops (a gather and a lerp per axis, per sample): what runs on a
+/// GPU; on a CPU shift_images uses plain loops instead, tested against this.
+torch::Tensor shift_images_with_tensor_ops(const torch::Tensor& images, const torch::Tensor& shifts);
+
 /// Draws one shift per sample, uniform in [-pad, pad] (continuous if
 /// `subpixel`, integers otherwise: DrQ's crop), from `generator` on the CPU
 /// so that results do not depend on the device. Returns [B, 2].

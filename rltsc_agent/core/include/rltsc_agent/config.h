@@ -43,6 +43,7 @@ struct AgentConfig {
   bool channels_last = false;          ///< NHWC convolutions (what makes bf16 fast on CPU)
   std::string device = "cpu";          ///< cpu | cuda
   int threads = 2;                     ///< intra-op threads on CPU
+  int blas_threads = 1;                ///< OpenBLAS's own thread pool (see set_blas_threads)
 
   bool pixels() const { return mode != "sac_state"; }
   bool tsc() const { return mode == "rltsc"; }

@@ -17,6 +17,12 @@ namespace rltsc_agent {
 /// Process-wide; called once by the programs that train.
 void prepare_training_process(const AgentConfig& config);
 
+/// Sets the size of OpenBLAS's thread pool when libtorch's BLAS is OpenBLAS
+/// (found at run time; returns false, changing nothing, for any other BLAS).
+/// OpenBLAS's pthreads and the OpenMP threads of oneDNN and ATen do not
+/// know about each other: with both at 2 on 2 cores they take turns spinning.
+bool set_blas_threads(int threads);
+
 /// Observation and action sizes the learner builds its networks from.
 struct ObservationSpec {
   int64_t action_dim = 0;

@@ -45,6 +45,11 @@ struct TrainerProgress {
   UpdateMetrics metrics;
 };
 
+/// Time left at the rate of this session: `elapsed` seconds for the steps
+/// from `session_start_steps` to `steps`, `total - steps` still to go
+/// (a resumed run's earlier steps took their time in another process).
+double estimate_remaining_seconds(double elapsed, long session_start_steps, long steps, long total);
+
 /// "[mode task] env 4000/100000 (4%) | episode ... ETA 0:09:17"
 std::string progress_line(const TrainerProgress& progress);
 
@@ -133,7 +138,8 @@ class Trainer {
   std::ofstream train_csv_, eval_csv_;
   std::atomic<bool> stop_requested_{false};
   std::function<void(const TrainerProgress&)> progress_callback_;
-  double elapsed_ = 0;
+  double elapsed_ = 0;                 ///< seconds since this process started training
+  long session_start_env_steps_ = 0;   ///< env_steps_ then (> 0 when resumed)
   long reported_steps_ = -1;
   // Run state; all of it goes into checkpoints.
   long env_steps_ = 0;
