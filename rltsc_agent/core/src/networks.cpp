@@ -65,7 +65,10 @@ void EncoderImpl::use_channels_last() {
 }
 
 torch::Tensor EncoderImpl::conv_features(const torch::Tensor& pixels) {
-  torch::Tensor input = pixels.to(torch::kFloat) / 255.0;
+  torch::Tensor input = pixels.to(torch::kFloat).mul(1.0 / 255.0);
+  // The cast autocast would make at the first convolution, made before the
+  // NHWC copy so that the copy moves half the bytes (~3x faster input here).
+  if (bf16 && input.is_cpu()) input = input.to(torch::kBFloat16);
   if (channels_last) input = input.contiguous(torch::MemoryFormat::ChannelsLast);
   torch::Tensor x = stem(input);
   if (curl_layout) {
