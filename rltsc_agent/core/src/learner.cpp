@@ -57,6 +57,11 @@ Learner::Learner(const AgentConfig& config, const ObservationSpec& spec, std::ui
       modules_(std::make_shared<nn::Module>("rltsc_learner")),
       generator_(at::detail::createCPUGenerator(seed)) {
   config_.validate();
+  if (device_.is_cuda() && !torch::cuda::is_available()) {
+    throw std::runtime_error("device '" + config.device +
+                             "' asked for, but this libtorch has no CUDA or sees no GPU; "
+                             "use device=cpu or a CUDA build of libtorch");
+  }
   torch::manual_seed(seed);  // network initialisation
   auto& m = *modules_;
   int64_t feature_dim = spec.state_dim;
@@ -328,7 +333,7 @@ void Learner::load(const std::string& path) {
   Learner fresh(config_, spec_, 0);
   try {
     torch::serialize::InputArchive archive;
-    archive.load_from(path, torch::Device(torch::kCPU));
+    archive.load_from(path, fresh.device_);  // optimiser moments beside their parameters
     c10::IValue saved_signature;
     archive.read("signature", saved_signature);
     const std::string expected = signature(config_, spec_);
@@ -345,11 +350,10 @@ void Learner::load(const std::string& path) {
     archive.read("actor_opt", actor_opt);
     archive.read("alpha_opt", alpha_opt);
     fresh.modules_->load(networks);
-    fresh.modules_->to(fresh.device_);
     fresh.representation_opt_->load(representation);
     fresh.actor_opt_->load(actor_opt);
     fresh.alpha_opt_->load(alpha_opt);
-    fresh.generator_.set_state(generator_state);
+    fresh.generator_.set_state(generator_state.to(torch::kCPU));
     fresh.update_count_ = count.item<int64_t>();
   } catch (const c10::Error& error) {
     throw std::runtime_error("checkpoint '" + path + "' cannot be loaded: " + error.what_without_backtrace());

@@ -186,6 +186,18 @@ TEST(Learner, Bf16ChannelsLastUpdateStaysCloseToFp32) {
   }
 }
 
+TEST(Learner, CudaWithoutCudaIsAClearError) {
+  if (torch::cuda::is_available()) GTEST_SKIP() << "a GPU is here";
+  AgentConfig config = tiny("rltsc");
+  config.device = "cuda";
+  try {
+    Learner learner(config, tiny_spec(), 1);
+    FAIL() << "built a learner on a missing GPU";
+  } catch (const std::runtime_error& error) {
+    EXPECT_NE(std::string(error.what()).find("device 'cuda'"), std::string::npos) << error.what();
+  }
+}
+
 TEST(Learner, BlasThreadsReachOpenBlasPool) {
   using GetThreads = int (*)();
   auto* get = reinterpret_cast<GetThreads>(dlsym(RTLD_DEFAULT, "openblas_get_num_threads"));
@@ -208,21 +220,29 @@ TEST(Learner, CurlModeUsesPlainEncoderAndNoHeads) {
   EXPECT_EQ(learner.bilinear_w.size(0), 8);  // W on the features
 }
 
-TEST(Learner, ResumeEqualsUninterruptedRun) {
-  const std::string path = ::testing::TempDir() + "/learner.pt";
-  Learner first(tiny("rltsc"), tiny_spec(), 17);
+// fp32, and bf16 with channels-last weights (whose layout must survive a save).
+class Resume : public ::testing::TestWithParam<bool> {};
+
+TEST_P(Resume, ResumeEqualsUninterruptedRun) {
+  AgentConfig config = tiny("rltsc");
+  config.bf16 = config.channels_last = GetParam();
+  const std::string path = ::testing::TempDir() + "/learner_" + std::to_string(GetParam()) + ".pt";
+  Learner first(config, tiny_spec(), 17);
   for (int i = 0; i < 3; ++i) first.update(tiny_batch(100 + i));
   first.save(path);
   std::vector<double> uninterrupted;
   for (int i = 3; i < 6; ++i) uninterrupted.push_back(first.update(tiny_batch(100 + i)).critic_loss);
 
-  Learner resumed(tiny("rltsc"), tiny_spec(), 999);
+  Learner resumed(config, tiny_spec(), 999);
   resumed.load(path);
   EXPECT_EQ(resumed.update_count(), 3);
   for (int i = 3; i < 6; ++i) {
     EXPECT_EQ(resumed.update(tiny_batch(100 + i)).critic_loss, uninterrupted[i - 3]) << i;
   }
 }
+
+INSTANTIATE_TEST_SUITE_P(Learner, Resume, ::testing::Values(false, true),
+                         [](const auto& info) { return info.param ? "Bf16ChannelsLast" : "Fp32"; });
 
 TEST(Learner, MismatchedOrCorruptCheckpointIsRefusedAndNothingChanges) {
   const std::string path = ::testing::TempDir() + "/state_learner.pt";
