@@ -18,6 +18,11 @@ target_update_every: 2
 init_random_steps: 1000
 feature_dim: 50
 hidden_dim: 1024
+projection_dim: 128     # contrastive projection / prediction output
+projection_hidden: 512
+log_std_min: -10
+log_std_max: 2
+updates_per_step: 1
 residual_blocks: 2
 tsc:
   teacher_grad: true
@@ -29,10 +34,23 @@ device: cpu
 threads: 2
 # OpenBLAS (libtorch's fp32 matrix products on Debian) runs its own pthreads;
 # they compete for the cores with the OpenMP threads oneDNN and ATen leave
-# spinning, and on 2 cores 1 is measured fastest (1.7 -> 2.4 rltsc updates/s).
+# spinning; on 2 cores 1 is measured fastest (rltsc b128: ~1.6 -> ~2.0 updates/s).
 blas_threads: 1
+# bf16 autocast for the encoders' convolutions on the CPU, with NHWC layout
+# (auto | true | false). auto: on where the CPU has bf16 in hardware
+# (AVX512-BF16, AMX): ~2x faster updates, losses within a few % of fp32;
+# off elsewhere (emulated bf16 is slower than fp32) and on CUDA.
+bf16: auto
+channels_last: auto     # auto: with bf16
+encoder_chunk: 0        # >0: encode batches in chunks of this size (memory)
 
+task: cartpole_swingup
+action_repeat: 0        # 0: the task's own (config/tasks/<task>.yaml)
+seed: 1
 env_steps: 100000
 eval_every: 10000
 eval_episodes: 10
 checkpoint_every: 50000
+log_every: 1000
+output_dir: runs/default
+resume: ""              # a checkpoint folder to continue from

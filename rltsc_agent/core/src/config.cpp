@@ -3,6 +3,7 @@
 #include <yaml-cpp/yaml.h>
 
 #include <filesystem>
+#include <fstream>
 #include <functional>
 #include <sstream>
 #include <stdexcept>
@@ -138,6 +139,48 @@ std::vector<std::string> config_keys() {
   return keys;
 }
 
+namespace {
+
+bool is_switch(const std::string& value) {
+  return value == "auto" || value == "true" || value == "false" || value == "True" ||
+         value == "False" || value == "1" || value == "0";
+}
+
+bool resolve_switch(const std::string& value, bool automatic) {
+  if (value == "auto") return automatic;
+  return value == "true" || value == "True" || value == "1";
+}
+
+}  // namespace
+
+bool cpu_has_native_bf16() {
+  static const bool native = [] {
+    std::ifstream cpuinfo("/proc/cpuinfo");
+    for (std::string line; std::getline(cpuinfo, line);) {
+      if (line.rfind("flags", 0) != 0) continue;
+      line += ' ';
+      return line.find(" avx512_bf16 ") != std::string::npos ||
+             line.find(" amx_bf16 ") != std::string::npos;
+    }
+    return false;
+  }();
+  return native;
+}
+
+bool AgentConfig::use_bf16() const {
+  return resolve_switch(bf16, device == "cpu" && cpu_has_native_bf16());
+}
+
+bool AgentConfig::use_channels_last() const { return resolve_switch(channels_last, use_bf16()); }
+
+std::string encoder_precision(const AgentConfig& config) {
+  std::string text = config.use_bf16() ? "bf16 autocast" : "fp32";
+  text += config.use_channels_last() ? ", channels-last" : ", NCHW";
+  text += " (bf16=" + config.bf16 + ", channels_last=" + config.channels_last + "; this CPU ";
+  text += cpu_has_native_bf16() ? "has" : "has no";
+  return text + " native bf16)";
+}
+
 void AgentConfig::validate() const {
   require(mode == "curl" || mode == "rltsc_no_tsc" || mode == "rltsc" || mode == "sac_state",
           "mode must be curl, rltsc_no_tsc, rltsc or sac_state, not '" + mode + "'");
@@ -156,6 +199,9 @@ void AgentConfig::validate() const {
   require(init_random_steps >= 0 && aug_pad >= 0 && encoder_chunk >= 0,
           "counts must be non-negative");
   require(threads >= 1 && blas_threads >= 1, "threads and blas_threads must be >= 1");
+  require(is_switch(bf16), "bf16 must be auto, true or false, not '" + bf16 + "'");
+  require(is_switch(channels_last),
+          "channels_last must be auto, true or false, not '" + channels_last + "'");
   require(log_std_min < log_std_max, "log_std_min must be below log_std_max");
   require(init_temperature > 0, "init_temperature must be positive");
 }

@@ -70,9 +70,9 @@ Learner::Learner(const AgentConfig& config, const ObservationSpec& spec, std::ui
       Encoder e(config.curl_encoder(), spec.channels, spec.height, spec.width, config.feature_dim,
                 config.residual_blocks);
       e->chunk = config.encoder_chunk;
-      e->bf16 = config.bf16;
+      e->bf16 = config.use_bf16();
       initialize_weights(*e);
-      if (config.channels_last) e->use_channels_last();
+      if (config.use_channels_last()) e->use_channels_last();
       return e;
     };
     student_encoder = m.register_module("student_encoder", make_encoder());

@@ -371,6 +371,7 @@ EvalResult Trainer::run() {
   eval_csv_.open(dir + "/eval.csv", std::ios::app);
   if (!train_csv_ || !eval_csv_) throw std::runtime_error("cannot write logs in '" + dir + "'");
   std::printf("resolved config:\n%s", to_yaml(config_).c_str());
+  if (config_.agent.pixels()) std::printf("encoders: %s\n", encoder_precision(config_.agent).c_str());
 
   const auto start = Clock::now();
   auto elapsed = [&] { return std::chrono::duration<double>(Clock::now() - start).count(); };

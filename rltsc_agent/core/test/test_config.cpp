@@ -42,7 +42,25 @@ TEST(Config, BadInputNamesTheProblem) {
   EXPECT_THROW(resolve_config(default_config_dir(), {"mode=dreamer"}), std::invalid_argument);
   EXPECT_THROW(resolve_config(default_config_dir(), {"gamma"}), std::invalid_argument);
   EXPECT_THROW(resolve_config(default_config_dir(), {"blas_threads=0"}), std::invalid_argument);
+  EXPECT_THROW(resolve_config(default_config_dir(), {"bf16=fast"}), std::invalid_argument);
   EXPECT_THROW(resolve_config("/nonexistent", {}), std::runtime_error);
+}
+
+TEST(Config, Bf16AutoFollowsTheCpuAndChannelsLastFollowsBf16) {
+  const auto defaults = resolve_config(default_config_dir(), {});
+  EXPECT_EQ(defaults.agent.bf16, "auto");
+  EXPECT_EQ(defaults.agent.use_bf16(), cpu_has_native_bf16());
+  EXPECT_EQ(defaults.agent.use_channels_last(), cpu_has_native_bf16());
+  const auto gpu = resolve_config(default_config_dir(), {"device=cuda"});
+  EXPECT_FALSE(gpu.agent.use_bf16());  // CPU autocast only
+  const auto forced = resolve_config(default_config_dir(), {"bf16=true"});
+  EXPECT_TRUE(forced.agent.use_bf16());
+  EXPECT_TRUE(forced.agent.use_channels_last());
+  const auto mixed = resolve_config(default_config_dir(), {"bf16=true", "channels_last=false"});
+  EXPECT_FALSE(mixed.agent.use_channels_last());
+  const auto off = resolve_config(default_config_dir(), {"bf16=false"});
+  EXPECT_FALSE(off.agent.use_bf16());
+  EXPECT_FALSE(off.agent.use_channels_last());
 }
 
 TEST(Config, MalformedYamlNamesTheFile) {

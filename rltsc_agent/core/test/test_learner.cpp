@@ -22,6 +22,7 @@ AgentConfig tiny(const std::string& mode) {
   c.batch_size = kBatch;
   c.replay_capacity = 100;
   c.threads = 1;
+  c.bf16 = c.channels_last = "false";  // the exact checks are in fp32 on every machine
   return c;
 }
 
@@ -174,8 +175,7 @@ TEST(Learner, EveryModeUpdatesWithFiniteLosses) {
 
 TEST(Learner, Bf16ChannelsLastUpdateStaysCloseToFp32) {
   AgentConfig fast = tiny("rltsc");
-  fast.bf16 = true;
-  fast.channels_last = true;
+  fast.bf16 = fast.channels_last = "true";
   Learner reference(tiny("rltsc"), tiny_spec(), 21), low(fast, tiny_spec(), 21);
   for (int i = 0; i < 2; ++i) {
     const Batch batch = tiny_batch(30 + i);
@@ -225,7 +225,7 @@ class Resume : public ::testing::TestWithParam<bool> {};
 
 TEST_P(Resume, ResumeEqualsUninterruptedRun) {
   AgentConfig config = tiny("rltsc");
-  config.bf16 = config.channels_last = GetParam();
+  config.bf16 = config.channels_last = GetParam() ? "true" : "false";
   const std::string path = ::testing::TempDir() + "/learner_" + std::to_string(GetParam()) + ".pt";
   Learner first(config, tiny_spec(), 17);
   for (int i = 0; i < 3; ++i) first.update(tiny_batch(100 + i));

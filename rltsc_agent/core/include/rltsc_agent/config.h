@@ -39,12 +39,19 @@ struct AgentConfig {
   bool aug_subpixel = true;            ///< aug.subpixel: continuous shifts (false: DrQ crop)
   int aug_pad = 4;                     ///< aug.pad: pixels, also the shift range
   int encoder_chunk = 0;               ///< run encoders over batches in chunks (0: whole)
-  bool bf16 = false;                   ///< CPU bf16 autocast for the encoders
-  bool channels_last = false;          ///< NHWC convolutions (what makes bf16 fast on CPU)
+  /// CPU bf16 autocast for the encoders: auto | true | false. auto: on where
+  /// the CPU computes bf16 natively (cpu_has_native_bf16), where it makes an
+  /// update ~2x faster; elsewhere oneDNN emulates it, slower than fp32.
+  std::string bf16 = "auto";
+  /// NHWC convolutions, what makes bf16 fast (alone, in fp32, they are
+  /// slower): auto | true | false; auto: with bf16.
+  std::string channels_last = "auto";
   std::string device = "cpu";          ///< cpu | cuda
   int threads = 2;                     ///< intra-op threads on CPU
   int blas_threads = 1;                ///< OpenBLAS's own thread pool (see set_blas_threads)
 
+  bool use_bf16() const;
+  bool use_channels_last() const;
   bool pixels() const { return mode != "sac_state"; }
   bool tsc() const { return mode == "rltsc"; }
   /// curl mode: CURL's plain encoder and W on features; others: residual + heads.
@@ -53,6 +60,14 @@ struct AgentConfig {
   /// Throws std::invalid_argument naming the first bad field.
   void validate() const;
 };
+
+/// Whether this CPU has bf16 arithmetic in hardware (AVX512-BF16 or AMX),
+/// from the kernel's CPU flags.
+bool cpu_has_native_bf16();
+
+/// "bf16 autocast, channels-last (bf16=auto, CPU has native bf16)" or
+/// "fp32 (...)": what bf16 / channels_last resolve to, for logs.
+std::string encoder_precision(const AgentConfig& config);
 
 /// What the in-process trainer runs.
 struct TrainConfig {
