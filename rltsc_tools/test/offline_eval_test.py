@@ -14,10 +14,9 @@ import time
 import unittest
 
 import rosbag
-import rosnode
 import rospy
 import rostest
-from rostest_helpers import wait_for, wait_for_recorder
+from rostest_helpers import stop_recorder, wait_for_recorder
 
 TINY = ["eval_episodes=1", "eval_every=800", "init_random_steps=100", "batch_size=16", "hidden_dim=32",
         "feature_dim=8", "projection_dim=8", "projection_hidden=16", "residual_blocks=1",
@@ -46,8 +45,7 @@ class OfflineEvalTest(unittest.TestCase):
         assert actor.returncode == 0, actor.stdout
         cls.agent_returns = [float(x) for x in re.findall(r"episode \d+: return (-?[\d.]+)", actor.stdout)]
         time.sleep(2.0)
-        rosnode.kill_nodes(["/recorder"])
-        wait_for(lambda: "/recorder" not in rosnode.get_node_names(), 30, "the recorder to exit")
+        stop_recorder("/recorder", cls.out + "/bags")
         cls.bag = sorted(glob.glob(cls.out + "/bags/*.bag"))[0]
 
     def evaluate(self, *extra):

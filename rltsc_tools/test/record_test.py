@@ -12,10 +12,9 @@ import time
 import unittest
 
 import rosbag
-import rosnode
 import rospy
 import rostest
-from rostest_helpers import wait_for, wait_for_recorder
+from rostest_helpers import stop_recorder, wait_for_recorder
 from std_msgs.msg import String
 
 
@@ -38,10 +37,7 @@ class RecordTest(unittest.TestCase):
                                 stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, timeout=300)
         assert policy.returncode == 0, policy.stdout
         time.sleep(2.0)  # the last messages reach the recorder
-        rosnode.kill_nodes(["/recorder"])  # a clean stop closes the bag with its index
-        wait_for(lambda: "/recorder" not in rosnode.get_node_names(), 30, "the recorder to exit")
-        wait_for(lambda: glob.glob(cls.out + "/*.bag") and not glob.glob(cls.out + "/*.active"), 30,
-                 "the bag to be closed")
+        stop_recorder("/recorder", cls.out)  # a clean stop closes the bag with its index
         cls.bag_path = sorted(glob.glob(cls.out + "/test_*.bag"))[0]
 
     def test_bag_holds_both_episodes_with_markers_and_metadata(self):

@@ -1,7 +1,9 @@
 """Helpers shared by rltsc_tools' rostest scripts (imported from their folder)."""
 
+import glob
 import time
 
+import rosnode
 import rospy
 
 
@@ -17,3 +19,12 @@ def wait_for(predicate, timeout, what):
 def wait_for_recorder(recorder):
     """Until the recorder is linked to every publisher it records (its ~connected)."""
     wait_for(lambda: rospy.get_param(recorder + "/connected", False), 60, "%s to connect" % recorder)
+
+
+def stop_recorder(recorder, bag_dir):
+    """Stops the recorder cleanly and waits until it has closed its bags: the
+    node leaves the master before it has renamed its .bag.active files."""
+    rosnode.kill_nodes([recorder])
+    wait_for(lambda: recorder not in rosnode.get_node_names(), 30, "%s to exit" % recorder)
+    wait_for(lambda: glob.glob(bag_dir + "/*.bag") and not glob.glob(bag_dir + "/*.active"), 30,
+             "the bags in %s to be closed" % bag_dir)
