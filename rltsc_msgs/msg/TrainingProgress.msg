@@ -17,4 +17,4 @@ float64 contrastive_loss
 float64 actor_loss
 float64 alpha
 float64 elapsed_s
-float64 eta_s
+float64 eta_s            # time left at this session's learning pace; -1: not known yet (random steps)

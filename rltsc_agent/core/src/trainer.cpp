@@ -132,7 +132,7 @@ std::string progress_line(const TrainerProgress& p) {
                 p.mode.c_str(), p.task.c_str(), p.env_steps, p.env_steps_total, 100 * done, p.episodes,
                 p.last_return, p.last_eval.mean, p.last_eval.std, p.metrics.critic_loss, p.metrics.alpha,
                 p.updates_per_second, format_duration(p.elapsed_s).c_str(),
-                format_duration(p.eta_s).c_str());
+                p.eta_s < 0 ? "?" : format_duration(p.eta_s).c_str());
   return line;
 }
 
@@ -259,8 +259,9 @@ EvalResult Trainer::evaluate() {
 }
 
 double estimate_remaining_seconds(double elapsed, long session_start_steps, long steps, long total) {
+  if (steps >= total) return 0;
   const long done_here = steps - session_start_steps;
-  if (done_here <= 0 || steps >= total) return 0;
+  if (done_here <= 0) return -1;
   return elapsed * static_cast<double>(total - steps) / done_here;
 }
 
@@ -276,8 +277,11 @@ TrainerProgress Trainer::progress() const {
   p.last_return = last_return_;
   p.updates_per_second = updates_per_second();
   p.elapsed_s = elapsed_;
-  p.eta_s = estimate_remaining_seconds(elapsed_, session_start_env_steps_, env_steps_,
-                                       config_.train.env_steps);
+  // Unknown (-1) until the updates have started: random steps say nothing of their pace.
+  p.eta_s = agent_steps_ < config_.agent.init_random_steps
+                ? -1
+                : estimate_remaining_seconds(elapsed_ - eta_origin_seconds_, eta_origin_steps_,
+                                             env_steps_, config_.train.env_steps);
   p.last_eval = last_eval_;
   p.last_eval_env_steps = last_eval_steps_;
   p.metrics = last_metrics_;
@@ -360,7 +364,7 @@ EvalResult Trainer::run() {
   const bool resuming = !config_.train.resume.empty();
   if (resuming) {
     load_checkpoint(config_.train.resume);
-    session_start_env_steps_ = env_steps_;
+    eta_origin_steps_ = env_steps_;
   } else {
     std::ofstream(dir + "/train.csv") << "env_steps,episode,episode_return,critic_loss,"
                                          "contrastive_loss,actor_loss,alpha,updates_per_s\n";
@@ -387,6 +391,7 @@ EvalResult Trainer::run() {
   }
   long next_log = (env_steps_ / config_.train.log_every + 1) * config_.train.log_every;
   while (env_steps_ < config_.train.env_steps && !stop_requested_) {
+    const bool random_phase = agent_steps_ < config_.agent.init_random_steps;
     try {
       agent_step();
     } catch (const SourceFailed& failure) {
@@ -394,6 +399,10 @@ EvalResult Trainer::run() {
       save_checkpoint(dir + "/checkpoint");
       if (stop_requested_) break;
       throw;
+    }
+    if (random_phase && agent_steps_ >= config_.agent.init_random_steps) {
+      eta_origin_steps_ = env_steps_;
+      eta_origin_seconds_ = elapsed();
     }
     if (env_steps_ >= next_eval_) {
       run_evaluation();

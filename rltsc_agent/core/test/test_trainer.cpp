@@ -171,7 +171,7 @@ TEST(Trainer, RemainingTimeCountsOnlyThisSessionsSteps) {
   EXPECT_DOUBLE_EQ(estimate_remaining_seconds(100, 0, 25000, 100000), 300);
   // Resumed at 60k, 10k steps in 100 s: 30k to go take 300 s (not 100 * 0.3 / 0.7).
   EXPECT_DOUBLE_EQ(estimate_remaining_seconds(100, 60000, 70000, 100000), 300);
-  EXPECT_EQ(estimate_remaining_seconds(5, 60000, 60000, 100000), 0);  // no rate yet
+  EXPECT_EQ(estimate_remaining_seconds(5, 60000, 60000, 100000), -1);  // no rate yet
   EXPECT_EQ(estimate_remaining_seconds(100, 0, 100000, 100000), 0);
 }
 

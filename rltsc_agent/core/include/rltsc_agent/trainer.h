@@ -39,7 +39,7 @@ struct TrainerProgress {
   int episodes = 0;
   double last_return = 0;
   double updates_per_second = 0;
-  double elapsed_s = 0, eta_s = 0;
+  double elapsed_s = 0, eta_s = 0;  ///< eta_s -1: unknown (before the first update)
   EvalResult last_eval;
   long last_eval_env_steps = 0;
   UpdateMetrics metrics;
@@ -47,7 +47,8 @@ struct TrainerProgress {
 
 /// Time left at the rate of this session: `elapsed` seconds for the steps
 /// from `session_start_steps` to `steps`, `total - steps` still to go
-/// (a resumed run's earlier steps took their time in another process).
+/// (a resumed run's earlier steps took their time in another process);
+/// -1 (unknown) before this session has a step to measure.
 double estimate_remaining_seconds(double elapsed, long session_start_steps, long steps, long total);
 
 /// "[mode task] env 4000/100000 (4%) | episode ... ETA 0:09:17"
@@ -139,7 +140,10 @@ class Trainer {
   std::atomic<bool> stop_requested_{false};
   std::function<void(const TrainerProgress&)> progress_callback_;
   double elapsed_ = 0;                 ///< seconds since this process started training
-  long session_start_env_steps_ = 0;   ///< env_steps_ then (> 0 when resumed)
+  // The ETA's rate is measured from here: this session's start, then the
+  // first update (random steps before it go ~100x faster than learning ones).
+  long eta_origin_steps_ = 0;
+  double eta_origin_seconds_ = 0;
   long reported_steps_ = -1;
   // Run state; all of it goes into checkpoints.
   long env_steps_ = 0;
