@@ -33,6 +33,13 @@ class PlotTest(unittest.TestCase):
         self.assertIn("| cartpole_swingup | rltsc | 500k | - | not reached (ran to 100k) | 857 |", table)
         self.assertIn("| cartpole_swingup | sac_state | 100k | - | not reached (ran to 30k) |", table)
 
+    def test_one_seed_has_no_spread(self):
+        out = os.path.join(tempfile.mkdtemp(), "one")
+        result = plot(os.path.join(FIXTURES, "cartpole_rltsc_s1"), "--out", out)
+        self.assertEqual(result.returncode, 0, result.stdout)
+        with open(out + ".md") as f:
+            self.assertIn("| cartpole_swingup | rltsc | 100k | 1 | 800.0 | 856 |", f.read())
+
     def test_bad_runs_are_refused_naming_the_file(self):
         missing = plot("/nonexistent/run")
         self.assertEqual(missing.returncode, 1)
