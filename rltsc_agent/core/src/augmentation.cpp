@@ -30,7 +30,7 @@ torch::Tensor shift_along(const torch::Tensor& image, int64_t dim, double offset
 // One sample [C, H, W] resampled at (y + dy, x + dx), positions clamped to the
 // image (= replicate padding): rows blended first, then columns. Written as
 // plain loops because on a CPU the equivalent tensor ops (a gather and a lerp
-// per axis, per sample) cost ~10x more than this, a large share of an update.
+// per axis, per sample) cost 4-7x more (20-45 ms vs 6 ms per 128-sample view).
 template <typename Pixel>
 void shift_one_sample(const Pixel* image, float* out, int64_t channels, int64_t height,
                       int64_t width, double dx, double dy) {
