@@ -5,6 +5,7 @@
 #include <filesystem>
 #include <fstream>
 #include <functional>
+#include <optional>
 #include <sstream>
 #include <stdexcept>
 
@@ -16,13 +17,19 @@ struct Field {
   std::function<std::string(const ResolvedConfig&)> get;
 };
 
+// The spellings of a boolean setting (YAML's and the command line's).
+std::optional<bool> bool_from_text(const std::string& text) {
+  if (text == "true" || text == "True" || text == "1") return true;
+  if (text == "false" || text == "False" || text == "0") return false;
+  return std::nullopt;
+}
+
 template <typename T>
 T parse_value(const std::string& key, const std::string& text) {
   if constexpr (std::is_same_v<T, std::string>) {
     return text;
   } else if constexpr (std::is_same_v<T, bool>) {
-    if (text == "true" || text == "True" || text == "1") return true;
-    if (text == "false" || text == "False" || text == "0") return false;
+    if (const auto value = bool_from_text(text)) return *value;
     throw std::invalid_argument("config key '" + key + "': '" + text + "' is not a boolean");
   } else {
     std::istringstream in(text);
@@ -141,14 +148,11 @@ std::vector<std::string> config_keys() {
 
 namespace {
 
-bool is_switch(const std::string& value) {
-  return value == "auto" || value == "true" || value == "false" || value == "True" ||
-         value == "False" || value == "1" || value == "0";
-}
+// auto | a boolean (validate() refuses anything else).
+bool is_switch(const std::string& value) { return value == "auto" || bool_from_text(value).has_value(); }
 
 bool resolve_switch(const std::string& value, bool automatic) {
-  if (value == "auto") return automatic;
-  return value == "true" || value == "True" || value == "1";
+  return value == "auto" ? automatic : bool_from_text(value).value_or(false);
 }
 
 }  // namespace
