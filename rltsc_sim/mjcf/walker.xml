@@ -24,7 +24,7 @@
       <camera name="side" pos="0 -2 .7" euler="60 0 0" mode="trackcom"/>
       <joint name="rootz" type="slide" axis="0 0 1" limited="false" armature="0" damping="0"/>
       <joint name="rootx" type="slide" axis="1 0 0" limited="false" armature="0" damping="0"/>
-      <joint name="rooty" type="hinge" axis="0 -1 0" limited="false" armature="0" damping="0"/>
+      <joint name="rooty" type="hinge" axis="0 1 0" limited="false" armature="0" damping="0"/>
       <geom name="torso" size="0.07 0.3"/>
       <body name="right_thigh" pos="0 -.05 -0.3">
         <joint name="right_hip" range="-20 100"/>

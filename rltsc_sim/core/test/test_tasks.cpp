@@ -185,6 +185,23 @@ TEST(WalkerWalk, LyingDownEarnsLittle) {
   EXPECT_LT(t.reward(), 0.05);
 }
 
+TEST(WalkerWalk, RootyPositiveLeansTorsoTowardPlusX) {
+  // The suite's rooty axis is (0, 1, 0): rooty = +0.3 turns the torso's
+  // z-axis toward +x by sin 0.3, and the state observation's torso xz entry
+  // (the z-axis's x component) reads the same.
+  TaskUnderTest t("walker_walk");
+  t.set("rooty", 0.3, 2.0);
+  mj_forward(t.physics.model(), t.physics.data());
+  const int torso = t.physics.body_id("torso");
+  const double* xmat = t.physics.data()->xmat + 9 * torso;
+  EXPECT_NEAR(xmat[2], std::sin(0.3), 1e-9);
+  EXPECT_NEAR(xmat[8], std::cos(0.3), 1e-9);
+  const std::vector<double> state = t.task->state_observation(t.physics);
+  EXPECT_NEAR(state[1], std::sin(0.3), 1e-9);
+  // qvel order rootz, rootx, rooty after the 14 orientations and the height.
+  EXPECT_NEAR(state[15 + 2], 2.0, 1e-9);
+}
+
 TEST(WalkerWalk, ResetRanges) {
   TaskUnderTest t("walker_walk");
   Random random(7);
