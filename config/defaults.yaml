@@ -1,5 +1,6 @@
 # Common defaults of the learner and trainer (shared/spec/rltsc-algorithm.md).
-# Per-task files in tasks/ override these; command-line key=value overrides both.
+# Per-mode files in modes/, then per-task files in tasks/ override these;
+# command-line key=value overrides all.
 mode: rltsc            # curl | rltsc_no_tsc | rltsc | sac_state
 batch_size: 512
 replay_capacity: 100000
@@ -27,9 +28,11 @@ residual_blocks: 2
 tsc:
   teacher_grad: true
   target_encoders: current   # current | ema_copy
-aug:
+aug:                  # modes/curl.yaml overrides these for curl mode
   subpixel: true
   pad: 4
+actor_head: own               # own (CURL: Linear+LayerNorm of its own on the detached conv output) | shared
+contrastive_step: separate    # separate (CURL: an Adam for the TD loss, one for InfoNCE) | joint
 device: cpu
 threads: 2
 # OpenBLAS (libtorch's fp32 matrix products on Debian) runs its own pthreads;

@@ -121,12 +121,16 @@ torch::Tensor stack_rows(const std::vector<std::vector<double>>& rows) {
   return torch::tensor(flat).view({static_cast<long>(rows.size()), -1});
 }
 
-torch::Tensor encode_all(Learner& learner, const std::vector<torch::Tensor>& observations) {
+// The critic's features of observations (`for_policy`: the actor's input),
+// 256 at a time.
+torch::Tensor encode_all(Learner& learner, const std::vector<torch::Tensor>& observations,
+                         bool for_policy = false) {
   std::vector<torch::Tensor> parts;
   for (std::size_t start = 0; start < observations.size(); start += 256) {
     const std::size_t end = std::min(observations.size(), start + 256);
-    std::vector<torch::Tensor> chunk(observations.begin() + start, observations.begin() + end);
-    parts.push_back(learner.encode_observations(torch::stack(chunk)));
+    const torch::Tensor chunk = torch::stack(
+        std::vector<torch::Tensor>(observations.begin() + start, observations.begin() + end));
+    parts.push_back(for_policy ? learner.policy_features(chunk) : learner.encode_observations(chunk));
   }
   return torch::cat(parts);
 }
@@ -155,9 +159,9 @@ std::vector<double> fitted_q_evaluation(Learner& learner, const std::vector<Epis
   const torch::Tensor phi = encode_all(learner, obs), phi_next = encode_all(learner, next_obs);
   const torch::Tensor a = stack_rows(actions), r = torch::tensor(rewards).unsqueeze(1),
                       d = torch::tensor(discounts).unsqueeze(1);
-  const torch::Tensor a_next = learner.deterministic_actions(phi_next);
+  const torch::Tensor a_next = learner.deterministic_actions(encode_all(learner, next_obs, true));
   const torch::Tensor phi_first = encode_all(learner, first_obs);
-  const torch::Tensor a_first = learner.deterministic_actions(phi_first);
+  const torch::Tensor a_first = learner.deterministic_actions(encode_all(learner, first_obs, true));
   const int64_t in = phi.size(1) + a.size(1);
   auto make_net = [&] {
     return torch::nn::Sequential(torch::nn::Linear(in, 256), torch::nn::ReLU(), torch::nn::Linear(256, 256),
@@ -249,7 +253,7 @@ int main(int argc, char** argv) {
         }
       }
       const torch::Tensor first = e.observations.front().unsqueeze(0);
-      const torch::Tensor first_action = learner.deterministic_actions(learner.encode_observations(first));
+      const torch::Tensor first_action = learner.deterministic_actions(learner.policy_features(first));
       report.q_first = learner.value_estimate(first, first_action).item<double>();
       reports.push_back(report);
     }

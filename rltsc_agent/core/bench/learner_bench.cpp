@@ -68,8 +68,13 @@ double update_flops(Learner& learner, const AgentConfig& c, const ObservationSpe
   if (!c.pixels()) return flops;
   const double encoder = encoder_flops(*learner.student_encoder, spec.channels, spec.height, spec.width);
   flops += encoder * 3;                                     // student, with gradient
+  if (c.separate_contrastive_step()) flops += encoder * 2;  // InfoNCE's own backward through it
   flops += encoder * ((c.tsc() && c.tsc_teacher_grad) ? 3 : 1);  // teacher
-  flops += encoder * views;                                 // target encodings
+  // Target encodings: the student on o'_s (the actor's a'), plus the EMA key
+  // encoder (curl) or the EMA copies (ema_copy) for the target critic.
+  const bool ema = c.tsc_target_encoders == "ema_copy";
+  flops += encoder * (1 + (c.curl_encoder() ? 1 : ema ? views : views - 1));
+  if (learner.actor_head) flops += (1 + actor_share * 3) * mlp_flops(*learner.actor_head);
   if (learner.projection) flops += 3 * (mlp_flops(*learner.projection) + mlp_flops(*learner.prediction));
   return flops;
 }

@@ -98,6 +98,8 @@ const std::vector<std::pair<std::string, Field>>& fields() {
       {"tsc.target_encoders", field(a, &A::tsc_target_encoders, "tsc.target_encoders")},
       {"aug.subpixel", field(a, &A::aug_subpixel, "aug.subpixel")},
       {"aug.pad", field(a, &A::aug_pad, "aug.pad")},
+      {"actor_head", field(a, &A::actor_head, "actor_head")},
+      {"contrastive_step", field(a, &A::contrastive_step, "contrastive_step")},
       {"encoder_chunk", field(a, &A::encoder_chunk, "encoder_chunk")},
       {"bf16", field(a, &A::bf16, "bf16")},
       {"channels_last", field(a, &A::channels_last, "channels_last")},
@@ -190,6 +192,10 @@ void AgentConfig::validate() const {
           "mode must be curl, rltsc_no_tsc, rltsc or sac_state, not '" + mode + "'");
   require(tsc_target_encoders == "current" || tsc_target_encoders == "ema_copy",
           "tsc.target_encoders must be current or ema_copy");
+  require(actor_head == "own" || actor_head == "shared",
+          "actor_head must be own or shared, not '" + actor_head + "'");
+  require(contrastive_step == "separate" || contrastive_step == "joint",
+          "contrastive_step must be separate or joint, not '" + contrastive_step + "'");
   require(device == "cpu" || device.rfind("cuda", 0) == 0, "device must be cpu or cuda[:N]");
   require(batch_size > 1, "batch_size must be > 1 (InfoNCE needs negatives)");
   require(replay_capacity > batch_size, "replay_capacity must exceed batch_size");
@@ -268,13 +274,20 @@ ResolvedConfig resolve_config(const std::string& config_dir,
   apply_yaml_file(config, config_dir + "/defaults.yaml");
   for (const auto& [key, value] : parsed) {
     if (key == "task") config.train.task = value;
+    if (key == "mode") config.agent.mode = value;
   }
+  const std::string mode_file = config_dir + "/modes/" + config.agent.mode + ".yaml";
+  if (std::filesystem::exists(mode_file)) apply_yaml_file(config, mode_file);
   const std::string task_file = config_dir + "/tasks/" + config.train.task + ".yaml";
   if (std::filesystem::exists(task_file)) apply_yaml_file(config, task_file);
   for (const auto& [key, value] : parsed) apply_setting(config, key, value);
   config.agent.validate();
   config.train.validate();
   return config;
+}
+
+std::vector<std::pair<std::string, std::string>> legacy_defaults() {
+  return {{"actor_head", "shared"}, {"contrastive_step", "joint"}};
 }
 
 std::string to_yaml(const ResolvedConfig& config) {
@@ -299,6 +312,7 @@ CheckpointRun checkpoint_run(const std::string& checkpoint, const std::vector<st
   }
   if (yaml.empty()) throw std::runtime_error("no config.yaml beside or above '" + learner.string() + "'");
   CheckpointRun run;
+  for (const auto& [key, value] : legacy_defaults()) apply_setting(run.config, key, value);
   apply_yaml_file(run.config, yaml.string());
   for (const std::string& setting : settings) {
     const auto eq = setting.find('=');

@@ -30,10 +30,21 @@ std::string signature(const AgentConfig& c, const ObservationSpec& s) {
          "x" + std::to_string(s.height) + "x" + std::to_string(s.width) +
          " feature_dim=" + std::to_string(c.feature_dim) + " hidden_dim=" +
          std::to_string(c.hidden_dim) + " blocks=" + std::to_string(c.residual_blocks) +
-         " target_encoders=" + c.tsc_target_encoders;
+         " target_encoders=" + c.tsc_target_encoders +
+         // Added later: absent from the signatures of checkpoints made before.
+         (c.actor_has_own_head() ? " actor_head=own" : "") +
+         (c.separate_contrastive_step() ? " contrastive_step=separate" : "");
+}
+
+void append(std::vector<torch::Tensor>& to, const std::vector<torch::Tensor>& parameters) {
+  to.insert(to.end(), parameters.begin(), parameters.end());
 }
 
 }  // namespace
+
+TwinQ teacher_student_average(const TwinQ& on_student, const TwinQ& on_teacher) {
+  return {0.5 * (on_student.first + on_teacher.first), 0.5 * (on_student.second + on_teacher.second)};
+}
 
 bool set_blas_threads(int threads) {
   using SetThreads = void (*)(int);
@@ -77,7 +88,8 @@ Learner::Learner(const AgentConfig& config, const ObservationSpec& spec, std::ui
     };
     student_encoder = m.register_module("student_encoder", make_encoder());
     teacher_encoder = m.register_module("teacher_encoder", copy_of(student_encoder, make_encoder()));
-    if (config.tsc_target_encoders == "ema_copy") {
+    // curl mode's target encoder is the EMA key encoder (teacher_encoder) itself.
+    if (config.tsc_target_encoders == "ema_copy" && !config.curl_encoder()) {
       student_target_encoder =
           m.register_module("student_target_encoder", copy_of(student_encoder, make_encoder()));
       teacher_target_encoder =
@@ -101,11 +113,16 @@ Learner::Learner(const AgentConfig& config, const ObservationSpec& spec, std::ui
   }
   critic = m.register_module("critic", Critic(feature_dim, spec.action_dim, config.hidden_dim));
   initialize_weights(*critic);
-  critic_target_net = m.register_module(
+  target_critic = m.register_module(
       "critic_target", copy_of(critic, Critic(feature_dim, spec.action_dim, config.hidden_dim)));
   actor = m.register_module("actor", Actor(feature_dim, spec.action_dim, config.hidden_dim,
                                            config.log_std_min, config.log_std_max));
   initialize_weights(*actor);
+  if (config.actor_has_own_head()) {
+    actor_head = m.register_module(
+        "actor_head", FeatureHead(student_encoder->flat_dim, feature_dim, config.use_bf16()));
+    initialize_weights(*actor_head);
+  }
   log_alpha_ = m.register_parameter("log_alpha",
                                     torch::full({1}, std::log(config.init_temperature)));
   target_entropy_ = -static_cast<double>(spec.action_dim);
@@ -120,24 +137,32 @@ void Learner::build_optimizers() {
   using torch::optim::AdamOptions;
   using torch::optim::OptimizerParamGroup;
   std::vector<torch::Tensor> critic_group = critic->parameters();
+  std::vector<torch::Tensor> contrastive_group;
   if (config_.pixels()) {
-    for (auto& p : student_encoder->parameters()) critic_group.push_back(p);
-    if (config_.tsc() && config_.tsc_teacher_grad) {
-      for (auto& p : teacher_encoder->parameters()) critic_group.push_back(p);
-    }
-  }
-  std::vector<OptimizerParamGroup> groups;
-  groups.emplace_back(critic_group, std::make_unique<AdamOptions>(config_.critic_lr));
-  if (config_.pixels()) {
-    std::vector<torch::Tensor> contrastive_group{bilinear_w};
+    append(critic_group, student_encoder->parameters());
+    if (config_.tsc() && config_.tsc_teacher_grad) append(critic_group, teacher_encoder->parameters());
+    contrastive_group.push_back(bilinear_w);
     if (projection) {
-      for (auto& p : projection->parameters()) contrastive_group.push_back(p);
-      for (auto& p : prediction->parameters()) contrastive_group.push_back(p);
+      append(contrastive_group, projection->parameters());
+      append(contrastive_group, prediction->parameters());
     }
-    groups.emplace_back(contrastive_group, std::make_unique<AdamOptions>(config_.contrastive_lr));
   }
-  representation_opt_ = std::make_unique<Adam>(groups, AdamOptions(config_.critic_lr));
-  actor_opt_ = std::make_unique<Adam>(actor->parameters(), AdamOptions(config_.actor_lr));
+  if (config_.separate_contrastive_step()) {
+    critic_opt_ = std::make_unique<Adam>(critic_group, AdamOptions(config_.critic_lr));
+    contrastive_parameters_ = student_encoder->parameters();  // stepped by both, as in CURL
+    append(contrastive_parameters_, contrastive_group);
+    contrastive_opt_ = std::make_unique<Adam>(contrastive_parameters_, AdamOptions(config_.contrastive_lr));
+  } else {
+    std::vector<OptimizerParamGroup> groups;
+    groups.emplace_back(critic_group, std::make_unique<AdamOptions>(config_.critic_lr));
+    if (!contrastive_group.empty()) {
+      groups.emplace_back(contrastive_group, std::make_unique<AdamOptions>(config_.contrastive_lr));
+    }
+    critic_opt_ = std::make_unique<Adam>(groups, AdamOptions(config_.critic_lr));
+  }
+  std::vector<torch::Tensor> actor_group = actor->parameters();
+  if (actor_head) append(actor_group, actor_head->parameters());
+  actor_opt_ = std::make_unique<Adam>(actor_group, AdamOptions(config_.actor_lr));
   alpha_opt_ = std::make_unique<Adam>(
       std::vector<torch::Tensor>{log_alpha_},
       AdamOptions(config_.alpha_lr).betas({config_.alpha_beta1, 0.999}));
@@ -147,8 +172,18 @@ torch::Tensor Learner::normal_noise(int64_t rows) {
   return torch::randn({rows, spec_.action_dim}, generator_).to(device_);
 }
 
-torch::Tensor Learner::features(Encoder& encoder, const torch::Tensor& obs) {
-  return config_.pixels() ? encoder->forward(obs) : obs;
+EncoderOutput Learner::encode_student(const torch::Tensor& obs) {
+  if (!config_.pixels()) return {torch::Tensor(), obs};
+  return student_encoder->encode(obs);
+}
+
+torch::Tensor Learner::policy_input(const EncoderOutput& student) {
+  if (actor_head) return actor_head->forward(student.conv.detach());
+  return student.feature.detach();
+}
+
+torch::Tensor Learner::policy_input(const Encodings& h) {
+  return policy_input(EncoderOutput{h.student_conv, h.student});
 }
 
 AugmentedBatch Learner::augment(const Batch& batch) {
@@ -173,7 +208,9 @@ AugmentedBatch Learner::augment(const Batch& batch) {
 
 Learner::Encodings Learner::encode(const AugmentedBatch& views) {
   Encodings h;
-  h.student = features(student_encoder, views.obs_student);
+  const EncoderOutput student = encode_student(views.obs_student);
+  h.student = student.feature;
+  h.student_conv = student.conv;
   if (!config_.pixels()) return h;
   if (config_.tsc() && config_.tsc_teacher_grad) {
     h.teacher = teacher_encoder->forward(views.obs_teacher);
@@ -184,35 +221,41 @@ Learner::Encodings Learner::encode(const AugmentedBatch& views) {
   return h;
 }
 
-torch::Tensor Learner::critic_target(const AugmentedBatch& views) {
+torch::Tensor Learner::td_target(const AugmentedBatch& views) {
   torch::NoGradGuard no_grad;
+  // a' ~ pi(. | o'_s): the actor reads the current student.
+  const EncoderOutput next_student = encode_student(views.next_obs_student);
+  const PolicyOutput next =
+      actor->forward(policy_input(next_student), normal_noise(next_student.feature.size(0)));
+  // The target critic reads o'_s through the current student, its EMA copy,
+  // or in curl mode the EMA key encoder (CURL's critic_target.encoder).
   const bool ema = config_.tsc_target_encoders == "ema_copy";
-  Encoder& student = ema ? student_target_encoder : student_encoder;
-  const torch::Tensor next_student = features(student, views.next_obs_student);
-  const PolicyOutput next = actor->forward(next_student, normal_noise(next_student.size(0)));
-  auto [v1, v2] = critic_target_net->forward(next_student, next.action);
+  torch::Tensor next_feature = next_student.feature;
+  if (config_.curl_encoder()) {
+    next_feature = teacher_encoder->forward(views.next_obs_student);
+  } else if (ema && config_.pixels()) {
+    next_feature = student_target_encoder->forward(views.next_obs_student);
+  }
+  TwinQ next_value = target_critic->forward(next_feature, next.action);
   if (config_.tsc()) {
     Encoder& teacher = ema ? teacher_target_encoder : teacher_encoder;
     const torch::Tensor next_teacher = teacher->forward(views.next_obs_teacher);
-    auto [t1, t2] = critic_target_net->forward(next_teacher, next.action);
-    v1 = 0.5 * (v1 + t1);
-    v2 = 0.5 * (v2 + t2);
+    next_value = teacher_student_average(next_value, target_critic->forward(next_teacher, next.action));
   }
-  const torch::Tensor soft_value = torch::min(v1, v2) - alpha() * next.log_prob;
+  const torch::Tensor soft_value =
+      torch::min(next_value.first, next_value.second) - alpha() * next.log_prob;
   return views.reward + config_.gamma * views.discount * soft_value;
 }
 
-std::pair<torch::Tensor, torch::Tensor> Learner::critic_estimates(const Encodings& h,
-                                                                  const torch::Tensor& action) {
-  auto [q1, q2] = critic->forward(h.student, action);
-  if (!config_.tsc()) return {q1, q2};
-  auto [t1, t2] = critic->forward(h.teacher, action);
-  return {0.5 * (q1 + t1), 0.5 * (q2 + t2)};
+TwinQ Learner::critic_estimates(const Encodings& h, const torch::Tensor& action) {
+  const TwinQ on_student = critic->forward(h.student, action);
+  if (!config_.tsc()) return on_student;
+  return teacher_student_average(on_student, critic->forward(h.teacher, action));
 }
 
 torch::Tensor Learner::critic_loss(const Encodings& h, const AugmentedBatch& views,
                                    UpdateMetrics& m) {
-  const torch::Tensor y = critic_target(views);
+  const torch::Tensor y = td_target(views);
   const auto [q1, q2] = critic_estimates(h, views.action);
   const torch::Tensor loss = torch::mse_loss(q1, y) + torch::mse_loss(q2, y);
   m.critic_loss = loss.item<double>();
@@ -235,9 +278,44 @@ torch::Tensor Learner::contrastive_loss(const Encodings& h, UpdateMetrics& m) {
   return loss;
 }
 
-void Learner::update_actor_and_alpha(const torch::Tensor& feature, UpdateMetrics& m) {
-  const PolicyOutput policy = actor->forward(feature, normal_noise(feature.size(0)));
-  const auto [q1, q2] = critic->forward(feature, policy.action);
+void Learner::step_representation(const torch::Tensor& critic_loss, const torch::Tensor& contrastive_loss) {
+  if (!contrastive_opt_) {  // joint: one step on the sum
+    const torch::Tensor total = !contrastive_loss.defined() ? critic_loss
+                                : !critic_loss.defined()    ? contrastive_loss
+                                                            : critic_loss + contrastive_loss;
+    if (!total.defined()) return;
+    critic_opt_->zero_grad();
+    total.backward();
+    critic_opt_->step();
+    return;
+  }
+  // Separate: InfoNCE's gradient is taken first and set aside, so that each
+  // Adam normalises its own loss's gradient (both at the same weights).
+  std::vector<torch::Tensor> contrastive_grads;
+  if (contrastive_loss.defined()) {
+    contrastive_grads = torch::autograd::grad({contrastive_loss}, contrastive_parameters_, {},
+                                              /*retain_graph=*/critic_loss.defined(),
+                                              /*create_graph=*/false, /*allow_unused=*/true);
+  }
+  if (critic_loss.defined()) {
+    critic_opt_->zero_grad();
+    critic_loss.backward();
+    critic_opt_->step();
+  }
+  if (contrastive_loss.defined()) {
+    for (size_t i = 0; i < contrastive_parameters_.size(); ++i) {
+      contrastive_parameters_[i].mutable_grad() = contrastive_grads[i];
+    }
+    contrastive_opt_->step();
+    // autograd::grad may return views, which zero_grad cannot detach in place.
+    for (torch::Tensor& parameter : contrastive_parameters_) parameter.mutable_grad().reset();
+  }
+}
+
+void Learner::update_actor_and_alpha(const Encodings& h, UpdateMetrics& m) {
+  const torch::Tensor critic_feature = h.student.detach();
+  const PolicyOutput policy = actor->forward(policy_input(h), normal_noise(critic_feature.size(0)));
+  const auto [q1, q2] = critic->forward(critic_feature, policy.action);
   const torch::Tensor actor_loss =
       (alpha().detach() * policy.log_prob - torch::min(q1, q2)).mean();
   actor_opt_->zero_grad();
@@ -255,7 +333,7 @@ void Learner::update_actor_and_alpha(const torch::Tensor& feature, UpdateMetrics
 }
 
 void Learner::update_targets() {
-  soft_update(*critic_target_net, *critic, config_.critic_tau);
+  soft_update(*target_critic, *critic, config_.critic_tau);
   if (!config_.pixels()) return;
   const double rate = 1.0 - config_.encoder_momentum;  // v_t <- m v_t + (1 - m) v_s
   soft_update(*teacher_encoder, *student_encoder, rate);
@@ -271,12 +349,10 @@ UpdateMetrics Learner::update(const Batch& batch) {
   UpdateMetrics m;
   const AugmentedBatch views = augment(batch);
   const Encodings h = encode(views);
-  torch::Tensor loss = critic_loss(h, views, m);
-  if (config_.pixels()) loss = loss + contrastive_loss(h, m);
-  representation_opt_->zero_grad();
-  loss.backward();
-  representation_opt_->step();
-  if (update_count_ % config_.actor_update_every == 0) update_actor_and_alpha(h.student.detach(), m);
+  const torch::Tensor td_loss = critic_loss(h, views, m);
+  const torch::Tensor nce_loss = config_.pixels() ? contrastive_loss(h, m) : torch::Tensor();
+  step_representation(td_loss, nce_loss);
+  if (update_count_ % config_.actor_update_every == 0) update_actor_and_alpha(h, m);
   if (update_count_ % config_.target_update_every == 0) update_targets();
   m.alpha = alpha().item<double>();
   return m;
@@ -284,8 +360,7 @@ UpdateMetrics Learner::update(const Batch& batch) {
 
 std::vector<float> Learner::act(const torch::Tensor& observation, bool deterministic) {
   torch::NoGradGuard no_grad;
-  const torch::Tensor obs = observation.unsqueeze(0).to(device_);
-  const torch::Tensor feature = features(student_encoder, obs);
+  const torch::Tensor feature = policy_features(observation.unsqueeze(0));
   const PolicyOutput out = actor->forward(feature, deterministic ? torch::zeros({1, spec_.action_dim}, device_)
                                                                  : normal_noise(1));
   const torch::Tensor action = (deterministic ? out.mean_action : out.action).to(torch::kCPU).contiguous();
@@ -294,36 +369,53 @@ std::vector<float> Learner::act(const torch::Tensor& observation, bool determini
 
 torch::Tensor Learner::encode_observations(const torch::Tensor& observations) {
   torch::NoGradGuard no_grad;
-  return features(student_encoder, observations.to(device_));
+  return encode_student(observations.to(device_)).feature;
 }
 
-torch::Tensor Learner::deterministic_actions(const torch::Tensor& features) {
+torch::Tensor Learner::policy_features(const torch::Tensor& observations) {
   torch::NoGradGuard no_grad;
-  return actor->forward(features, torch::zeros({features.size(0), spec_.action_dim}, device_)).mean_action;
+  return policy_input(encode_student(observations.to(device_)));
+}
+
+torch::Tensor Learner::deterministic_actions(const torch::Tensor& policy_features) {
+  torch::NoGradGuard no_grad;
+  return actor->forward(policy_features, torch::zeros({policy_features.size(0), spec_.action_dim}, device_))
+      .mean_action;
 }
 
 torch::Tensor Learner::value_estimate(const torch::Tensor& observations, const torch::Tensor& actions) {
   torch::NoGradGuard no_grad;
   Encodings h;
   const torch::Tensor obs = observations.to(device_);
-  h.student = features(student_encoder, obs);
+  h.student = encode_student(obs).feature;
   if (config_.pixels()) h.teacher = teacher_encoder->forward(obs);
   const auto [q1, q2] = critic_estimates(h, actions.to(device_));
   return torch::min(q1, q2);
 }
+
+namespace {
+// joint keeps the name of the one optimiser checkpoints had before
+// contrastive_step existed, so that they still load.
+const char* critic_optimizer_key(bool separate) { return separate ? "critic_opt" : "representation_opt"; }
+}  // namespace
 
 void Learner::save(const std::string& path) const {
   torch::serialize::OutputArchive archive;
   archive.write("signature", c10::IValue(signature(config_, spec_)));
   archive.write("update_count", torch::tensor(static_cast<int64_t>(update_count_)));
   archive.write("generator", generator_.get_state());
-  torch::serialize::OutputArchive networks, representation, actor_opt, alpha_opt;
+  torch::serialize::OutputArchive networks, critic_opt, actor_opt, alpha_opt;
   modules_->save(networks);
-  representation_opt_->save(representation);
+  critic_opt_->save(critic_opt);
   actor_opt_->save(actor_opt);
   alpha_opt_->save(alpha_opt);
   archive.write("networks", networks);
-  archive.write("representation_opt", representation);
+  archive.write(critic_optimizer_key(contrastive_opt_ != nullptr), critic_opt);
+  if (contrastive_opt_) {
+    torch::serialize::OutputArchive contrastive_opt;
+    contrastive_opt_->save(contrastive_opt);
+    archive.write("contrastive_opt", contrastive_opt);
+  }
   archive.write("actor_opt", actor_opt);
   archive.write("alpha_opt", alpha_opt);
   archive.save_to(path);
@@ -344,13 +436,18 @@ void Learner::load(const std::string& path) {
     torch::Tensor count, generator_state;
     archive.read("update_count", count);
     archive.read("generator", generator_state);
-    torch::serialize::InputArchive networks, representation, actor_opt, alpha_opt;
+    torch::serialize::InputArchive networks, critic_opt, actor_opt, alpha_opt;
     archive.read("networks", networks);
-    archive.read("representation_opt", representation);
+    archive.read(critic_optimizer_key(fresh.contrastive_opt_ != nullptr), critic_opt);
     archive.read("actor_opt", actor_opt);
     archive.read("alpha_opt", alpha_opt);
     fresh.modules_->load(networks);
-    fresh.representation_opt_->load(representation);
+    fresh.critic_opt_->load(critic_opt);
+    if (fresh.contrastive_opt_) {
+      torch::serialize::InputArchive contrastive_opt;
+      archive.read("contrastive_opt", contrastive_opt);
+      fresh.contrastive_opt_->load(contrastive_opt);
+    }
     fresh.actor_opt_->load(actor_opt);
     fresh.alpha_opt_->load(alpha_opt);
     fresh.generator_.set_state(generator_state.to(torch::kCPU));

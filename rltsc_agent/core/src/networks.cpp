@@ -84,19 +84,45 @@ torch::Tensor EncoderImpl::conv_features(const torch::Tensor& pixels) {
   return x.flatten(1);
 }
 
-torch::Tensor EncoderImpl::forward(const torch::Tensor& pixels) {
-  auto encode = [this](const torch::Tensor& part) {
-    torch::Tensor hidden;
+EncoderOutput EncoderImpl::encode(const torch::Tensor& pixels) {
+  auto encode_part = [this](const torch::Tensor& part) {
+    EncoderOutput out;
     {
       AutocastScope autocast(bf16 && part.device().is_cpu());
-      hidden = fc(conv_features(part));
+      out.conv = conv_features(part);
     }
-    return norm(hidden.to(torch::kFloat));
+    out.feature = project_and_normalize(fc, norm, out.conv, bf16);
+    return out;
   };
-  if (chunk <= 0 || pixels.size(0) <= chunk) return encode(pixels);
-  std::vector<torch::Tensor> parts;
-  for (const torch::Tensor& part : pixels.split(chunk)) parts.push_back(encode(part));
-  return torch::cat(parts);
+  if (chunk <= 0 || pixels.size(0) <= chunk) return encode_part(pixels);
+  std::vector<torch::Tensor> convs, features;
+  for (const torch::Tensor& part : pixels.split(chunk)) {
+    EncoderOutput out = encode_part(part);
+    convs.push_back(out.conv);
+    features.push_back(out.feature);
+  }
+  return {torch::cat(convs), torch::cat(features)};
+}
+
+torch::Tensor EncoderImpl::forward(const torch::Tensor& pixels) { return encode(pixels).feature; }
+
+torch::Tensor project_and_normalize(torch::nn::Linear& fc, torch::nn::LayerNorm& norm,
+                                    const torch::Tensor& conv, bool bf16) {
+  torch::Tensor hidden;
+  {
+    AutocastScope autocast(bf16 && conv.device().is_cpu());
+    hidden = fc(conv);
+  }
+  return norm(hidden.to(torch::kFloat));
+}
+
+FeatureHeadImpl::FeatureHeadImpl(int64_t flat_dim, int64_t feature_dim, bool bf16) : bf16(bf16) {
+  fc = register_module("fc", nn::Linear(flat_dim, feature_dim));
+  norm = register_module("norm", nn::LayerNorm(nn::LayerNormOptions({feature_dim})));
+}
+
+torch::Tensor FeatureHeadImpl::forward(const torch::Tensor& conv) {
+  return project_and_normalize(fc, norm, conv, bf16);
 }
 
 torch::nn::Sequential make_mlp(int64_t in, int64_t hidden, int64_t out) {

@@ -1,5 +1,6 @@
 #include <gtest/gtest.h>
 
+#include <filesystem>
 #include <fstream>
 
 #include "rltsc_agent/config.h"
@@ -31,6 +32,34 @@ TEST(Config, OverridesWinAndDottedKeys) {
   EXPECT_DOUBLE_EQ(c.agent.critic_lr, 0.5);
 }
 
+TEST(Config, CurlModeFileGivesCurlsIntegerShifts) {
+  const auto curl = resolve_config(default_config_dir(), {"mode=curl"});
+  EXPECT_FALSE(curl.agent.aug_subpixel);
+  EXPECT_EQ(curl.agent.aug_pad, 8);
+  const auto rltsc = resolve_config(default_config_dir(), {});
+  EXPECT_TRUE(rltsc.agent.aug_subpixel);
+  EXPECT_EQ(rltsc.agent.aug_pad, 4);
+  EXPECT_EQ(rltsc.agent.actor_head, "own");
+  EXPECT_EQ(rltsc.agent.contrastive_step, "separate");
+  const auto overridden = resolve_config(default_config_dir(), {"mode=curl", "aug.pad=4"});
+  EXPECT_EQ(overridden.agent.aug_pad, 4);  // the command line still wins
+}
+
+TEST(Config, CheckpointRunWithoutLaterKeysGetsTheBehaviourOfItsTime) {
+  namespace fs = std::filesystem;
+  const fs::path run = fs::path(::testing::TempDir()) / "old_run";
+  fs::create_directories(run / "checkpoint");
+  std::ofstream(run / "checkpoint" / "learner.pt") << "placeholder";
+  std::ofstream(run / "config.yaml") << "mode: rltsc\ntask: cartpole_swingup\n";
+  const CheckpointRun old = checkpoint_run((run / "checkpoint").string());
+  EXPECT_EQ(old.config.agent.actor_head, "shared");
+  EXPECT_EQ(old.config.agent.contrastive_step, "joint");
+  std::ofstream(run / "config.yaml") << "mode: rltsc\nactor_head: own\ncontrastive_step: separate\n";
+  const CheckpointRun current = checkpoint_run((run / "checkpoint").string());
+  EXPECT_EQ(current.config.agent.actor_head, "own");
+  EXPECT_EQ(current.config.agent.contrastive_step, "separate");
+}
+
 TEST(Config, BadInputNamesTheProblem) {
   try {
     resolve_config(default_config_dir(), {"batchsize=3"});
@@ -43,6 +72,8 @@ TEST(Config, BadInputNamesTheProblem) {
   EXPECT_THROW(resolve_config(default_config_dir(), {"gamma"}), std::invalid_argument);
   EXPECT_THROW(resolve_config(default_config_dir(), {"blas_threads=0"}), std::invalid_argument);
   EXPECT_THROW(resolve_config(default_config_dir(), {"bf16=fast"}), std::invalid_argument);
+  EXPECT_THROW(resolve_config(default_config_dir(), {"actor_head=mine"}), std::invalid_argument);
+  EXPECT_THROW(resolve_config(default_config_dir(), {"contrastive_step=both"}), std::invalid_argument);
   EXPECT_THROW(resolve_config("/nonexistent", {}), std::runtime_error);
 }
 

@@ -52,21 +52,32 @@ bool same(const std::vector<torch::Tensor>& a, const std::vector<torch::Tensor>&
   return true;
 }
 
+// Adds noise to every parameter, so that (for instance) a teacher no longer
+// equals the student it was copied from.
+void perturb(torch::nn::Module& module, std::uint64_t seed) {
+  torch::NoGradGuard no_grad;
+  torch::manual_seed(seed);
+  for (auto& p : module.parameters()) p.add_(0.1 * torch::randn_like(p));
+}
+
+torch::Tensor d(const torch::Tensor& t) { return t.to(torch::kDouble); }
+
 TEST(Learner, TscTargetMatchesTheSpecInDoublePrecision) {
   Learner learner(tiny("rltsc"), tiny_spec(), 1);
+  perturb(*learner.teacher_encoder, 3);  // a teacher that differs from the student
   const auto views = learner.augment(tiny_batch(2));
   const auto state = learner.generator().get_state();
-  const torch::Tensor y = learner.critic_target(views);
+  const torch::Tensor y = learner.td_target(views);
   // Replay the same policy noise and recompute y = r + g d (min_j V'_j - a log pi).
   learner.generator().set_state(state);
   torch::NoGradGuard no_grad;
   const auto noise = torch::randn({kBatch, 2}, learner.generator());
   const auto fs = learner.student_encoder->forward(views.next_obs_student);
   const auto ft = learner.teacher_encoder->forward(views.next_obs_teacher);
-  const auto policy = learner.actor->forward(fs, noise);
-  auto [s1, s2] = learner.critic_target_net->forward(fs, policy.action);
-  auto [t1, t2] = learner.critic_target_net->forward(ft, policy.action);
-  const auto d = [](const torch::Tensor& t) { return t.to(torch::kDouble); };
+  const auto policy = learner.actor->forward(
+      learner.actor_head->forward(learner.student_encoder->encode(views.next_obs_student).conv), noise);
+  auto [s1, s2] = learner.target_critic->forward(fs, policy.action);
+  auto [t1, t2] = learner.target_critic->forward(ft, policy.action);
   const auto v1 = 0.5 * (d(s1) + d(t1)), v2 = 0.5 * (d(s2) + d(t2));
   const double alpha = learner.alpha().item<double>();
   const auto expected = d(views.reward) + 0.99 * d(views.discount) *
@@ -79,20 +90,92 @@ TEST(Learner, TimeLimitBootstrapsTerminationDoesNot) {
   Learner learner(tiny("sac_state"), tiny_spec(), 1);
   const Batch terminal = tiny_batch(3, 0.0);
   const auto views = learner.augment(terminal);
-  EXPECT_TRUE(torch::allclose(learner.critic_target(views), views.reward));  // y = r
+  EXPECT_TRUE(torch::allclose(learner.td_target(views), views.reward));  // y = r
   const auto bootstrapped = learner.augment(tiny_batch(3, 1.0));
-  EXPECT_FALSE(torch::allclose(learner.critic_target(bootstrapped), bootstrapped.reward));
+  EXPECT_FALSE(torch::allclose(learner.td_target(bootstrapped), bootstrapped.reward));
 }
 
 TEST(Learner, TscEstimateAveragesStudentAndTeacherForBothTwins) {
   Learner learner(tiny("rltsc"), tiny_spec(), 4);
+  perturb(*learner.teacher_encoder, 5);
   const auto views = learner.augment(tiny_batch(5));
   const auto h = learner.encode(views);
   const auto [q1, q2] = learner.critic_estimates(h, views.action);
-  const auto [s1, s2] = learner.critic->forward(h.student, views.action);
-  const auto [t1, t2] = learner.critic->forward(h.teacher, views.action);
+  // From the encoders themselves: the student on o_s, the teacher on o_t.
+  const auto fs = learner.student_encoder->forward(views.obs_student);
+  const auto ft = learner.teacher_encoder->forward(views.obs_teacher);
+  const auto [s1, s2] = learner.critic->forward(fs, views.action);
+  const auto [t1, t2] = learner.critic->forward(ft, views.action);
+  EXPECT_FALSE(torch::allclose(s1, t1, 1e-3, 1e-4));  // the teacher really differs
   EXPECT_TRUE(torch::allclose(q1, 0.5 * (s1 + t1)));
   EXPECT_TRUE(torch::allclose(q2, 0.5 * (s2 + t2)));
+  // Student and teacher swapped (each on the other's view) is another value.
+  const auto [w1, w2] = learner.critic->forward(learner.teacher_encoder->forward(views.obs_student), views.action);
+  const auto [v1, v2] = learner.critic->forward(learner.student_encoder->forward(views.obs_teacher), views.action);
+  EXPECT_FALSE(torch::allclose(q1, 0.5 * (w1 + v1), 1e-4, 1e-5));
+}
+
+TEST(Learner, TeacherStudentAverageIsTheMeanPerTwin) {
+  const TwinQ student{torch::tensor({{1.0}, {2.0}}), torch::tensor({{-4.0}, {0.0}})};
+  const TwinQ teacher{torch::tensor({{3.0}, {6.0}}), torch::tensor({{2.0}, {1.0}})};
+  const TwinQ average = teacher_student_average(student, teacher);
+  EXPECT_TRUE(torch::equal(average.first, torch::tensor({{2.0}, {4.0}})));
+  EXPECT_TRUE(torch::equal(average.second, torch::tensor({{-1.0}, {0.5}})));
+}
+
+TEST(Learner, CriticLossIsTheSumOfTheTwinMses) {
+  Learner learner(tiny("rltsc"), tiny_spec(), 40);
+  perturb(*learner.teacher_encoder, 41);
+  const auto views = learner.augment(tiny_batch(42));
+  const auto h = learner.encode(views);
+  const auto state = learner.generator().get_state();
+  UpdateMetrics m;
+  const double loss = learner.critic_loss(h, views, m).item<double>();
+  learner.generator().set_state(state);  // the same policy noise in y
+  torch::NoGradGuard no_grad;
+  const auto y = d(learner.td_target(views));
+  const auto [q1, q2] = learner.critic_estimates(h, views.action);
+  const double expected = (d(q1) - y).pow(2).mean().item<double>() + (d(q2) - y).pow(2).mean().item<double>();
+  EXPECT_NEAR(loss, expected, 1e-5 * std::abs(expected) + 1e-7);
+  EXPECT_DOUBLE_EQ(m.critic_loss, loss);
+  // One twin alone is not the loss: both count.
+  EXPECT_GT(std::abs(loss - (d(q1) - y).pow(2).mean().item<double>()), 1e-6);
+}
+
+TEST(Learner, ActorAndTemperatureLossesMatchTheirFormulas) {
+  for (const std::string mode : {"rltsc", "sac_state"}) {
+    Learner learner(tiny(mode), tiny_spec(), 43);
+    const auto views = learner.augment(tiny_batch(44));
+    const auto h = learner.encode(views);
+    const auto state = learner.generator().get_state();
+    const double log_alpha_before = learner.alpha().log().item<double>();
+    const double alpha = learner.alpha().item<double>();
+    // By hand, in double, before anything steps: the same noise, the policy
+    // on its input, the critic on the critic's feature of the same observation.
+    torch::Tensor log_pi, min_q;
+    {
+      torch::NoGradGuard no_grad;
+      learner.generator().set_state(state);
+      const auto noise = torch::randn({kBatch, 2}, learner.generator());
+      const auto policy = learner.actor->forward(learner.policy_input(h), noise);
+      const auto [q1, q2] = learner.critic->forward(h.student, policy.action);
+      log_pi = d(policy.log_prob);
+      min_q = torch::min(d(q1), d(q2));
+    }
+    learner.generator().set_state(state);
+    UpdateMetrics m;
+    learner.update_actor_and_alpha(h, m);
+    const double target_entropy = -2.0;  // -|A|
+    const double actor_loss = (alpha * log_pi - min_q).mean().item<double>();
+    const double alpha_loss = (alpha * (-log_pi - target_entropy)).mean().item<double>();
+    EXPECT_NEAR(m.actor_loss, actor_loss, 1e-5 * std::abs(actor_loss) + 1e-6) << mode;
+    EXPECT_NEAR(m.alpha_loss, alpha_loss, 1e-5 * std::abs(alpha_loss) + 1e-7) << mode;
+    // Entropy above its target lowers alpha, below raises it (Adam's first
+    // step moves against the gradient's sign).
+    const double entropy_gap = (-log_pi - target_entropy).mean().item<double>();
+    const double step = learner.alpha().log().item<double>() - log_alpha_before;
+    EXPECT_LT(step * entropy_gap, 0.0) << mode << ": gap " << entropy_gap << ", step " << step;
+  }
 }
 
 class TeacherGrad : public ::testing::TestWithParam<bool> {};
@@ -120,9 +203,9 @@ TEST(Learner, TargetsFollowTheEmaFormula) {
   Learner learner(tiny("rltsc"), tiny_spec(), 8);
   learner.update(tiny_batch(9));  // update 1: no target update (every 2)
   const auto teacher = snapshot(*learner.teacher_encoder), student = snapshot(*learner.student_encoder);
-  const auto target = snapshot(*learner.critic_target_net), critic = snapshot(*learner.critic);
+  const auto target = snapshot(*learner.target_critic), critic = snapshot(*learner.critic);
   learner.update_targets();
-  const auto teacher_after = snapshot(*learner.teacher_encoder), target_after = snapshot(*learner.critic_target_net);
+  const auto teacher_after = snapshot(*learner.teacher_encoder), target_after = snapshot(*learner.target_critic);
   for (size_t i = 0; i < teacher.size(); ++i) {
     EXPECT_TRUE(torch::allclose(teacher_after[i], 0.95 * teacher[i] + 0.05 * student[i], 1e-6, 1e-7));
   }
@@ -148,16 +231,99 @@ TEST(Learner, InfoNceIsCrossEntropyWithDiagonalLabels) {
   EXPECT_NEAR(loss.item<double>(), expected, 1e-5);
 }
 
-TEST(Learner, ActorLossLeavesTheEncoderUnchanged) {
+TEST(Learner, OwnActorHeadTrainsTheHeadAndNoConvolution) {
   Learner learner(tiny("rltsc"), tiny_spec(), 12);
+  ASSERT_TRUE(learner.actor_head);
+  EXPECT_EQ(learner.actor_head->fc->weight.size(1), learner.student_encoder->flat_dim);
   const auto views = learner.augment(tiny_batch(13));
   const auto h = learner.encode(views);
   const auto encoder = snapshot(*learner.student_encoder), actor = snapshot(*learner.actor);
+  const auto head = snapshot(*learner.actor_head);
   UpdateMetrics m;
-  learner.update_actor_and_alpha(h.student.detach(), m);
+  learner.update_actor_and_alpha(h, m);
   EXPECT_TRUE(same(snapshot(*learner.student_encoder), encoder));
   EXPECT_FALSE(same(snapshot(*learner.actor), actor));
+  EXPECT_FALSE(same(snapshot(*learner.actor_head), head));
   for (const auto& p : learner.student_encoder->parameters()) EXPECT_FALSE(p.grad().defined());
+  // Acting reads the head: it is the actor's input.
+  EXPECT_TRUE(torch::allclose(learner.policy_features(tiny_batch(1).obs),
+                              learner.actor_head->forward(learner.student_encoder->encode(tiny_batch(1).obs).conv)));
+}
+
+TEST(Learner, SharedActorHeadReadsTheCriticFeature) {
+  AgentConfig config = tiny("rltsc");
+  config.actor_head = "shared";
+  Learner learner(config, tiny_spec(), 12);
+  EXPECT_FALSE(learner.actor_head);
+  const auto views = learner.augment(tiny_batch(13));
+  const auto h = learner.encode(views);
+  EXPECT_TRUE(torch::equal(learner.policy_input(h), h.student));
+  const auto encoder = snapshot(*learner.student_encoder);
+  UpdateMetrics m;
+  learner.update_actor_and_alpha(h, m);
+  EXPECT_TRUE(same(snapshot(*learner.student_encoder), encoder));
+}
+
+TEST(Learner, SeparateStepsGiveInfoNceItsOwnAdam) {
+  Learner learner(tiny("rltsc"), tiny_spec(), 50);
+  ASSERT_NE(learner.contrastive_optimizer(), nullptr);
+  const auto views = learner.augment(tiny_batch(51));
+  const auto h = learner.encode(views);
+  UpdateMetrics m;
+  const auto encoder = snapshot(*learner.student_encoder), critic = snapshot(*learner.critic);
+  learner.step_representation(torch::Tensor(), learner.contrastive_loss(h, m));  // InfoNCE only
+  EXPECT_EQ(learner.critic_optimizer().state().size(), 0u);
+  EXPECT_EQ(learner.contrastive_optimizer()->state().size(),
+            learner.contrastive_optimizer()->param_groups()[0].params().size());
+  EXPECT_FALSE(same(snapshot(*learner.student_encoder), encoder));  // the encoder is stepped by InfoNCE
+  EXPECT_TRUE(same(snapshot(*learner.critic), critic));
+}
+
+TEST(Learner, SeparateStepsStepTheStudentEncoderWithBoth) {
+  Learner learner(tiny("rltsc"), tiny_spec(), 52);
+  learner.update(tiny_batch(53));
+  const auto key = [](const torch::Tensor& p) { return c10::guts::to_string(p.unsafeGetTensorImpl()); };
+  const torch::Tensor stem = learner.student_encoder->stem->weight;
+  EXPECT_EQ(learner.critic_optimizer().state().count(key(stem)), 1u);
+  EXPECT_EQ(learner.contrastive_optimizer()->state().count(key(stem)), 1u);
+  EXPECT_EQ(learner.critic_optimizer().state().count(key(learner.bilinear_w)), 0u);
+  EXPECT_EQ(learner.contrastive_optimizer()->state().count(key(learner.critic->q1[0]->as<torch::nn::Linear>()->weight)), 0u);
+}
+
+TEST(Learner, JointStepIsOneAdamOnTheSum) {
+  AgentConfig config = tiny("rltsc");
+  config.contrastive_step = "joint";
+  Learner learner(config, tiny_spec(), 54);
+  EXPECT_EQ(learner.contrastive_optimizer(), nullptr);
+  learner.update(tiny_batch(55));
+  const auto key = [](const torch::Tensor& p) { return c10::guts::to_string(p.unsafeGetTensorImpl()); };
+  EXPECT_EQ(learner.critic_optimizer().state().count(key(learner.bilinear_w)), 1u);
+  EXPECT_EQ(learner.critic_optimizer().state().count(key(learner.student_encoder->stem->weight)), 1u);
+}
+
+TEST(Learner, CurlTargetReadsTheEmaKeyEncoder) {
+  Learner learner(tiny("curl"), tiny_spec(), 56);
+  perturb(*learner.teacher_encoder, 57);  // the key encoder, no longer equal to the student
+  const auto views = learner.augment(tiny_batch(58));
+  const auto state = learner.generator().get_state();
+  const torch::Tensor y = learner.td_target(views);
+  learner.generator().set_state(state);
+  torch::NoGradGuard no_grad;
+  const auto noise = torch::randn({kBatch, 2}, learner.generator());
+  const auto policy = learner.actor->forward(
+      learner.actor_head->forward(learner.student_encoder->encode(views.next_obs_student).conv), noise);
+  const auto key = learner.teacher_encoder->forward(views.next_obs_student);
+  auto [k1, k2] = learner.target_critic->forward(key, policy.action);
+  const double alpha = learner.alpha().item<double>();
+  const auto expected = d(views.reward) + 0.99 * d(views.discount) *
+                                              (torch::min(d(k1), d(k2)) - alpha * d(policy.log_prob));
+  EXPECT_TRUE(torch::allclose(d(y), expected, 1e-5, 1e-6));
+  const auto student = learner.student_encoder->forward(views.next_obs_student);
+  auto [s1, s2] = learner.target_critic->forward(student, policy.action);
+  const auto with_student = d(views.reward) + 0.99 * d(views.discount) *
+                                                  (torch::min(d(s1), d(s2)) - alpha * d(policy.log_prob));
+  EXPECT_FALSE(torch::allclose(d(y), with_student, 1e-5, 1e-6));
+  EXPECT_FALSE(learner.student_target_encoder);
 }
 
 TEST(Learner, EveryModeUpdatesWithFiniteLosses) {
@@ -220,13 +386,22 @@ TEST(Learner, CurlModeUsesPlainEncoderAndNoHeads) {
   EXPECT_EQ(learner.bilinear_w.size(0), 8);  // W on the features
 }
 
-// fp32, and bf16 with channels-last weights (whose layout must survive a save).
-class Resume : public ::testing::TestWithParam<bool> {};
+// fp32, and bf16 with channels-last weights (whose layout must survive a
+// save); CURL's switches and the earlier ones (shared head, joint step).
+struct ResumeCase {
+  const char* name;
+  bool bf16;
+  const char* actor_head;
+  const char* contrastive_step;
+};
+class Resume : public ::testing::TestWithParam<ResumeCase> {};
 
 TEST_P(Resume, ResumeEqualsUninterruptedRun) {
   AgentConfig config = tiny("rltsc");
-  config.bf16 = config.channels_last = GetParam() ? "true" : "false";
-  const std::string path = ::testing::TempDir() + "/learner_" + std::to_string(GetParam()) + ".pt";
+  config.bf16 = config.channels_last = GetParam().bf16 ? "true" : "false";
+  config.actor_head = GetParam().actor_head;
+  config.contrastive_step = GetParam().contrastive_step;
+  const std::string path = ::testing::TempDir() + "/learner_" + GetParam().name + ".pt";
   Learner first(config, tiny_spec(), 17);
   for (int i = 0; i < 3; ++i) first.update(tiny_batch(100 + i));
   first.save(path);
@@ -241,8 +416,26 @@ TEST_P(Resume, ResumeEqualsUninterruptedRun) {
   }
 }
 
-INSTANTIATE_TEST_SUITE_P(Learner, Resume, ::testing::Values(false, true),
-                         [](const auto& info) { return info.param ? "Bf16ChannelsLast" : "Fp32"; });
+INSTANTIATE_TEST_SUITE_P(Learner, Resume,
+                         ::testing::Values(ResumeCase{"Fp32", false, "own", "separate"},
+                                           ResumeCase{"Bf16ChannelsLast", true, "own", "separate"},
+                                           ResumeCase{"SharedHeadJointStep", false, "shared", "joint"}),
+                         [](const auto& info) { return std::string(info.param.name); });
+
+TEST(Learner, CheckpointOfOtherSwitchesIsRefused) {
+  const std::string path = ::testing::TempDir() + "/own_separate.pt";
+  Learner own(tiny("rltsc"), tiny_spec(), 60);
+  own.save(path);
+  AgentConfig shared = tiny("rltsc");
+  shared.actor_head = "shared";
+  Learner other(shared, tiny_spec(), 61);
+  try {
+    other.load(path);
+    FAIL() << "loaded an own-head checkpoint into a shared-head learner";
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find("actor_head=own"), std::string::npos) << e.what();
+  }
+}
 
 TEST(Learner, MismatchedOrCorruptCheckpointIsRefusedAndNothingChanges) {
   const std::string path = ::testing::TempDir() + "/state_learner.pt";

@@ -38,6 +38,12 @@ struct AgentConfig {
   std::string tsc_target_encoders = "current";  ///< tsc.target_encoders: current | ema_copy
   bool aug_subpixel = true;            ///< aug.subpixel: continuous shifts (false: DrQ crop)
   int aug_pad = 4;                     ///< aug.pad: pixels, also the shift range
+  /// own: the actor has its own Linear+LayerNorm on the student's detached
+  /// conv output (CURL); shared: it reads the critic's detached feature.
+  std::string actor_head = "own";
+  /// separate: the TD loss and InfoNCE each step their own Adam (CURL);
+  /// joint: one Adam step on J_Q + InfoNCE.
+  std::string contrastive_step = "separate";
   int encoder_chunk = 0;               ///< run encoders over batches in chunks (0: whole)
   /// CPU bf16 autocast for the encoders: auto | true | false. auto: on where
   /// the CPU computes bf16 natively (cpu_has_native_bf16), where it makes an
@@ -56,6 +62,8 @@ struct AgentConfig {
   bool tsc() const { return mode == "rltsc"; }
   /// curl mode: CURL's plain encoder and W on features; others: residual + heads.
   bool curl_encoder() const { return mode == "curl"; }
+  bool actor_has_own_head() const { return pixels() && actor_head == "own"; }
+  bool separate_contrastive_step() const { return pixels() && contrastive_step == "separate"; }
 
   /// Throws std::invalid_argument naming the first bad field.
   void validate() const;
@@ -107,20 +115,26 @@ std::vector<std::string> config_keys();
 /// The project's config folder: defaults.yaml, then tasks/<task>.yaml.
 std::string default_config_dir();
 
-/// defaults.yaml + tasks/<task>.yaml (task from overrides if given) +
-/// "key=value" overrides, then validation.
+/// defaults.yaml + modes/<mode>.yaml + tasks/<task>.yaml (mode and task
+/// from overrides if given) + "key=value" overrides, then validation.
 ResolvedConfig resolve_config(const std::string& config_dir,
                               const std::vector<std::string>& overrides);
 
 /// The config a checkpoint was trained with and its learner file: for
 /// `checkpoint` a checkpoint folder or a learner.pt, the run's config.yaml
 /// beside or above it, then "key=value" `settings` (device, threads, ...).
+/// Keys a config.yaml lacks were added after it was written: they take the
+/// value that reproduces the behaviour of that time (legacy_defaults()).
 /// std::runtime_error naming the path if something is missing.
 struct CheckpointRun {
   ResolvedConfig config;
   std::string learner_path;
 };
 CheckpointRun checkpoint_run(const std::string& checkpoint, const std::vector<std::string>& settings = {});
+
+/// The values of keys added later that reproduce what runs without them did
+/// (actor_head=shared, contrastive_step=joint).
+std::vector<std::pair<std::string, std::string>> legacy_defaults();
 
 /// Every key and its value, one "key: value" per line (logged and saved
 /// with every checkpoint).

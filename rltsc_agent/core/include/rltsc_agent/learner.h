@@ -49,16 +49,28 @@ struct AugmentedBatch {
   torch::Tensor action, reward, discount;
 };
 
+/// Twin Q values [B, 1] each.
+using TwinQ = std::pair<torch::Tensor, torch::Tensor>;
+
+/// Teacher-Student Collaboration (paper eq. 5-6): each twin's value is the
+/// mean of its estimate on the student's feature and on the teacher's.
+/// Used for the current critic's q_j and for the target critic's V'_j.
+TwinQ teacher_student_average(const TwinQ& on_student, const TwinQ& on_teacher);
+
 /// TSC-SAC (and its ablation modes) as in shared/spec/rltsc-algorithm.md.
 ///
-/// Optimisers, one per parameter group:
-/// - representation: critic heads, student encoder, the teacher encoder
-///   when TSC trains it by SGD, and the contrastive parts (projection,
-///   prediction, W), stepped once on J_Q + J_contrastive;
-/// - actor: the policy MLP (its loss never reaches an encoder);
+/// Optimisers:
+/// - contrastive_step=separate (CURL): `critic` (critic heads, student
+///   encoder, the teacher encoder when TSC trains it by SGD) on J_Q, and
+///   `contrastive` (student encoder, projection, prediction, W) on InfoNCE,
+///   both gradients taken at the same weights from one forward pass;
+/// - contrastive_step=joint: one `critic` optimiser over both groups,
+///   stepped once on J_Q + InfoNCE;
+/// - actor: the policy MLP and, under actor_head=own, the actor's own
+///   Linear+LayerNorm head (its loss never reaches a convolution);
 /// - temperature: log alpha.
 /// The teacher encoder and teacher projection otherwise follow the student
-/// by EMA; the critic targets follow the critic heads by EMA.
+/// by EMA; the target critic follows the critic heads by EMA.
 class Learner {
  public:
   Learner(const AgentConfig& config, const ObservationSpec& spec, std::uint64_t seed);
@@ -72,10 +84,14 @@ class Learner {
   std::vector<float> act(const torch::Tensor& observation, bool deterministic);
 
   // Offline evaluation (batched, unaugmented, no gradient).
-  /// Student features of observations [B, ...] (states pass through).
+  /// The critic's input: student features of observations [B, ...]
+  /// (states pass through).
   torch::Tensor encode_observations(const torch::Tensor& observations);
-  /// The deterministic action tanh(mu) for features [B, F].
-  torch::Tensor deterministic_actions(const torch::Tensor& features);
+  /// The actor's input for observations [B, ...] (its own head under
+  /// actor_head=own, else the student feature).
+  torch::Tensor policy_features(const torch::Tensor& observations);
+  /// The deterministic action tanh(mu) for policy features [B, F].
+  torch::Tensor deterministic_actions(const torch::Tensor& policy_features);
   /// The critic's estimate min_j q_j for observations and actions, with the
   /// TSC average of student and teacher in the TSC modes.
   torch::Tensor value_estimate(const torch::Tensor& observations, const torch::Tensor& actions);
@@ -84,16 +100,23 @@ class Learner {
   AugmentedBatch augment(const Batch& batch);
   struct Encodings {
     torch::Tensor student, teacher;  ///< f_s(o_s), f_t(o_t) (teacher undefined if unused)
+    torch::Tensor student_conv;      ///< the student's conv output on o_s (actor_head=own)
   };
   Encodings encode(const AugmentedBatch& views);
   /// TD target y (no gradient).
-  torch::Tensor critic_target(const AugmentedBatch& views);
+  torch::Tensor td_target(const AugmentedBatch& views);
   /// q_1, q_2 of the current critic (TSC: mean over student and teacher).
-  std::pair<torch::Tensor, torch::Tensor> critic_estimates(const Encodings& h,
-                                                           const torch::Tensor& action);
+  TwinQ critic_estimates(const Encodings& h, const torch::Tensor& action);
+  /// J_Q = sum_j mean((q_j - y)^2).
   torch::Tensor critic_loss(const Encodings& h, const AugmentedBatch& views, UpdateMetrics& m);
   torch::Tensor contrastive_loss(const Encodings& h, UpdateMetrics& m);
-  void update_actor_and_alpha(const torch::Tensor& feature, UpdateMetrics& m);
+  /// Steps the critic and contrastive optimisers on J_Q and InfoNCE (either
+  /// may be undefined: no gradient), separately or jointly per the config.
+  void step_representation(const torch::Tensor& critic_loss, const torch::Tensor& contrastive_loss);
+  /// The actor's input for the encodings of an update (detached from every
+  /// encoder).
+  torch::Tensor policy_input(const Encodings& h);
+  void update_actor_and_alpha(const Encodings& h, UpdateMetrics& m);
   void update_targets();
 
   torch::Tensor alpha() const { return log_alpha_.exp(); }
@@ -102,6 +125,9 @@ class Learner {
   std::int64_t update_count() const { return update_count_; }
   const AgentConfig& config() const { return config_; }
   const ObservationSpec& spec() const { return spec_; }
+  const torch::optim::Adam& critic_optimizer() const { return *critic_opt_; }
+  /// Null under contrastive_step=joint and for sac_state.
+  const torch::optim::Adam* contrastive_optimizer() const { return contrastive_opt_.get(); }
 
   /// Writes/reads networks, optimisers, counters and RNG state. load()
   /// reads everything into fresh objects first and throws
@@ -113,13 +139,16 @@ class Learner {
   // Networks, exposed read-only for tests and tools.
   Encoder student_encoder{nullptr}, teacher_encoder{nullptr};
   Encoder student_target_encoder{nullptr}, teacher_target_encoder{nullptr};  ///< ema_copy only
-  Critic critic{nullptr}, critic_target_net{nullptr};
+  Critic critic{nullptr}, target_critic{nullptr};
   Actor actor{nullptr};
+  FeatureHead actor_head{nullptr};  ///< actor_head=own only
   torch::nn::Sequential projection{nullptr}, teacher_projection{nullptr}, prediction{nullptr};
   torch::Tensor bilinear_w;
 
  private:
-  torch::Tensor features(Encoder& encoder, const torch::Tensor& obs);
+  /// Student conv output and feature of observations (states: feature only).
+  EncoderOutput encode_student(const torch::Tensor& obs);
+  torch::Tensor policy_input(const EncoderOutput& student);
   torch::Tensor normal_noise(int64_t rows);
   void build_optimizers();
 
@@ -129,7 +158,8 @@ class Learner {
   std::shared_ptr<torch::nn::Module> modules_;  // owns every network, for save/load
   torch::Tensor log_alpha_;
   double target_entropy_;
-  std::unique_ptr<torch::optim::Adam> representation_opt_, actor_opt_, alpha_opt_;
+  std::unique_ptr<torch::optim::Adam> critic_opt_, contrastive_opt_, actor_opt_, alpha_opt_;
+  std::vector<torch::Tensor> contrastive_parameters_;  // what contrastive_opt_ steps
   at::Generator generator_;
   std::int64_t update_count_ = 0;
 };

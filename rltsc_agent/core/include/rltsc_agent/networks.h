@@ -6,6 +6,30 @@
 
 namespace rltsc_agent {
 
+/// An encoder's two outputs: the flattened conv activations (bf16 under
+/// bf16 autocast) and the normalised feature computed from them.
+struct EncoderOutput {
+  torch::Tensor conv;     ///< [B, flat_dim]
+  torch::Tensor feature;  ///< [B, feature_dim], fp32
+};
+
+/// Linear then LayerNorm on flattened conv activations: the top of every
+/// encoder and, under actor_head=own, the actor's own head (CURL's actor
+/// encoder fc + ln). The Linear runs under bf16 autocast when `bf16` (CPU),
+/// LayerNorm in fp32.
+torch::Tensor project_and_normalize(torch::nn::Linear& fc, torch::nn::LayerNorm& norm,
+                                    const torch::Tensor& conv, bool bf16);
+
+/// The actor's own head on the student's detached conv output.
+struct FeatureHeadImpl : torch::nn::Module {
+  FeatureHeadImpl(int64_t flat_dim, int64_t feature_dim, bool bf16);
+  torch::Tensor forward(const torch::Tensor& conv);
+  torch::nn::Linear fc{nullptr};
+  torch::nn::LayerNorm norm{nullptr};
+  bool bf16;
+};
+TORCH_MODULE(FeatureHead);
+
 /// Pixel encoder: uint8-range input [B, C, H, W] -> feature [B, feature_dim].
 /// `residual`: conv3x3/2 (C -> 32), `blocks` x (conv3x3-ReLU-conv3x3 + x),
 /// ReLU, flatten, Linear, LayerNorm. `curl`: 4 x conv3x3 (32, strides
@@ -14,7 +38,10 @@ namespace rltsc_agent {
 struct EncoderImpl : torch::nn::Module {
   EncoderImpl(bool curl_layout, int64_t channels, int64_t height, int64_t width,
               int64_t feature_dim, int blocks);
+  /// The feature only.
   torch::Tensor forward(const torch::Tensor& pixels);
+  /// The conv activations and the feature, in one pass.
+  EncoderOutput encode(const torch::Tensor& pixels);
   torch::Tensor conv_features(const torch::Tensor& pixels);
 
   bool curl_layout;
