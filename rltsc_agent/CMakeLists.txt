@@ -41,6 +41,7 @@ target_compile_options(rltsc_agent_bench PRIVATE -Wall -Wextra)
 if(CATKIN_ENABLE_TESTING)
   catkin_add_gtest(rltsc_agent_core_test ${RLTSC_AGENT_CORE_TEST_SOURCES})
   target_link_libraries(rltsc_agent_core_test rltsc_agent_core ${GTEST_MAIN_LIBRARIES})
+  target_compile_definitions(rltsc_agent_core_test PRIVATE ${RLTSC_AGENT_CORE_TEST_DEFINITIONS})
 
   # The node through roslaunch: sessions, resume, ROS path = in-process,
   # recovery from a dead simulator, SIGINT, bad parameters.

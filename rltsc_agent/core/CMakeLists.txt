@@ -25,6 +25,9 @@ add_library(rltsc_agent_core STATIC
   src/networks.cpp
   src/learner.cpp
   src/environment_source.cpp
+  src/evaluation.cpp
+  src/run_log.cpp
+  src/checkpoint.cpp
   src/trainer.cpp
 )
 set_target_properties(rltsc_agent_core PROPERTIES POSITION_INDEPENDENT_CODE ON)
@@ -46,10 +49,14 @@ set(RLTSC_AGENT_CORE_TEST_SOURCES
   ${CMAKE_CURRENT_SOURCE_DIR}/test/test_augmentation.cpp
   ${CMAKE_CURRENT_SOURCE_DIR}/test/test_networks.cpp
   ${CMAKE_CURRENT_SOURCE_DIR}/test/test_learner.cpp
-  ${CMAKE_CURRENT_SOURCE_DIR}/test/test_trainer.cpp)
+  ${CMAKE_CURRENT_SOURCE_DIR}/test/test_trainer.cpp
+  ${CMAKE_CURRENT_SOURCE_DIR}/test/test_checkpoint.cpp)
+# Checked-in files the tests read (a checkpoint of an earlier version).
+set(RLTSC_AGENT_CORE_TEST_DEFINITIONS RLTSC_AGENT_TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/test/data")
 get_directory_property(rltsc_agent_core_has_parent PARENT_DIRECTORY)
 if(rltsc_agent_core_has_parent)
   set(RLTSC_AGENT_CORE_TEST_SOURCES ${RLTSC_AGENT_CORE_TEST_SOURCES} PARENT_SCOPE)
+  set(RLTSC_AGENT_CORE_TEST_DEFINITIONS ${RLTSC_AGENT_CORE_TEST_DEFINITIONS} PARENT_SCOPE)
 endif()
 option(RLTSC_AGENT_CORE_TESTS "Build the learner unit tests with plain CTest" OFF)
 if(RLTSC_AGENT_CORE_TESTS)
@@ -57,5 +64,6 @@ if(RLTSC_AGENT_CORE_TESTS)
   find_package(GTest REQUIRED)
   add_executable(rltsc_agent_core_test ${RLTSC_AGENT_CORE_TEST_SOURCES})
   target_link_libraries(rltsc_agent_core_test PRIVATE rltsc_agent_core GTest::gtest_main)
+  target_compile_definitions(rltsc_agent_core_test PRIVATE ${RLTSC_AGENT_CORE_TEST_DEFINITIONS})
   add_test(NAME rltsc_agent_core_test COMMAND rltsc_agent_core_test)
 endif()

@@ -184,10 +184,7 @@ int run_policy(ros::NodeHandle& params, bool evaluate_only, const std::vector<st
     source.load_task(config.train.task, config.train.action_repeat);
   }
   const auto& spec = source.spec();
-  Learner learner(config.agent,
-                  ObservationSpec{spec.action_dim, spec.state_dim, 3 * config.agent.frame_stack,
-                                  spec.image_height, spec.image_width},
-                  0);
+  Learner learner(config.agent, observation_spec(spec, config.agent.frame_stack), 0);
   learner.load(learner_path);
   const int episodes = params.param("episodes", evaluate_only ? 10 : 0);
   if (episodes < 0 || (evaluate_only && episodes == 0)) throw std::invalid_argument("~episodes must be positive");

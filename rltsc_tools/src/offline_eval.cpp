@@ -228,12 +228,12 @@ int main(int argc, char** argv) {
     if (episodes.empty()) throw std::runtime_error("the bags hold no episode with its start and steps");
 
     const RecordedEpisode& any = recording.episodes.at(episodes.front().id);
-    ObservationSpec spec;
-    spec.action_dim = static_cast<int64_t>(any.steps.begin()->second.action.size());
-    spec.state_dim = static_cast<int64_t>(any.start.state.size());
-    spec.channels = 3 * config.agent.frame_stack;
-    spec.height = any.start.image_height;
-    spec.width = any.start.image_width;
+    rltsc_sim::EnvironmentSpec recorded;  // what the bags say of the simulator
+    recorded.action_dim = static_cast<int>(any.steps.begin()->second.action.size());
+    recorded.state_dim = static_cast<int>(any.start.state.size());
+    recorded.image_height = any.start.image_height;
+    recorded.image_width = any.start.image_width;
+    const ObservationSpec spec = observation_spec(recorded, config.agent.frame_stack);
     Learner learner(config.agent, spec, 0);
     learner.load(run.learner_path);  // another observation shape: refused, naming the file
 

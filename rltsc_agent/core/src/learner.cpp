@@ -42,6 +42,16 @@ void append(std::vector<torch::Tensor>& to, const std::vector<torch::Tensor>& pa
 
 }  // namespace
 
+ObservationSpec observation_spec(const rltsc_sim::EnvironmentSpec& spec, int frame_stack) {
+  ObservationSpec obs;
+  obs.action_dim = spec.action_dim;
+  obs.state_dim = spec.state_dim;
+  obs.channels = static_cast<int64_t>(spec.image_channels) * frame_stack;
+  obs.height = spec.image_height;
+  obs.width = spec.image_width;
+  return obs;
+}
+
 TwinQ teacher_student_average(const TwinQ& on_student, const TwinQ& on_teacher) {
   return {0.5 * (on_student.first + on_teacher.first), 0.5 * (on_student.second + on_teacher.second)};
 }

@@ -4,28 +4,21 @@
 #include <fstream>
 #include <stdexcept>
 
+#include "rltsc_sim/binary_io.h"
+
 namespace rltsc_agent {
 namespace {
 
 constexpr char kMagic[8] = {'R', 'L', 'T', 'S', 'C', 'R', 'B', '1'};
 
-template <typename T>
-void write_vector(std::ofstream& out, const std::vector<T>& values) {
-  const std::uint64_t n = values.size();
-  out.write(reinterpret_cast<const char*>(&n), sizeof(n));
-  out.write(reinterpret_cast<const char*>(values.data()), n * sizeof(T));
-}
+namespace bio = rltsc_sim::binary_io;
 
+// A stored vector must have the size this buffer's shapes give it.
 template <typename T>
-std::vector<T> read_vector(std::ifstream& in, std::uint64_t expected, const std::string& path) {
-  std::uint64_t n = 0;
-  in.read(reinterpret_cast<char*>(&n), sizeof(n));
-  if (!in || n != expected) {
-    throw std::runtime_error("replay buffer file '" + path + "' is truncated or has other shapes");
-  }
-  std::vector<T> values(n);
-  in.read(reinterpret_cast<char*>(values.data()), n * sizeof(T));
-  if (!in) throw std::runtime_error("replay buffer file '" + path + "' is truncated");
+std::vector<T> take_sized(std::istream& in, std::uint64_t expected, const std::string& path) {
+  const std::string what = "replay buffer file '" + path + "'";
+  std::vector<T> values = bio::take_vector<T>(in, what, expected);
+  if (values.size() != expected) throw std::runtime_error(what + " has other shapes");
   return values;
 }
 
@@ -167,15 +160,15 @@ void ReplayBuffer::save(const std::string& path) const {
   if (!out) throw std::runtime_error("cannot write replay buffer to '" + path + "'");
   out.write(kMagic, sizeof(kMagic));
   const std::int64_t header[5] = {slots_, frame_bytes_, state_dim_, action_dim_, frame_stack_};
-  out.write(reinterpret_cast<const char*>(header), sizeof(header));
-  out.write(reinterpret_cast<const char*>(&written_), sizeof(written_));
-  write_vector(out, frames_);
-  write_vector(out, states_);
-  write_vector(out, actions_);
-  write_vector(out, rewards_);
-  write_vector(out, discounts_);
-  write_vector(out, episode_start_);
-  write_vector(out, has_next_);
+  for (std::int64_t value : header) bio::put(out, value);
+  bio::put(out, written_);
+  bio::put_vector(out, frames_);
+  bio::put_vector(out, states_);
+  bio::put_vector(out, actions_);
+  bio::put_vector(out, rewards_);
+  bio::put_vector(out, discounts_);
+  bio::put_vector(out, episode_start_);
+  bio::put_vector(out, has_next_);
   if (!out) throw std::runtime_error("writing replay buffer to '" + path + "' failed");
 }
 
@@ -195,13 +188,13 @@ void ReplayBuffer::load(const std::string& path) {
     throw std::runtime_error("replay buffer file '" + path + "' was saved with other shapes");
   }
   // Read everything before replacing anything: a bad file changes nothing.
-  auto frames = read_vector<std::uint8_t>(in, frames_.size(), path);
-  auto states = read_vector<float>(in, states_.size(), path);
-  auto actions = read_vector<float>(in, actions_.size(), path);
-  auto rewards = read_vector<float>(in, rewards_.size(), path);
-  auto discounts = read_vector<float>(in, discounts_.size(), path);
-  auto starts = read_vector<std::int64_t>(in, episode_start_.size(), path);
-  auto has_next = read_vector<std::uint8_t>(in, has_next_.size(), path);
+  auto frames = take_sized<std::uint8_t>(in, frames_.size(), path);
+  auto states = take_sized<float>(in, states_.size(), path);
+  auto actions = take_sized<float>(in, actions_.size(), path);
+  auto rewards = take_sized<float>(in, rewards_.size(), path);
+  auto discounts = take_sized<float>(in, discounts_.size(), path);
+  auto starts = take_sized<std::int64_t>(in, episode_start_.size(), path);
+  auto has_next = take_sized<std::uint8_t>(in, has_next_.size(), path);
   frames_.swap(frames);
   states_.swap(states);
   actions_.swap(actions);

@@ -1,5 +1,7 @@
 #include "rltsc_sim/environment.h"
 
+#include "rltsc_sim/binary_io.h"
+
 #include <cmath>
 #include <istream>
 #include <ostream>
@@ -229,55 +231,27 @@ void Environment::restore_state(const EnvironmentState& state) {
 }
 
 namespace {
-
-template <typename T>
-void write_pod(std::ostream& out, const T& value) {
-  out.write(reinterpret_cast<const char*>(&value), sizeof(T));
-}
-
-template <typename T>
-T read_pod(std::istream& in) {
-  T value{};
-  in.read(reinterpret_cast<char*>(&value), sizeof(T));
-  if (!in) throw std::runtime_error("environment state: stream ends early");
-  return value;
-}
-
-template <typename T>
-void write_array(std::ostream& out, const std::vector<T>& values) {
-  write_pod<std::uint64_t>(out, values.size());
-  out.write(reinterpret_cast<const char*>(values.data()), values.size() * sizeof(T));
-}
-
-template <typename T>
-std::vector<T> read_array(std::istream& in) {
-  const auto size = read_pod<std::uint64_t>(in);
-  if (size > (1ULL << 32)) throw std::runtime_error("environment state: implausible array size");
-  std::vector<T> values(size);
-  in.read(reinterpret_cast<char*>(values.data()), size * sizeof(T));
-  if (!in) throw std::runtime_error("environment state: stream ends early");
-  return values;
-}
-
+namespace bio = binary_io;
+const char* const kStateWhat = "environment state";
 }  // namespace
 
 void write_environment_state(std::ostream& out, const EnvironmentState& s) {
   for (const auto* v : {&s.qpos, &s.qvel, &s.act, &s.ctrl, &s.qacc_warmstart, &s.sensordata,
                         &s.mocap_pos, &s.mocap_quat}) {
-    write_array(out, *v);
+    bio::put_vector(out, *v);
   }
-  write_pod(out, s.time);
-  write_array(out, std::vector<char>(s.random_state.begin(), s.random_state.end()));
-  write_pod(out, s.control_step);
-  write_pod(out, s.step_index);
-  write_pod(out, s.episode_id);
-  write_pod(out, s.time_before_episode);
-  write_pod(out, s.episode_running);
-  write_pod<std::uint64_t>(out, s.frames.size());
+  bio::put(out, s.time);
+  bio::put_vector(out, std::vector<char>(s.random_state.begin(), s.random_state.end()));
+  bio::put(out, s.control_step);
+  bio::put(out, s.step_index);
+  bio::put(out, s.episode_id);
+  bio::put(out, s.time_before_episode);
+  bio::put(out, s.episode_running);
+  bio::put<std::uint64_t>(out, s.frames.size());
   for (const Image& frame : s.frames) {
-    write_pod(out, frame.width);
-    write_pod(out, frame.height);
-    write_array(out, frame.rgb);
+    bio::put(out, frame.width);
+    bio::put(out, frame.height);
+    bio::put_vector(out, frame.rgb);
   }
 }
 
@@ -285,23 +259,23 @@ EnvironmentState read_environment_state(std::istream& in) {
   EnvironmentState s;
   for (auto* v : {&s.qpos, &s.qvel, &s.act, &s.ctrl, &s.qacc_warmstart, &s.sensordata,
                   &s.mocap_pos, &s.mocap_quat}) {
-    *v = read_array<double>(in);
+    *v = bio::take_vector<double>(in, kStateWhat, 1ULL << 32);
   }
-  s.time = read_pod<double>(in);
-  const auto random = read_array<char>(in);
+  s.time = bio::take<double>(in, kStateWhat);
+  const auto random = bio::take_vector<char>(in, kStateWhat, 1ULL << 32);
   s.random_state.assign(random.begin(), random.end());
-  s.control_step = read_pod<int>(in);
-  s.step_index = read_pod<std::int64_t>(in);
-  s.episode_id = read_pod<std::int64_t>(in);
-  s.time_before_episode = read_pod<double>(in);
-  s.episode_running = read_pod<bool>(in);
-  const auto frames = read_pod<std::uint64_t>(in);
+  s.control_step = bio::take<int>(in, kStateWhat);
+  s.step_index = bio::take<std::int64_t>(in, kStateWhat);
+  s.episode_id = bio::take<std::int64_t>(in, kStateWhat);
+  s.time_before_episode = bio::take<double>(in, kStateWhat);
+  s.episode_running = bio::take<bool>(in, kStateWhat);
+  const auto frames = bio::take<std::uint64_t>(in, kStateWhat);
   if (frames > 64) throw std::runtime_error("environment state: implausible frame count");
   for (std::uint64_t f = 0; f < frames; ++f) {
     Image image;
-    image.width = read_pod<int>(in);
-    image.height = read_pod<int>(in);
-    image.rgb = read_array<std::uint8_t>(in);
+    image.width = bio::take<int>(in, kStateWhat);
+    image.height = bio::take<int>(in, kStateWhat);
+    image.rgb = bio::take_vector<std::uint8_t>(in, kStateWhat, 1ULL << 32);
     s.frames.push_back(std::move(image));
   }
   return s;

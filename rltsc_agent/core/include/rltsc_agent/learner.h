@@ -8,6 +8,7 @@
 #include "rltsc_agent/config.h"
 #include "rltsc_agent/networks.h"
 #include "rltsc_agent/replay_buffer.h"
+#include "rltsc_sim/environment.h"
 
 namespace rltsc_agent {
 
@@ -30,6 +31,10 @@ struct ObservationSpec {
   int64_t channels = 0;        ///< 3 * frame_stack for pixels
   int64_t height = 0, width = 0;
 };
+
+/// The observation spec a learner is built with, from an environment's
+/// spec: the agent stacks `frame_stack` frames of image_channels itself.
+ObservationSpec observation_spec(const rltsc_sim::EnvironmentSpec& spec, int frame_stack);
 
 /// What one update measured, for the caller to log.
 struct UpdateMetrics {

@@ -1,67 +1,30 @@
 #pragma once
 
 #include <atomic>
-#include <fstream>
 #include <functional>
 #include <memory>
 #include <optional>
-#include <random>
 #include <string>
 #include <vector>
 
 #include "rltsc_agent/config.h"
 #include "rltsc_agent/environment_source.h"
+#include "rltsc_agent/evaluation.h"
 #include "rltsc_agent/learner.h"
 #include "rltsc_agent/replay_buffer.h"
+#include "rltsc_agent/run_log.h"
+#include "rltsc_agent/run_state.h"
 #include "rltsc_sim/environment.h"
 
 namespace rltsc_agent {
-
-/// Mean and spread of evaluation returns.
-struct EvalResult {
-  double mean = 0, std = 0;
-  std::vector<double> returns;
-};
-
-/// Mean and population standard deviation of `returns`.
-EvalResult summarize(std::vector<double> returns);
-
-/// `episodes` episodes of the learner's deterministic policy on unshifted
-/// observations from `source`; episode e starts from seed_of(e). An episode
-/// the source loses (EpisodeInterrupted) is run again with its seed.
-EvalResult evaluate_policy(Learner& learner, EnvironmentSource& source, int frame_stack, int episodes,
-                           const std::function<std::uint64_t(int)>& seed_of);
-
-/// Where a run stands, for progress lines and the agent node's topic.
-struct TrainerProgress {
-  std::string mode, task;
-  long env_steps = 0, env_steps_total = 0, agent_steps = 0, updates = 0;
-  int episodes = 0;
-  double last_return = 0;
-  double updates_per_second = 0;
-  double elapsed_s = 0, eta_s = 0;  ///< eta_s -1: unknown (before the first update)
-  EvalResult last_eval;
-  long last_eval_env_steps = 0;
-  UpdateMetrics metrics;
-};
-
-/// Time left at the rate of this session: `elapsed` seconds for the steps
-/// from `session_start_steps` to `steps`, `total - steps` still to go
-/// (a resumed run's earlier steps took their time in another process);
-/// -1 (unknown) before this session has a step to measure.
-double estimate_remaining_seconds(double elapsed, long session_start_steps, long steps, long total);
-
-/// "[mode task] env 4000/100000 (4%) | episode ... ETA 0:09:17"
-std::string progress_line(const TrainerProgress& progress);
 
 /// The trainer: a learner against environment sources (in this process, or
 /// simulator nodes through ROS in the agent node), with periodic evaluation
 /// on a source of its own, CSV logs and a progress line.
 ///
-/// Output folder: config.yaml (the resolved config), train.csv (one row per
-/// training episode), eval.csv (one row per evaluation), learner.pt (the
-/// final networks), checkpoint/ (everything needed to resume: learner,
-/// replay buffers, source and trainer state; replaced atomically, so an
+/// Output folder: config.yaml (the resolved config), train.csv and eval.csv
+/// (RunLog), learner.pt (the final networks), checkpoint/ (checkpoint.h:
+/// learner, replay buffers and the RunState; replaced atomically, so an
 /// interrupted write leaves the previous checkpoint whole).
 ///
 /// Schedule: evaluate at 0 and every eval_every environment steps, and at
@@ -97,7 +60,7 @@ class Trainer {
   }
   TrainerProgress progress() const;
 
-  /// Writes the checkpoint folder `dir` atomically (via dir.tmp + rename).
+  /// Writes the checkpoint folder `dir` (write_checkpoint).
   void save_checkpoint(const std::string& dir);
   /// Continues from a checkpoint folder. Throws std::runtime_error naming
   /// the file if anything is missing, truncated or of another run's shape;
@@ -122,6 +85,7 @@ class Trainer {
   };
 
   void check_sources() const;
+  std::unique_ptr<ReplayBuffer> make_buffer() const;
   std::vector<double> choose_action(const Stream& stream);
   void start_episode(Stream& stream, std::optional<std::uint64_t> seed);
   void record_step(Stream& stream, const std::vector<double>& action);
@@ -129,14 +93,16 @@ class Trainer {
   void report_progress(double seconds);
   void run_evaluation();
   void agent_step();
-  double updates_per_second() const { return update_seconds_ > 0 ? updates_ / update_seconds_ : 0; }
+  double updates_per_second() const {
+    return run_.update_seconds > 0 ? run_.updates / run_.update_seconds : 0;
+  }
 
   ResolvedConfig config_;
   std::vector<Stream> streams_;
   std::unique_ptr<EnvironmentSource> eval_source_;
   std::unique_ptr<Learner> learner_;
-  std::mt19937_64 rng_;
-  std::ofstream train_csv_, eval_csv_;
+  RunState run_;  ///< counters, RNG, last results; its streams are filled at checkpoints
+  std::optional<RunLog> log_;
   std::atomic<bool> stop_requested_{false};
   std::function<void(const TrainerProgress&)> progress_callback_;
   double elapsed_ = 0;                 ///< seconds since this process started training
@@ -145,19 +111,6 @@ class Trainer {
   long eta_origin_steps_ = 0;
   double eta_origin_seconds_ = 0;
   long reported_steps_ = -1;
-  // Run state; all of it goes into checkpoints.
-  long env_steps_ = 0;
-  long agent_steps_ = 0;
-  long next_eval_ = 0;
-  long next_checkpoint_ = 0;
-  int episode_ = 0;
-  int eval_index_ = 0;
-  double last_return_ = 0;
-  long updates_ = 0;
-  double update_seconds_ = 0;
-  EvalResult last_eval_;
-  long last_eval_steps_ = 0;
-  UpdateMetrics last_metrics_;
 };
 
 }  // namespace rltsc_agent

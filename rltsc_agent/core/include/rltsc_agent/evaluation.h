@@ -1,0 +1,30 @@
+#pragma once
+
+#include <cstdint>
+#include <functional>
+#include <vector>
+
+#include "rltsc_agent/environment_source.h"
+#include "rltsc_agent/learner.h"
+
+namespace rltsc_agent {
+
+/// Mean and spread of evaluation returns.
+struct EvalResult {
+  double mean = 0, std = 0;
+  std::vector<double> returns;
+};
+
+/// Mean and population standard deviation of `returns`.
+EvalResult summarize(std::vector<double> returns);
+
+/// What the learner acts on: the stacked frames, or the state vector.
+torch::Tensor policy_observation(bool pixels, const FrameStack& frames, const rltsc_sim::TimeStep& step);
+
+/// `episodes` episodes of the learner's deterministic policy on unshifted
+/// observations from `source`; episode e starts from seed_of(e). An episode
+/// the source loses (EpisodeInterrupted) is run again with its seed.
+EvalResult evaluate_policy(Learner& learner, EnvironmentSource& source, int frame_stack, int episodes,
+                           const std::function<std::uint64_t(int)>& seed_of);
+
+}  // namespace rltsc_agent
