@@ -48,7 +48,7 @@ channels_last: auto     # auto: with bf16
 encoder_chunk: 0        # >0: encode batches in chunks of this size (memory)
 
 task: cartpole_swingup
-action_repeat: 0        # 0: the task's own (config/tasks/<task>.yaml)
+action_repeat: 0        # 0: the task's own (its definition); the resolved value is recorded
 seed: 1
 env_steps: 100000
 eval_every: 10000

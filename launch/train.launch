@@ -8,6 +8,7 @@
   <arg name="mode" default="rltsc" doc="rltsc, rltsc_no_tsc, curl, sac_state"/>
   <arg name="seed" default="1"/>
   <arg name="env_steps" default="10000" doc="environment steps to train for"/>
+  <arg name="action_repeat" default="0" doc="control steps per agent step, for every simulator and the agent (0: the task's own)"/>
   <arg name="num_sims" default="1" doc="training simulators stepped concurrently (1-4)"/>
   <arg name="output_dir" default="$(env PWD)/runs/train" doc="CSV logs, config.yaml, checkpoint/"/>
   <arg name="resume" default="" doc="a checkpoint folder to continue from"/>
@@ -19,23 +20,23 @@
   <arg name="agent_required" default="true" doc="the session ends when the agent does"/>
 
   <include file="$(dirname)/sim.launch" pass_all_args="false">
-    <arg name="ns" value="sim_0"/> <arg name="task" value="$(arg task)"/> <arg name="seed" value="$(arg seed)"/>
+    <arg name="ns" value="sim_0"/> <arg name="task" value="$(arg task)"/> <arg name="action_repeat" value="$(arg action_repeat)"/> <arg name="seed" value="$(arg seed)"/>
     <arg name="required" value="false"/> <arg name="respawn" value="true"/> <arg name="publish_clock" value="$(arg rviz)"/>
   </include>
   <include if="$(eval num_sims >= 2)" file="$(dirname)/sim.launch">
-    <arg name="ns" value="sim_1"/> <arg name="task" value="$(arg task)"/> <arg name="frame_prefix" value="sim_1/"/>
+    <arg name="ns" value="sim_1"/> <arg name="task" value="$(arg task)"/> <arg name="action_repeat" value="$(arg action_repeat)"/> <arg name="frame_prefix" value="sim_1/"/>
     <arg name="required" value="false"/> <arg name="respawn" value="true"/> <arg name="publish_clock" value="false"/>
   </include>
   <include if="$(eval num_sims >= 3)" file="$(dirname)/sim.launch">
-    <arg name="ns" value="sim_2"/> <arg name="task" value="$(arg task)"/> <arg name="frame_prefix" value="sim_2/"/>
+    <arg name="ns" value="sim_2"/> <arg name="task" value="$(arg task)"/> <arg name="action_repeat" value="$(arg action_repeat)"/> <arg name="frame_prefix" value="sim_2/"/>
     <arg name="required" value="false"/> <arg name="respawn" value="true"/> <arg name="publish_clock" value="false"/>
   </include>
   <include if="$(eval num_sims >= 4)" file="$(dirname)/sim.launch">
-    <arg name="ns" value="sim_3"/> <arg name="task" value="$(arg task)"/> <arg name="frame_prefix" value="sim_3/"/>
+    <arg name="ns" value="sim_3"/> <arg name="task" value="$(arg task)"/> <arg name="action_repeat" value="$(arg action_repeat)"/> <arg name="frame_prefix" value="sim_3/"/>
     <arg name="required" value="false"/> <arg name="respawn" value="true"/> <arg name="publish_clock" value="false"/>
   </include>
   <include file="$(dirname)/sim.launch">
-    <arg name="ns" value="sim_eval"/> <arg name="task" value="$(arg task)"/> <arg name="frame_prefix" value="sim_eval/"/>
+    <arg name="ns" value="sim_eval"/> <arg name="task" value="$(arg task)"/> <arg name="action_repeat" value="$(arg action_repeat)"/> <arg name="frame_prefix" value="sim_eval/"/>
     <arg name="required" value="false"/> <arg name="respawn" value="true"/> <arg name="publish_clock" value="false"/>
   </include>
 
@@ -48,6 +49,7 @@
     <param name="mode" value="$(arg mode)"/>
     <param name="seed" value="$(arg seed)"/>
     <param name="env_steps" value="$(arg env_steps)"/>
+    <param name="action_repeat" value="$(arg action_repeat)"/>
     <param name="output_dir" value="$(arg output_dir)"/>
     <param name="resume" value="$(arg resume)"/>
     <param name="settings" value="$(arg settings)"/>

@@ -1,3 +1,3 @@
-# finger_spin: the pixel-RL literature's action repeat.
+# finger_spin: learner defaults of this task (its action repeat is in its definition,
+# rltsc_sim/core/src/tasks/; the action_repeat key overrides it).
 task: finger_spin
-action_repeat: 2

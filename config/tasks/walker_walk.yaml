@@ -1,3 +1,3 @@
-# walker_walk: the pixel-RL literature's action repeat.
+# walker_walk: learner defaults of this task (its action repeat is in its definition,
+# rltsc_sim/core/src/tasks/; the action_repeat key overrides it).
 task: walker_walk
-action_repeat: 2

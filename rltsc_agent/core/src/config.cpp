@@ -2,6 +2,8 @@
 
 #include <yaml-cpp/yaml.h>
 
+#include "rltsc_sim/task.h"
+
 #include <filesystem>
 #include <fstream>
 #include <functional>
@@ -283,6 +285,11 @@ ResolvedConfig resolve_config(const std::string& config_dir,
   for (const auto& [key, value] : parsed) apply_setting(config, key, value);
   config.agent.validate();
   config.train.validate();
+  // The task's own action repeat lives in its definition; the config records
+  // the value in force, so that logs and checkpoints say it.
+  if (config.train.action_repeat == 0) {
+    config.train.action_repeat = rltsc_sim::find_task(config.train.task).default_action_repeat;
+  }
   return config;
 }
 

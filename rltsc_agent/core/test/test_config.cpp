@@ -4,6 +4,7 @@
 #include <fstream>
 
 #include "rltsc_agent/config.h"
+#include "rltsc_sim/task.h"
 
 namespace rltsc_agent {
 namespace {
@@ -30,6 +31,20 @@ TEST(Config, OverridesWinAndDottedKeys) {
   EXPECT_FALSE(c.agent.tsc_teacher_grad);
   EXPECT_FALSE(c.agent.aug_subpixel);
   EXPECT_DOUBLE_EQ(c.agent.critic_lr, 0.5);
+}
+
+TEST(Config, ActionRepeatLivesInTheTaskDefinition) {
+  for (const rltsc_sim::TaskInfo& task : rltsc_sim::registered_tasks()) {
+    const auto c = resolve_config(default_config_dir(), {"task=" + task.name});
+    EXPECT_EQ(c.train.action_repeat, task.default_action_repeat) << task.name;
+    // One home: the learner's per-task files do not repeat it.
+    std::ifstream file(default_config_dir() + "/tasks/" + task.name + ".yaml");
+    const std::string text((std::istreambuf_iterator<char>(file)), {});
+    EXPECT_EQ(text.find("\naction_repeat:"), std::string::npos) << task.name;
+  }
+  EXPECT_EQ(resolve_config(default_config_dir(), {"task=walker_walk"}).train.action_repeat, 2);
+  EXPECT_EQ(resolve_config(default_config_dir(), {"task=walker_walk", "action_repeat=1"}).train.action_repeat, 1);
+  EXPECT_THROW(resolve_config(default_config_dir(), {"task=cartpole_balance"}), std::invalid_argument);
 }
 
 TEST(Config, CurlModeFileGivesCurlsIntegerShifts) {

@@ -80,7 +80,7 @@ std::string encoder_precision(const AgentConfig& config);
 /// What the in-process trainer runs.
 struct TrainConfig {
   std::string task = "cartpole_swingup";
-  int action_repeat = 0;               ///< 0: the task's default
+  int action_repeat = 0;               ///< 0: the task's own (resolve_config fills it in)
   long env_steps = 100000;             ///< environment steps (agent steps x repeat)
   long eval_every = 10000;             ///< environment steps between evaluations
   int eval_episodes = 10;
@@ -116,7 +116,9 @@ std::vector<std::string> config_keys();
 std::string default_config_dir();
 
 /// defaults.yaml + modes/<mode>.yaml + tasks/<task>.yaml (mode and task
-/// from overrides if given) + "key=value" overrides, then validation.
+/// from overrides if given) + "key=value" overrides, then validation; an
+/// action repeat of 0 becomes the task's own. An unknown task throws
+/// std::invalid_argument naming the known ones.
 ResolvedConfig resolve_config(const std::string& config_dir,
                               const std::vector<std::string>& overrides);
 

@@ -51,8 +51,13 @@ class BallInCupCatch : public Task {
 
 }  // namespace
 
-std::unique_ptr<Task> make_ball_in_cup_catch(const Physics& physics) {
-  return std::make_unique<BallInCupCatch>(physics);
+TaskInfo ball_in_cup_catch() {
+  // name, MJCF file, control timestep (s), action repeat (the pixel-RL
+  // literature's), state dim, factory
+  return {"ball_in_cup_catch", "ball_in_cup.xml", 0.02, 4, 8,
+          [](const Physics& physics) -> std::unique_ptr<Task> {
+            return std::make_unique<BallInCupCatch>(physics);
+          }};
 }
 
 }  // namespace rltsc_sim::tasks

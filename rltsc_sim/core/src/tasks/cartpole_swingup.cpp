@@ -50,8 +50,13 @@ class CartpoleSwingup : public Task {
 
 }  // namespace
 
-std::unique_ptr<Task> make_cartpole_swingup(const Physics& physics) {
-  return std::make_unique<CartpoleSwingup>(physics);
+TaskInfo cartpole_swingup() {
+  // name, MJCF file, control timestep (s), action repeat (the pixel-RL
+  // literature's), state dim, factory
+  return {"cartpole_swingup", "cartpole.xml", 0.01, 8, 5,
+          [](const Physics& physics) -> std::unique_ptr<Task> {
+            return std::make_unique<CartpoleSwingup>(physics);
+          }};
 }
 
 }  // namespace rltsc_sim::tasks

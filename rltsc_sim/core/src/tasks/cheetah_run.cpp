@@ -50,8 +50,13 @@ class CheetahRun : public Task {
 
 }  // namespace
 
-std::unique_ptr<Task> make_cheetah_run(const Physics& physics) {
-  return std::make_unique<CheetahRun>(physics);
+TaskInfo cheetah_run() {
+  // name, MJCF file, control timestep (s), action repeat (the pixel-RL
+  // literature's), state dim, factory
+  return {"cheetah_run", "cheetah.xml", 0.01, 4, 17,
+          [](const Physics& physics) -> std::unique_ptr<Task> {
+            return std::make_unique<CheetahRun>(physics);
+          }};
 }
 
 }  // namespace rltsc_sim::tasks

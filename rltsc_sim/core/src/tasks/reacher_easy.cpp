@@ -55,8 +55,13 @@ class ReacherEasy : public Task {
 
 }  // namespace
 
-std::unique_ptr<Task> make_reacher_easy(const Physics& physics) {
-  return std::make_unique<ReacherEasy>(physics);
+TaskInfo reacher_easy() {
+  // name, MJCF file, control timestep (s), action repeat (the pixel-RL
+  // literature's), state dim, factory
+  return {"reacher_easy", "reacher.xml", 0.02, 4, 6,
+          [](const Physics& physics) -> std::unique_ptr<Task> {
+            return std::make_unique<ReacherEasy>(physics);
+          }};
 }
 
 }  // namespace rltsc_sim::tasks

@@ -1,7 +1,8 @@
 #pragma once
 
-// Factories of the registered tasks (one file each) and small helpers they
-// share. Internal to the core library.
+// The registered tasks, each defined in its own file beside its class
+// (facts and factory), and small helpers they share. Internal to the core
+// library.
 
 #include <memory>
 
@@ -10,12 +11,12 @@
 
 namespace rltsc_sim::tasks {
 
-std::unique_ptr<Task> make_cartpole_swingup(const Physics& physics);
-std::unique_ptr<Task> make_finger_spin(const Physics& physics);
-std::unique_ptr<Task> make_reacher_easy(const Physics& physics);
-std::unique_ptr<Task> make_cheetah_run(const Physics& physics);
-std::unique_ptr<Task> make_walker_walk(const Physics& physics);
-std::unique_ptr<Task> make_ball_in_cup_catch(const Physics& physics);
+TaskInfo cartpole_swingup();
+TaskInfo finger_spin();
+TaskInfo reacher_easy();
+TaskInfo cheetah_run();
+TaskInfo walker_walk();
+TaskInfo ball_in_cup_catch();
 
 /// Row-major 3x3 world orientation of a body (mjData::xmat).
 inline const double* body_orientation(const Physics& physics, int body) {
