@@ -1,5 +1,6 @@
 // rltsc_offline_eval: a checkpoint's policy judged on recorded episodes, no
-// simulator. Per episode and overall: the recorded return; the policy's
+// simulator (the scoring is rltsc_agent/offline_evaluation.h; this reads the
+// arguments and the bags and writes the report). Per episode and overall: the recorded return; the policy's
 // deterministic action on every recorded observation against the recorded
 // action (mean squared difference, per dimension); the critic's estimate at
 // the first step against the realised discounted return; a fitted-Q
@@ -17,6 +18,7 @@
 
 #include "rltsc_agent/environment_source.h"
 #include "rltsc_agent/learner.h"
+#include "rltsc_agent/offline_evaluation.h"
 #include "rltsc_sim/ros_conversions.h"
 #include "rltsc_tools/recording.h"
 
@@ -55,18 +57,11 @@ Options parse(int argc, char** argv) {
   return o;
 }
 
-/// One recorded episode as the learner sees it.
-struct Episode {
-  std::int64_t id = 0;
-  bool complete = false;
-  std::vector<torch::Tensor> observations;  // T + 1: o_0 .. o_T
-  std::vector<std::vector<double>> actions;  // T, clamped to [-1, 1] as the actuators do
-  std::vector<double> rewards, discounts;    // T
-};
-
-Episode prepare(const RecordedEpisode& recorded, const Recording& recording, const ResolvedConfig& config,
+// A recorded episode as the learner sees it: frame stacks rebuilt from the
+// recorded frames, actions clamped to [-1, 1] as the actuators do.
+OfflineEpisode prepare(const RecordedEpisode& recorded, const Recording& recording, const ResolvedConfig& config,
                 std::int64_t id) {
-  Episode e;
+  OfflineEpisode e;
   e.id = id;
   e.complete = recorded.complete();
   const bool pixels = config.agent.pixels();
@@ -106,96 +101,6 @@ Episode prepare(const RecordedEpisode& recorded, const Recording& recording, con
   return e;
 }
 
-struct EpisodeReport {
-  std::int64_t id;
-  std::size_t steps;
-  bool complete;
-  double recorded_return = 0, discounted_return = 0;
-  std::vector<double> action_mse;  // per dimension
-  double q_first = 0, fqe_first = 0;
-};
-
-torch::Tensor stack_rows(const std::vector<std::vector<double>>& rows) {
-  std::vector<float> flat;
-  for (const auto& row : rows) flat.insert(flat.end(), row.begin(), row.end());
-  return torch::tensor(flat).view({static_cast<long>(rows.size()), -1});
-}
-
-// The critic's features of observations (`for_policy`: the actor's input),
-// 256 at a time.
-torch::Tensor encode_all(Learner& learner, const std::vector<torch::Tensor>& observations,
-                         bool for_policy = false) {
-  std::vector<torch::Tensor> parts;
-  for (std::size_t start = 0; start < observations.size(); start += 256) {
-    const std::size_t end = std::min(observations.size(), start + 256);
-    const torch::Tensor chunk = torch::stack(
-        std::vector<torch::Tensor>(observations.begin() + start, observations.begin() + end));
-    parts.push_back(for_policy ? learner.policy_features(chunk) : learner.encode_observations(chunk));
-  }
-  return torch::cat(parts);
-}
-
-// Fitted-Q evaluation of the learner's deterministic policy on its frozen
-// features: Q_{k+1} regresses r + gamma d Q_k(phi', pi(phi')) on (phi, a)
-// by minibatch Adam; the regression target is refreshed every 100
-// iterations (200 backups by default). Time-limit ends bootstrap (d = 1), as in training.
-std::vector<double> fitted_q_evaluation(Learner& learner, const std::vector<Episode>& episodes, double gamma,
-                                        int iterations, int seed) {
-  torch::manual_seed(seed);
-  std::vector<torch::Tensor> obs, next_obs;
-  std::vector<std::vector<double>> actions;
-  std::vector<float> rewards, discounts;
-  std::vector<torch::Tensor> first_obs;
-  for (const Episode& e : episodes) {
-    first_obs.push_back(e.observations.front());
-    for (std::size_t t = 0; t < e.actions.size(); ++t) {
-      obs.push_back(e.observations[t]);
-      next_obs.push_back(e.observations[t + 1]);
-      actions.push_back(e.actions[t]);
-      rewards.push_back(static_cast<float>(e.rewards[t]));
-      discounts.push_back(static_cast<float>(e.discounts[t]));
-    }
-  }
-  const torch::Tensor phi = encode_all(learner, obs), phi_next = encode_all(learner, next_obs);
-  const torch::Tensor a = stack_rows(actions), r = torch::tensor(rewards).unsqueeze(1),
-                      d = torch::tensor(discounts).unsqueeze(1);
-  const torch::Tensor a_next = learner.deterministic_actions(encode_all(learner, next_obs, true));
-  const torch::Tensor phi_first = encode_all(learner, first_obs);
-  const torch::Tensor a_first = learner.deterministic_actions(encode_all(learner, first_obs, true));
-  const int64_t in = phi.size(1) + a.size(1);
-  auto make_net = [&] {
-    return torch::nn::Sequential(torch::nn::Linear(in, 256), torch::nn::ReLU(), torch::nn::Linear(256, 256),
-                                 torch::nn::ReLU(), torch::nn::Linear(256, 1));
-  };
-  torch::nn::Sequential q = make_net(), target = make_net();
-  auto refresh = [&] {
-    torch::NoGradGuard no_grad;
-    for (std::size_t i = 0; i < q->parameters().size(); ++i) target->parameters()[i].copy_(q->parameters()[i]);
-  };
-  refresh();
-  torch::optim::Adam optimizer(q->parameters(), torch::optim::AdamOptions(3e-4));
-  const int64_t n = phi.size(0), batch = std::min<int64_t>(256, n);
-  for (int it = 0; it < iterations; ++it) {
-    const torch::Tensor idx = torch::randint(n, {batch}, torch::kLong);
-    torch::Tensor y;
-    {
-      torch::NoGradGuard no_grad;
-      y = r.index_select(0, idx) + gamma * d.index_select(0, idx) *
-                                       target->forward(torch::cat({phi_next.index_select(0, idx),
-                                                                   a_next.index_select(0, idx)}, 1));
-    }
-    const torch::Tensor loss =
-        torch::mse_loss(q->forward(torch::cat({phi.index_select(0, idx), a.index_select(0, idx)}, 1)), y);
-    optimizer.zero_grad();
-    loss.backward();
-    optimizer.step();
-    if ((it + 1) % 100 == 0) refresh();
-  }
-  torch::NoGradGuard no_grad;
-  const torch::Tensor estimate = q->forward(torch::cat({phi_first, a_first}, 1)).squeeze(1).contiguous();
-  return std::vector<double>(estimate.data_ptr<float>(), estimate.data_ptr<float>() + estimate.numel());
-}
-
 std::string json_number(double v) {
   std::ostringstream out;
   out.precision(10);
@@ -214,7 +119,7 @@ int main(int argc, char** argv) {
     Recording recording;
     for (const std::string& bag : options.bags) rltsc_tools::read_bag(bag, recording);
 
-    std::vector<Episode> episodes;
+    std::vector<OfflineEpisode> episodes;
     for (const auto& [id, recorded] : recording.episodes) {
       if (!recorded.has_start() || recorded.steps.empty()) continue;  // nothing to judge
       if (recorded.start.task != config.train.task || recorded.start.action_repeat != config.train.action_repeat) {
@@ -238,49 +143,13 @@ int main(int argc, char** argv) {
     learner.load(run.learner_path);  // another observation shape: refused, naming the file
 
     const double gamma = config.agent.gamma;
-    std::vector<EpisodeReport> reports;
-    for (const Episode& e : episodes) {
-      EpisodeReport report{e.id, e.actions.size(), e.complete, 0, 0, std::vector<double>(spec.action_dim, 0.0)};
-      double weight = 1;
-      for (std::size_t t = 0; t < e.actions.size(); ++t) {
-        report.recorded_return += e.rewards[t];
-        report.discounted_return += weight * e.rewards[t];
-        weight *= gamma;
-        const std::vector<float> chosen = learner.act(e.observations[t], true);
-        for (int64_t k = 0; k < spec.action_dim; ++k) {
-          const double diff = static_cast<double>(chosen[k]) - e.actions[t][k];
-          report.action_mse[k] += diff * diff / e.actions.size();
-        }
-      }
-      const torch::Tensor first = e.observations.front().unsqueeze(0);
-      const torch::Tensor first_action = learner.deterministic_actions(learner.policy_features(first));
-      report.q_first = learner.value_estimate(first, first_action).item<double>();
-      reports.push_back(report);
-    }
-    const std::vector<double> fqe = fitted_q_evaluation(learner, episodes, gamma, options.fqe_iterations, options.seed);
-    for (std::size_t i = 0; i < reports.size(); ++i) reports[i].fqe_first = fqe[i];
+    std::vector<EpisodeScore> scores =
+        score_episodes(learner, episodes, gamma, options.fqe_iterations, options.seed);
+    const EpisodeScore all = scores.back();
+    scores.pop_back();
 
-    // Overall: means over episodes (action MSE weighted by steps).
-    EpisodeReport all{-1, 0, true, 0, 0, std::vector<double>(spec.action_dim, 0.0)};
-    for (const EpisodeReport& r : reports) all.steps += r.steps;
-    for (const EpisodeReport& r : reports) {
-      all.complete = all.complete && r.complete;
-      all.recorded_return += r.recorded_return / reports.size();
-      all.discounted_return += r.discounted_return / reports.size();
-      all.q_first += r.q_first / reports.size();
-      all.fqe_first += r.fqe_first / reports.size();
-      for (int64_t k = 0; k < spec.action_dim; ++k) {
-        all.action_mse[k] += r.action_mse[k] * r.steps / all.steps;
-      }
-    }
-
-    auto mean_mse = [](const EpisodeReport& r) {
-      double sum = 0;
-      for (double v : r.action_mse) sum += v / r.action_mse.size();
-      return sum;
-    };
     std::printf("checkpoint %s (%s, %s), %zu episodes from %zu bag(s), gamma %.3f, FQE %d iterations\n",
-                run.learner_path.c_str(), config.agent.mode.c_str(), config.train.task.c_str(), reports.size(),
+                run.learner_path.c_str(), config.agent.mode.c_str(), config.train.task.c_str(), scores.size(),
                 options.bags.size(), gamma, options.fqe_iterations);
     std::printf("%-8s %6s %9s %11s %11s %10s %10s\n", "episode", "steps", "return", "disc.return", "action MSE",
                 "Q(s0)", "FQE(s0)");
@@ -291,11 +160,11 @@ int main(int argc, char** argv) {
     std::ostringstream json;
     json << "{\n  \"checkpoint\": \"" << run.learner_path << "\",\n  \"task\": \"" << config.train.task
          << "\",\n  \"gamma\": " << gamma << ",\n  \"episodes\": [\n";
-    auto emit = [&](const EpisodeReport& r, const std::string& label) {
+    auto emit = [&](const EpisodeScore& r, const std::string& label) {
       std::printf("%-8s %6zu %9.2f %11.2f %11.3g %10.2f %10.2f%s\n", label.c_str(), r.steps, r.recorded_return,
-                  r.discounted_return, mean_mse(r), r.q_first, r.fqe_first, r.complete ? "" : "  (incomplete)");
+                  r.discounted_return, mean_action_mse(r), r.q_first, r.fqe_first, r.complete ? "" : "  (incomplete)");
       csv << label << ',' << r.steps << ',' << (r.complete ? 1 : 0) << ',' << json_number(r.recorded_return) << ','
-          << json_number(r.discounted_return) << ',' << json_number(mean_mse(r));
+          << json_number(r.discounted_return) << ',' << json_number(mean_action_mse(r));
       for (double v : r.action_mse) csv << ',' << json_number(v);
       csv << ',' << json_number(r.q_first) << ',' << json_number(r.fqe_first) << '\n';
       json << "    {\"episode\": \"" << label << "\", \"steps\": " << r.steps << ", \"complete\": "
@@ -308,8 +177,8 @@ int main(int argc, char** argv) {
               }()
            << "], \"q_first\": " << json_number(r.q_first) << ", \"fqe_first\": " << json_number(r.fqe_first) << "}";
     };
-    for (std::size_t i = 0; i < reports.size(); ++i) {
-      emit(reports[i], std::to_string(reports[i].id));
+    for (const EpisodeScore& score : scores) {
+      emit(score, std::to_string(score.id));
       json << ",\n";
     }
     emit(all, "all");
