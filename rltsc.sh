@@ -14,6 +14,7 @@
 #   ./rltsc.sh bench-agent [args]      trainer env steps/s through ROS vs in-process, 1/2/4 sims
 #   ./rltsc.sh plot RUN [RUN ...]      learning curves (PNG) + score table (Markdown) of run folders
 #   ./rltsc.sh resim BAG [BAG ...]     re-simulate recorded episodes, report the first difference
+#   ./rltsc.sh format                  clang-format every C++ source in place (the test checks it)
 #   ./rltsc.sh build                   install and build only
 #   ./rltsc.sh shell                   a bash with the workspace sourced
 set -euo pipefail
@@ -32,7 +33,7 @@ PACKAGES=(
   libros-rosgraph-msgs-dev
   libmujoco-dev libqhull-dev libosmesa6-dev libeigen3-dev libpng-dev libyaml-cpp-dev
   libtorch-dev libopenblas0-pthread libopenblas-dev
-  libgtest-dev googletest
+  libgtest-dev googletest clang-format
 )
 VIZ_PACKAGES=(rviz)
 
@@ -85,12 +86,39 @@ source_workspace() {
   export PATH="/usr/bin:$PATH"  # Debian's python3 for roslaunch and friends
 }
 
+# The C++ sources git knows (or all under the packages), for clang-format.
+cpp_sources() {
+  (cd "$ROOT" && { git ls-files '*.cpp' '*.h' 2>/dev/null \
+      || find rltsc_* -name '*.cpp' -o -name '*.h'; })
+}
+
+# clang-format check as one JUnit test case (.clang-format at the root).
+format_check() {
+  local results="$1" bad=()
+  mkdir -p "$results/format"
+  while read -r file; do
+    clang-format --dry-run --Werror "$ROOT/$file" >/dev/null 2>&1 || bad+=("$file")
+  done < <(cpp_sources)
+  {
+    echo '<?xml version="1.0" encoding="UTF-8"?>'
+    echo '<testsuite name="format" tests="1" failures="'"$((${#bad[@]} > 0))"'">'
+    echo '  <testcase classname="format" name="clang_format">'
+    if [ ${#bad[@]} -gt 0 ]; then
+      echo "    <failure message=\"not clang-formatted (./rltsc.sh format fixes it): ${bad[*]}\"/>"
+    fi
+    echo '  </testcase>'
+    echo '</testsuite>'
+  } >"$results/format/format-check.xml"
+  if [ ${#bad[@]} -gt 0 ]; then log "not clang-formatted (./rltsc.sh format fixes it): ${bad[*]}"; fi
+}
+
 run_tests() {
   build
   catkin_make_workspace tests
   source_workspace
   local results="$BUILD/catkin/test_results"
   rm -rf "$results"
+  format_check "$results"
   (cd "$BUILD/catkin" && make -j1 run_tests 2>&1 | tee "$BUILD/test.log" \
       | grep -E '^\[ *(RUN|OK|FAILED|PASSED) *\]|^\[ROSTEST\]|^\[Testcase|FAILURE|ERROR' || true)
   /usr/bin/python3 "$ROOT/.ci/count_results.py" "$results"
@@ -122,6 +150,7 @@ case "$cmd" in
   plot) build; exec /usr/bin/python3 "$ROOT/rltsc_tools/scripts/rltsc_plot" "$@" ;;
   resim) build; exec "$BUILD/devel/lib/rltsc_tools/rltsc_resim" "$@" ;;
   test) run_tests ;;
+  format) install_packages clang-format; cpp_sources | (cd "$ROOT" && xargs clang-format -i) ;;
   shell) build; source_workspace; exec bash -i ;;
-  *) sed -n '2,19p' "$0"; exit 2 ;;
+  *) sed -n '2,20p' "$0"; exit 2 ;;
 esac

@@ -26,7 +26,8 @@ double measure(const ResolvedConfig& config, std::vector<std::unique_ptr<Environ
                std::unique_ptr<EnvironmentSource> evaluation) {
   Trainer trainer(config, std::move(training), std::move(evaluation));
   std::vector<std::pair<Clock::time_point, long>> reports;
-  trainer.set_progress_callback([&](const TrainerProgress& p) { reports.emplace_back(Clock::now(), p.env_steps); });
+  trainer.set_progress_callback(
+      [&](const TrainerProgress& p) { reports.emplace_back(Clock::now(), p.env_steps); });
   trainer.run();
   if (reports.size() < 3) throw std::runtime_error("too few progress reports to time");
   const auto& first = reports.front();
@@ -47,8 +48,8 @@ int main(int argc, char** argv) {
     if (c >= '1' && c <= '9') counts.push_back(c - '0');
   }
   try {
-    std::printf("%-5s %12s %12s %8s   (%s, env steps/s, learning off)\n", "sims", "in-process",
-                "ROS", "ratio", mode.c_str());
+    std::printf("%-5s %12s %12s %8s   (%s, env steps/s, learning off)\n", "sims", "in-process", "ROS",
+                "ratio", mode.c_str());
     for (int round = 0; round < rounds; ++round) {
       for (int n : counts) {
         const long steps = per_sim * n;
@@ -68,7 +69,8 @@ int main(int argc, char** argv) {
           through_ros.push_back(std::make_unique<RosEnvironment>("sim_" + std::to_string(i), 30, never));
         }
         const double a = measure(config, std::move(in_process), std::make_unique<LocalEnvironment>(local));
-        const double b = measure(config, std::move(through_ros), std::make_unique<RosEnvironment>("sim_eval", 30, never));
+        const double b =
+            measure(config, std::move(through_ros), std::make_unique<RosEnvironment>("sim_eval", 30, never));
         std::printf("%-5d %12.0f %12.0f %8.3f\n", n, a, b, b / a);
         std::fflush(stdout);
       }

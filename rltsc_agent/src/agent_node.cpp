@@ -14,9 +14,9 @@
 // Topics: ~progress (rltsc_msgs/TrainingProgress), ~evaluation
 // (rltsc_msgs/EvaluationResult, latched).
 
-#include <ros/ros.h>
 #include <rltsc_msgs/EvaluationResult.h>
 #include <rltsc_msgs/TrainingProgress.h>
+#include <ros/ros.h>
 
 #include <atomic>
 #include <csignal>
@@ -40,16 +40,20 @@ void on_stop_signal(int) {
 
 std::string param_text(const XmlRpc::XmlRpcValue& value) {
   switch (value.getType()) {
-    case XmlRpc::XmlRpcValue::TypeBoolean: return static_cast<bool>(value) ? "true" : "false";
-    case XmlRpc::XmlRpcValue::TypeInt: return std::to_string(static_cast<int>(value));
+    case XmlRpc::XmlRpcValue::TypeBoolean:
+      return static_cast<bool>(value) ? "true" : "false";
+    case XmlRpc::XmlRpcValue::TypeInt:
+      return std::to_string(static_cast<int>(value));
     case XmlRpc::XmlRpcValue::TypeDouble: {
       std::ostringstream out;
       out.precision(17);
       out << static_cast<double>(value);
       return out.str();
     }
-    case XmlRpc::XmlRpcValue::TypeString: return static_cast<std::string>(value);
-    default: throw std::invalid_argument("parameter of a type that is not a setting");
+    case XmlRpc::XmlRpcValue::TypeString:
+      return static_cast<std::string>(value);
+    default:
+      throw std::invalid_argument("parameter of a type that is not a setting");
   }
 }
 
@@ -142,8 +146,8 @@ int train(ros::NodeHandle& params, const ResolvedConfig& config) {
   for (const std::string& name : simulator_names(params)) {
     training.push_back(std::make_unique<RosEnvironment>(name, timeout, stop_requested));
   }
-  auto evaluation =
-      std::make_unique<RosEnvironment>(params.param<std::string>("eval_simulator", "sim_eval"), timeout, stop_requested);
+  auto evaluation = std::make_unique<RosEnvironment>(params.param<std::string>("eval_simulator", "sim_eval"),
+                                                     timeout, stop_requested);
   Trainer trainer(config, std::move(training), std::move(evaluation));
   ros::Publisher progress_pub = params.advertise<rltsc_msgs::TrainingProgress>("progress", 10);
   ros::Publisher eval_pub = params.advertise<rltsc_msgs::EvaluationResult>("evaluation", 10, true);
@@ -187,13 +191,14 @@ int run_policy(ros::NodeHandle& params, bool evaluate_only, const std::vector<st
   Learner learner(config.agent, observation_spec(spec, config.agent.frame_stack), 0);
   learner.load(learner_path);
   const int episodes = params.param("episodes", evaluate_only ? 10 : 0);
-  if (episodes < 0 || (evaluate_only && episodes == 0)) throw std::invalid_argument("~episodes must be positive");
+  if (episodes < 0 || (evaluate_only && episodes == 0))
+    throw std::invalid_argument("~episodes must be positive");
   ros::Publisher eval_pub = params.advertise<rltsc_msgs::EvaluationResult>("evaluation", 10, true);
   const std::uint64_t base = 7000003ULL * (config.train.seed + 1);
   std::vector<double> returns;
   for (int e = 0; (episodes == 0 || e < episodes) && !stop_requested && ros::ok(); ++e) {
-    const EvalResult one = evaluate_policy(learner, source, config.agent.frame_stack, 1,
-                                           [&](int) { return base + e; });
+    const EvalResult one =
+        evaluate_policy(learner, source, config.agent.frame_stack, 1, [&](int) { return base + e; });
     returns.push_back(one.returns.front());
     ROS_INFO("episode %d: return %.1f", e, returns.back());
   }
@@ -210,7 +215,8 @@ int run_node() {
   const std::string run_mode = params.param<std::string>("run_mode", "train");
   const std::vector<std::string> settings = settings_from_params(params);
   if (run_mode == "train") {
-    return train(params, resolve_config(params.param<std::string>("config_dir", default_config_dir()), settings));
+    return train(params,
+                 resolve_config(params.param<std::string>("config_dir", default_config_dir()), settings));
   }
   if (run_mode == "act" || run_mode == "eval") return run_policy(params, run_mode == "eval", settings);
   throw std::invalid_argument("~run_mode '" + run_mode + "' is not train, act or eval");

@@ -34,7 +34,8 @@ void RosEnvironment::load_task(const std::string& task, int action_repeat) {
     throw std::runtime_error("simulator '" + ns_ + "' did not answer load_task");
   }
   if (!call.response.success) {
-    throw std::runtime_error("simulator '" + ns_ + "' cannot load task '" + task + "': " + call.response.message);
+    throw std::runtime_error("simulator '" + ns_ + "' cannot load task '" + task +
+                             "': " + call.response.message);
   }
   spec_ = rltsc_sim::from_spec_msg(call.response.spec);
   episode_id_ = -1;
@@ -47,8 +48,10 @@ void RosEnvironment::connect() {
 }
 
 void RosEnvironment::wait_for_simulator(const std::string& why) {
-  if (give_up_ || !ros::ok()) throw std::runtime_error("simulator '" + ns_ + "' " + why + " while shutting down");
-  ROS_WARN("simulator '%s' %s; waiting up to %.0f s for it to come back", ns_.c_str(), why.c_str(), timeout_s_);
+  if (give_up_ || !ros::ok())
+    throw std::runtime_error("simulator '" + ns_ + "' " + why + " while shutting down");
+  ROS_WARN("simulator '%s' %s; waiting up to %.0f s for it to come back", ns_.c_str(), why.c_str(),
+           timeout_s_);
   const ros::WallTime deadline = ros::WallTime::now() + ros::WallDuration(timeout_s_);
   while (!give_up_ && ros::ok() && ros::WallTime::now() < deadline) {
     if (ros::service::waitForService(ns_ + "/step", ros::Duration(0.5))) {

@@ -23,9 +23,7 @@ double seconds_since(Clock::time_point start) {
   return std::chrono::duration<double>(Clock::now() - start).count();
 }
 
-std::vector<double> action_at(int i, int dim) {
-  return std::vector<double>(dim, (i % 7) / 3.5 - 1.0);
-}
+std::vector<double> action_at(int i, int dim) { return std::vector<double>(dim, (i % 7) / 3.5 - 1.0); }
 
 double core_fps(const std::string& task, int steps) {
   rltsc_sim::EnvironmentConfig config;
@@ -40,8 +38,7 @@ double core_fps(const std::string& task, int steps) {
   return steps / seconds_since(start);
 }
 
-double service_fps(ros::ServiceClient& step_client, ros::ServiceClient& reset_client,
-                   int dim, int steps) {
+double service_fps(ros::ServiceClient& step_client, ros::ServiceClient& reset_client, int dim, int steps) {
   rltsc_msgs::Reset reset;
   reset.request.seed = 0;
   reset_client.call(reset);
@@ -97,8 +94,8 @@ int main(int argc, char** argv) {
       ros_path.push_back(service_fps(step_client, reset_client, dim, steps));
     }
     const double a = median(core), b = median(ros_path);
-    std::printf("%-18s %6d %12.1f %12.1f %8.3f\n", info.name.c_str(), info.default_action_repeat,
-                a, b, b / a);
+    std::printf("%-18s %6d %12.1f %12.1f %8.3f\n", info.name.c_str(), info.default_action_repeat, a, b,
+                b / a);
     ratio_sum += b / a;
     ++tasks;
   }

@@ -17,9 +17,7 @@ std::string name_or(const mjModel* model, mjtObj type, int id, const char* fallb
 
 // MuJoCo cameras look along -z with +y up; the REP-103 camera link looks
 // along +x with +z up. Columns: the link's axes in MuJoCo camera coordinates.
-const mjtNum kCameraToLink[9] = {0, -1, 0,
-                                 0, 0, 1,
-                                 -1, 0, 0};
+const mjtNum kCameraToLink[9] = {0, -1, 0, 0, 0, 1, -1, 0, 0};
 // Link -> optical frame (z forward, x right, y down), quaternion w, x, y, z.
 const mjtNum kLinkToOptical[4] = {0.5, -0.5, 0.5, -0.5};
 
@@ -41,9 +39,8 @@ geometry_msgs::TransformStamped make_transform(const ros::Time& stamp, const std
 }
 
 // The pose of child (world pos/quat) relative to parent (world pos/quat).
-void relative_pose(const mjtNum parent_pos[3], const mjtNum parent_quat[4],
-                   const mjtNum child_pos[3], const mjtNum child_quat[4], mjtNum pos[3],
-                   mjtNum quat[4]) {
+void relative_pose(const mjtNum parent_pos[3], const mjtNum parent_quat[4], const mjtNum child_pos[3],
+                   const mjtNum child_quat[4], mjtNum pos[3], mjtNum quat[4]) {
   mjtNum inverse[4], offset[3];
   mju_negQuat(inverse, parent_quat);
   mju_sub3(offset, child_pos, parent_pos);
@@ -68,8 +65,7 @@ std::string FrameNames::camera_optical(const mjModel* model, int camera) const {
 
 ros::Time to_ros_time(double sim_seconds) { return ros::Time(std::max(0.0, sim_seconds)); }
 
-sensor_msgs::Image to_image_msg(const Image& image, const ros::Time& stamp,
-                                const std::string& frame_id) {
+sensor_msgs::Image to_image_msg(const Image& image, const ros::Time& stamp, const std::string& frame_id) {
   sensor_msgs::Image msg;
   msg.header.stamp = stamp;
   msg.header.frame_id = frame_id;
@@ -102,8 +98,7 @@ sensor_msgs::CameraInfo make_camera_info(const mjModel* model, int camera, int w
   return info;
 }
 
-std::vector<geometry_msgs::TransformStamped> make_transforms(const mjModel* model,
-                                                             const mjData* data,
+std::vector<geometry_msgs::TransformStamped> make_transforms(const mjModel* model, const mjData* data,
                                                              const ros::Time& stamp,
                                                              const FrameNames& names) {
   std::vector<geometry_msgs::TransformStamped> transforms;
@@ -123,10 +118,10 @@ std::vector<geometry_msgs::TransformStamped> make_transforms(const mjModel* mode
     mju_mat2Quat(link_quat, link_to_world);
     // Tracking cameras move relative to their body, so this is recomputed
     // from world poses every time rather than taken from the model.
-    relative_pose(data->xpos + 3 * body, data->xquat + 4 * body, data->cam_xpos + 3 * camera,
-                  link_quat, pos, quat);
-    transforms.push_back(make_transform(stamp, names.body(model, body),
-                                        names.camera_link(model, camera), pos, quat));
+    relative_pose(data->xpos + 3 * body, data->xquat + 4 * body, data->cam_xpos + 3 * camera, link_quat, pos,
+                  quat);
+    transforms.push_back(
+        make_transform(stamp, names.body(model, body), names.camera_link(model, camera), pos, quat));
     const mjtNum zero[3] = {0, 0, 0};
     transforms.push_back(make_transform(stamp, names.camera_link(model, camera),
                                         names.camera_optical(model, camera), zero, kLinkToOptical));
@@ -134,8 +129,7 @@ std::vector<geometry_msgs::TransformStamped> make_transforms(const mjModel* mode
   return transforms;
 }
 
-sensor_msgs::JointState make_joint_state(const mjModel* model, const mjData* data,
-                                         const ros::Time& stamp) {
+sensor_msgs::JointState make_joint_state(const mjModel* model, const mjData* data, const ros::Time& stamp) {
   sensor_msgs::JointState state;
   state.header.stamp = stamp;
   for (int joint = 0; joint < model->njnt; ++joint) {

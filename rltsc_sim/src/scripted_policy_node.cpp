@@ -67,7 +67,8 @@ int main(int argc, char** argv) {
       ros::WallRate pace(1.0 / step_seconds);
       do {
         step.request.action.assign(spec.action_dim, config.policy == "constant" ? config.constant : 0.0);
-        if (config.policy == "random") for (double& a : step.request.action) a = uniform(rng);
+        if (config.policy == "random")
+          for (double& a : step.request.action) a = uniform(rng);
         step = call_or_throw(config.sim + "/step", step);
         episode_return += step.response.reward;
         if (config.realtime) pace.sleep();

@@ -237,8 +237,8 @@ class SimNode {
     if (!config_.publish_images || !watched || step.frame.empty()) return;
     const std::string frame = camera_frame();
     image_pub_.publish(to_image_msg(step.frame, stamp, frame));
-    info_pub_.publish(make_camera_info(model, env_->camera_id(), step.frame.width,
-                                       step.frame.height, stamp, frame));
+    info_pub_.publish(
+        make_camera_info(model, env_->camera_id(), step.frame.width, step.frame.height, stamp, frame));
   }
 
   SimNodeConfig config_;

@@ -107,7 +107,8 @@ TEST(SimNode, ImageAndCameraInfoShareStampAndFrame) {
   auto info_sub = node.subscribe<sensor_msgs::CameraInfo>(
       "sim/camera/camera_info", 10, [&](const sensor_msgs::CameraInfoConstPtr& m) { info = m; });
   const ros::WallTime deadline = ros::WallTime::now() + ros::WallDuration(10.0);
-  while (image_sub.getNumPublishers() == 0 && ros::WallTime::now() < deadline) ros::WallDuration(0.05).sleep();
+  while (image_sub.getNumPublishers() == 0 && ros::WallTime::now() < deadline)
+    ros::WallDuration(0.05).sleep();
   ros::WallDuration(0.3).sleep();  // let the publisher see our subscription
   reset_with(2);
   const auto step = step_with({0.3});

@@ -43,12 +43,18 @@ Options parse(int argc, char** argv) {
       if (i + 1 >= argc) throw std::invalid_argument(arg + " needs a value");
       return argv[++i];
     };
-    if (arg == "--checkpoint") o.checkpoint = value();
-    else if (arg == "--out") o.out = value();
-    else if (arg == "--fqe-iterations") o.fqe_iterations = std::stoi(value());
-    else if (arg == "--seed") o.seed = std::stoi(value());
-    else if (arg.rfind("--", 0) == 0) throw std::invalid_argument("unknown option " + arg);
-    else o.bags.push_back(arg);
+    if (arg == "--checkpoint")
+      o.checkpoint = value();
+    else if (arg == "--out")
+      o.out = value();
+    else if (arg == "--fqe-iterations")
+      o.fqe_iterations = std::stoi(value());
+    else if (arg == "--seed")
+      o.seed = std::stoi(value());
+    else if (arg.rfind("--", 0) == 0)
+      throw std::invalid_argument("unknown option " + arg);
+    else
+      o.bags.push_back(arg);
   }
   if (o.checkpoint.empty() || o.bags.empty()) {
     throw std::invalid_argument("usage: rltsc_offline_eval --checkpoint DIR [--out PREFIX] BAG [BAG ...]");
@@ -59,8 +65,8 @@ Options parse(int argc, char** argv) {
 
 // A recorded episode as the learner sees it: frame stacks rebuilt from the
 // recorded frames, actions clamped to [-1, 1] as the actuators do.
-OfflineEpisode prepare(const RecordedEpisode& recorded, const Recording& recording, const ResolvedConfig& config,
-                std::int64_t id) {
+OfflineEpisode prepare(const RecordedEpisode& recorded, const Recording& recording,
+                       const ResolvedConfig& config, std::int64_t id) {
   OfflineEpisode e;
   e.id = id;
   e.complete = recorded.complete();
@@ -122,7 +128,8 @@ int main(int argc, char** argv) {
     std::vector<OfflineEpisode> episodes;
     for (const auto& [id, recorded] : recording.episodes) {
       if (!recorded.has_start() || recorded.steps.empty()) continue;  // nothing to judge
-      if (recorded.start.task != config.train.task || recorded.start.action_repeat != config.train.action_repeat) {
+      if (recorded.start.task != config.train.task ||
+          recorded.start.action_repeat != config.train.action_repeat) {
         throw std::runtime_error("checkpoint '" + run.learner_path + "' is for " + config.train.task +
                                  " (action repeat " + std::to_string(config.train.action_repeat) +
                                  "), the bags' episode " + std::to_string(id) + " is " + recorded.start.task +
@@ -151,8 +158,8 @@ int main(int argc, char** argv) {
     std::printf("checkpoint %s (%s, %s), %zu episodes from %zu bag(s), gamma %.3f, FQE %d iterations\n",
                 run.learner_path.c_str(), config.agent.mode.c_str(), config.train.task.c_str(), scores.size(),
                 options.bags.size(), gamma, options.fqe_iterations);
-    std::printf("%-8s %6s %9s %11s %11s %10s %10s\n", "episode", "steps", "return", "disc.return", "action MSE",
-                "Q(s0)", "FQE(s0)");
+    std::printf("%-8s %6s %9s %11s %11s %10s %10s\n", "episode", "steps", "return", "disc.return",
+                "action MSE", "Q(s0)", "FQE(s0)");
     std::ofstream csv(options.out + ".csv");
     csv << "episode,steps,complete,recorded_return,discounted_return,action_mse";
     for (int64_t k = 0; k < spec.action_dim; ++k) csv << ",action_mse_" << k;
@@ -161,21 +168,24 @@ int main(int argc, char** argv) {
     json << "{\n  \"checkpoint\": \"" << run.learner_path << "\",\n  \"task\": \"" << config.train.task
          << "\",\n  \"gamma\": " << gamma << ",\n  \"episodes\": [\n";
     auto emit = [&](const EpisodeScore& r, const std::string& label) {
-      std::printf("%-8s %6zu %9.2f %11.2f %11.3g %10.2f %10.2f%s\n", label.c_str(), r.steps, r.recorded_return,
-                  r.discounted_return, mean_action_mse(r), r.q_first, r.fqe_first, r.complete ? "" : "  (incomplete)");
-      csv << label << ',' << r.steps << ',' << (r.complete ? 1 : 0) << ',' << json_number(r.recorded_return) << ','
-          << json_number(r.discounted_return) << ',' << json_number(mean_action_mse(r));
+      std::printf("%-8s %6zu %9.2f %11.2f %11.3g %10.2f %10.2f%s\n", label.c_str(), r.steps,
+                  r.recorded_return, r.discounted_return, mean_action_mse(r), r.q_first, r.fqe_first,
+                  r.complete ? "" : "  (incomplete)");
+      csv << label << ',' << r.steps << ',' << (r.complete ? 1 : 0) << ',' << json_number(r.recorded_return)
+          << ',' << json_number(r.discounted_return) << ',' << json_number(mean_action_mse(r));
       for (double v : r.action_mse) csv << ',' << json_number(v);
       csv << ',' << json_number(r.q_first) << ',' << json_number(r.fqe_first) << '\n';
-      json << "    {\"episode\": \"" << label << "\", \"steps\": " << r.steps << ", \"complete\": "
-           << (r.complete ? "true" : "false") << ", \"recorded_return\": " << json_number(r.recorded_return)
-           << ", \"discounted_return\": " << json_number(r.discounted_return) << ", \"action_mse\": ["
-           << [&] {
-                std::string list;
-                for (double v : r.action_mse) list += (list.empty() ? "" : ", ") + json_number(v);
-                return list;
-              }()
-           << "], \"q_first\": " << json_number(r.q_first) << ", \"fqe_first\": " << json_number(r.fqe_first) << "}";
+      json << "    {\"episode\": \"" << label << "\", \"steps\": " << r.steps
+           << ", \"complete\": " << (r.complete ? "true" : "false")
+           << ", \"recorded_return\": " << json_number(r.recorded_return)
+           << ", \"discounted_return\": " << json_number(r.discounted_return) << ", \"action_mse\": [" <<
+          [&] {
+            std::string list;
+            for (double v : r.action_mse) list += (list.empty() ? "" : ", ") + json_number(v);
+            return list;
+          }()
+           << "], \"q_first\": " << json_number(r.q_first) << ", \"fqe_first\": " << json_number(r.fqe_first)
+           << "}";
     };
     for (const EpisodeScore& score : scores) {
       emit(score, std::to_string(score.id));

@@ -13,10 +13,10 @@
 // <sim>/joint_states, /tf. Bag time is wall time; message stamps are
 // simulated time.
 
-#include <ros/ros.h>
-#include <rosbag/bag.h>
 #include <rltsc_msgs/EpisodeStart.h>
 #include <rltsc_msgs/StepRecord.h>
+#include <ros/ros.h>
+#include <rosbag/bag.h>
 #include <sensor_msgs/CameraInfo.h>
 #include <sensor_msgs/Image.h>
 #include <sensor_msgs/JointState.h>
@@ -55,25 +55,29 @@ class Recorder {
     const uint32_t deep = 1000;  // never drop a record because the disk was slow for a moment
     subs_.push_back(node.subscribe(sim_ + "/episode_start", deep, &Recorder::on_episode_start, this));
     subs_.push_back(node.subscribe(sim_ + "/step_record", deep, &Recorder::on_step_record, this));
-    subs_.push_back(node.subscribe(sim_ + "/joint_states", deep, &Recorder::write<sensor_msgs::JointState>, this));
+    subs_.push_back(
+        node.subscribe(sim_ + "/joint_states", deep, &Recorder::write<sensor_msgs::JointState>, this));
     subs_.push_back(node.subscribe("/tf", deep, &Recorder::write<tf2_msgs::TFMessage>, this));
     if (params.param("images", true)) {
-      subs_.push_back(node.subscribe(sim_ + "/camera/image_raw", deep, &Recorder::write<sensor_msgs::Image>, this));
-      subs_.push_back(node.subscribe(sim_ + "/camera/camera_info", deep, &Recorder::write<sensor_msgs::CameraInfo>, this));
+      subs_.push_back(
+          node.subscribe(sim_ + "/camera/image_raw", deep, &Recorder::write<sensor_msgs::Image>, this));
+      subs_.push_back(node.subscribe(sim_ + "/camera/camera_info", deep,
+                                     &Recorder::write<sensor_msgs::CameraInfo>, this));
     }
     ROS_INFO("rltsc_recorder: recording %s into %s/%s_%s_*.bag", sim_.c_str(), output_dir_.c_str(),
              prefix_.c_str(), session_.c_str());
     // ~connected turns true once every subscription has its publisher linked:
     // from then on nothing the simulator publishes is missed.
     params.setParam("connected", false);
-    connection_check_ = node.createWallTimer(ros::WallDuration(0.1), [this, params](const ros::WallTimerEvent&) {
-      for (const ros::Subscriber& sub : subs_) {
-        if (sub.getNumPublishers() == 0) return;
-      }
-      params.setParam("connected", true);
-      ROS_INFO("rltsc_recorder: connected to %s", sim_.c_str());
-      connection_check_.stop();
-    });
+    connection_check_ =
+        node.createWallTimer(ros::WallDuration(0.1), [this, params](const ros::WallTimerEvent&) {
+          for (const ros::Subscriber& sub : subs_) {
+            if (sub.getNumPublishers() == 0) return;
+          }
+          params.setParam("connected", true);
+          ROS_INFO("rltsc_recorder: connected to %s", sim_.c_str());
+          connection_check_.stop();
+        });
   }
 
   ~Recorder() { close(); }

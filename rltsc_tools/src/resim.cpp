@@ -16,8 +16,8 @@ namespace {
 
 using namespace rltsc_sim;
 
-using rltsc_tools::Recording;
 using rltsc_tools::RecordedEpisode;
+using rltsc_tools::Recording;
 
 struct Verdict {
   std::size_t steps = 0, frames_compared = 0;
@@ -44,7 +44,8 @@ Verdict resimulate(const RecordedEpisode& episode, const Recording& recording) {
   }
   Environment env(config);
   env.restore_state(episode_start_state(start));
-  auto compare_frame = [&](const ros::Time& stamp, const Image& frame, std::int64_t index) -> std::optional<std::string> {
+  auto compare_frame = [&](const ros::Time& stamp, const Image& frame,
+                           std::int64_t index) -> std::optional<std::string> {
     const auto recorded = recording.frames.find(stamp);
     if (recorded == recording.frames.end() || frame.empty()) return std::nullopt;
     ++v.frames_compared;
@@ -67,7 +68,8 @@ Verdict resimulate(const RecordedEpisode& episode, const Recording& recording) {
     if (step.reward != record.reward) {
       std::snprintf(text, sizeof(text), "reward %.17g, recorded %.17g", step.reward, record.reward);
       v.first_difference = at_step(index, text);
-    } else if (step.discount != record.discount || static_cast<std::uint8_t>(step.step_type) != record.step_type) {
+    } else if (step.discount != record.discount ||
+               static_cast<std::uint8_t>(step.step_type) != record.step_type) {
       v.first_difference = at_step(index, "discount or end marker differs");
     } else {
       v.first_difference = compare_frame(record.header.stamp, step.frame, index);
@@ -93,11 +95,12 @@ int main(int argc, char** argv) {
   }
   int differing = 0;
   std::size_t total_steps = 0;
-  std::printf("%-8s %-18s %6s %7s %10s  %s\n", "episode", "task", "steps", "frames", "return", "re-simulation");
+  std::printf("%-8s %-18s %6s %7s %10s  %s\n", "episode", "task", "steps", "frames", "return",
+              "re-simulation");
   for (const auto& [id, episode] : recording.episodes) {
     if (!episode.has_start()) {
-      std::printf("%-8ld %-18s %6zu %7s %10s  skipped: its start is not in these bags\n", static_cast<long>(id),
-                  "?", episode.steps.size(), "-", "-");
+      std::printf("%-8ld %-18s %6zu %7s %10s  skipped: its start is not in these bags\n",
+                  static_cast<long>(id), "?", episode.steps.size(), "-", "-");
       continue;
     }
     Verdict v;
@@ -108,11 +111,12 @@ int main(int argc, char** argv) {
     }
     total_steps += v.steps;
     if (v.first_difference) ++differing;
-    std::printf("%-8ld %-18s %6zu %7zu %10.3f  %s%s\n", static_cast<long>(id), episode.start.task.c_str(), v.steps,
-                v.frames_compared, v.recorded_return,
+    std::printf("%-8ld %-18s %6zu %7zu %10.3f  %s%s\n", static_cast<long>(id), episode.start.task.c_str(),
+                v.steps, v.frames_compared, v.recorded_return,
                 v.first_difference ? ("DIFFERS at " + *v.first_difference).c_str() : "matches",
                 v.complete ? "" : " (episode incomplete in the recording)");
   }
-  std::printf("%zu episodes, %zu steps re-simulated, %d differ\n", recording.episodes.size(), total_steps, differing);
+  std::printf("%zu episodes, %zu steps re-simulated, %d differ\n", recording.episodes.size(), total_steps,
+              differing);
   return differing > 0 ? 2 : 0;
 }

@@ -61,14 +61,14 @@ double update_flops(Learner& learner, const AgentConfig& c, const ObservationSpe
   const double actor = mlp_flops(*learner.actor);
   const double actor_share = 1.0 / c.actor_update_every;
   double flops = 0;
-  const double views = c.tsc() ? 2 : 1;  // student (+ teacher) through the critic
-  flops += critic * views * 3 + critic * views;            // q (fwd+bwd), target (fwd)
-  flops += actor;                                           // a' for the target
-  flops += actor_share * (3 * actor + 3 * critic);          // actor update
+  const double views = c.tsc() ? 2 : 1;             // student (+ teacher) through the critic
+  flops += critic * views * 3 + critic * views;     // q (fwd+bwd), target (fwd)
+  flops += actor;                                   // a' for the target
+  flops += actor_share * (3 * actor + 3 * critic);  // actor update
   if (!c.pixels()) return flops;
   const double encoder = encoder_flops(*learner.student_encoder, spec.channels, spec.height, spec.width);
-  flops += encoder * 3;                                     // student, with gradient
-  if (c.separate_contrastive_step()) flops += encoder * 2;  // InfoNCE's own backward through it
+  flops += encoder * 3;                                          // student, with gradient
+  if (c.separate_contrastive_step()) flops += encoder * 2;       // InfoNCE's own backward through it
   flops += encoder * ((c.tsc() && c.tsc_teacher_grad) ? 3 : 1);  // teacher
   // Target encodings: the student on o'_s (the actor's a'), plus the EMA key
   // encoder (curl) or the EMA copies (ema_copy) for the target critic.
@@ -114,10 +114,15 @@ int main(int argc, char** argv) {
       const std::string arg = argv[i];
       const auto eq = arg.find('=');
       const std::string key = arg.substr(0, eq), value = arg.substr(eq + 1);
-      if (key == "updates") updates = std::stoi(value);
-      else if (key == "modes") modes = split(value);
-      else if (key == "batches") { batches.clear(); for (auto& b : split(value)) batches.push_back(std::stoi(b)); }
-      else apply_setting(base, key, value);
+      if (key == "updates")
+        updates = std::stoi(value);
+      else if (key == "modes")
+        modes = split(value);
+      else if (key == "batches") {
+        batches.clear();
+        for (auto& b : split(value)) batches.push_back(std::stoi(b));
+      } else
+        apply_setting(base, key, value);
     }
     prepare_training_process(base.agent);
     // The reference product uses every thread (BLAS included), whatever the
@@ -127,8 +132,8 @@ int main(int argc, char** argv) {
     set_blas_threads(base.agent.blas_threads);
     std::printf("threads %d (BLAS %d in updates), 2048^3 sgemm on %d threads: %.1f GFLOP/s\n",
                 torch::get_num_threads(), base.agent.blas_threads, base.agent.threads, reference);
-    std::printf("%-13s %6s %11s %12s %9s %9s\n", "mode", "batch", "updates/s", "GFLOP/update",
-                "GFLOP/s", "vs sgemm");
+    std::printf("%-13s %6s %11s %12s %9s %9s\n", "mode", "batch", "updates/s", "GFLOP/update", "GFLOP/s",
+                "vs sgemm");
     for (const std::string& mode : modes) {
       for (int batch_size : batches) {
         AgentConfig config = base.agent;

@@ -32,8 +32,8 @@ torch::Tensor shift_along(const torch::Tensor& image, int64_t dim, double offset
 // plain loops because on a CPU the equivalent tensor ops (a gather and a lerp
 // per axis, per sample) cost 4-7x more (20-45 ms vs 6 ms per 128-sample view).
 template <typename Pixel>
-void shift_one_sample(const Pixel* image, float* out, int64_t channels, int64_t height,
-                      int64_t width, double dx, double dy) {
+void shift_one_sample(const Pixel* image, float* out, int64_t channels, int64_t height, int64_t width,
+                      double dx, double dy) {
   const double row_start = std::floor(dy), col_start = std::floor(dx);
   const float row_weight = static_cast<float>(dy - row_start);
   const float col_weight = static_cast<float>(dx - col_start);
@@ -73,8 +73,8 @@ void shift_batch_on_cpu(const torch::Tensor& images, const torch::Tensor& shifts
   const auto shift = shifts.accessor<double, 2>();
   at::parallel_for(0, images.size(0), 1, [&](int64_t begin, int64_t end) {
     for (int64_t i = begin; i < end; ++i) {
-      shift_one_sample(in + i * sample_size, result + i * sample_size, channels, height, width,
-                       shift[i][0], shift[i][1]);
+      shift_one_sample(in + i * sample_size, result + i * sample_size, channels, height, width, shift[i][0],
+                       shift[i][1]);
     }
   });
 }
@@ -102,8 +102,8 @@ torch::Tensor shift_images(const torch::Tensor& images, const torch::Tensor& shi
   // resampling of the padded image is a blend of two rows, then of two
   // columns; clamping the indices is the padding (no padded copy is made).
   if (!images.is_cpu()) return shift_images_with_tensor_ops(images, shifts);
-  const torch::Tensor input = images.scalar_type() == torch::kByte ? images.contiguous()
-                                                                   : images.to(torch::kFloat).contiguous();
+  const torch::Tensor input =
+      images.scalar_type() == torch::kByte ? images.contiguous() : images.to(torch::kFloat).contiguous();
   const torch::Tensor s = shifts.to(torch::kCPU, torch::kDouble).contiguous();
   torch::Tensor out = torch::empty(images.sizes(), images.options().dtype(torch::kFloat));
   if (input.scalar_type() == torch::kByte) {
@@ -119,8 +119,7 @@ torch::Tensor draw_shifts(int64_t batch, int pad, bool subpixel, at::Generator& 
   return torch::randint(-pad, pad + 1, {batch, 2}, generator).to(torch::kFloat);
 }
 
-torch::Tensor random_shift(const torch::Tensor& images, int pad, bool subpixel,
-                           at::Generator& generator) {
+torch::Tensor random_shift(const torch::Tensor& images, int pad, bool subpixel, at::Generator& generator) {
   return shift_images(images, draw_shifts(images.size(0), pad, subpixel, generator), pad);
 }
 

@@ -38,11 +38,16 @@ std::vector<std::pair<std::string, std::int64_t>> integers_of(const RunState& s)
 
 std::vector<std::pair<std::string, double>> reals_of(const RunState& s) {
   const UpdateMetrics& m = s.last_metrics;
-  return {{"last_return", s.last_return},   {"update_seconds", s.update_seconds},
-          {"last_eval_mean", s.last_eval.mean}, {"last_eval_std", s.last_eval.std},
-          {"critic_loss", m.critic_loss},   {"contrastive_loss", m.contrastive_loss},
-          {"actor_loss", m.actor_loss},     {"alpha_loss", m.alpha_loss},
-          {"alpha", m.alpha},               {"q_mean", m.q_mean}};
+  return {{"last_return", s.last_return},
+          {"update_seconds", s.update_seconds},
+          {"last_eval_mean", s.last_eval.mean},
+          {"last_eval_std", s.last_eval.std},
+          {"critic_loss", m.critic_loss},
+          {"contrastive_loss", m.contrastive_loss},
+          {"actor_loss", m.actor_loss},
+          {"alpha_loss", m.alpha_loss},
+          {"alpha", m.alpha},
+          {"q_mean", m.q_mean}};
 }
 
 std::mt19937_64 rng_from_text(const std::string& text, const std::string& what) {
@@ -83,9 +88,12 @@ RunState read_version3(std::istream& in, const std::string& what) {
   for (std::uint64_t i = 0; i < count; ++i) {
     const std::string name = bio::take_string(in, what, 256);
     const auto tag = bio::take<std::uint8_t>(in, what);
-    if (tag == kInteger) integers[name] = bio::take<std::int64_t>(in, what);
-    else if (tag == kReal) reals[name] = bio::take<double>(in, what);
-    else throw std::runtime_error(what + " is corrupt (field '" + name + "')");
+    if (tag == kInteger)
+      integers[name] = bio::take<std::int64_t>(in, what);
+    else if (tag == kReal)
+      reals[name] = bio::take<double>(in, what);
+    else
+      throw std::runtime_error(what + " is corrupt (field '" + name + "')");
   }
   auto integer = [&](const std::string& name) {
     const auto found = integers.find(name);
@@ -237,7 +245,8 @@ RunState read_checkpoint(const std::string& dir, Learner& learner, const std::ve
   }
   learner.load(dir + "/learner.pt");
   for (std::size_t s = 0; s < buffers.size(); ++s) {
-    buffers[s]->load(dir + (version == 1 ? std::string("/replay.bin") : "/replay_" + std::to_string(s) + ".bin"));
+    buffers[s]->load(dir +
+                     (version == 1 ? std::string("/replay.bin") : "/replay_" + std::to_string(s) + ".bin"));
   }
   return state;
 }

@@ -2,14 +2,14 @@
 
 #include <yaml-cpp/yaml.h>
 
-#include "rltsc_sim/task.h"
-
 #include <filesystem>
 #include <fstream>
 #include <functional>
 #include <optional>
 #include <sstream>
 #include <stdexcept>
+
+#include "rltsc_sim/task.h"
 
 namespace rltsc_agent {
 namespace {
@@ -60,10 +60,9 @@ std::string format_value(const T& value) {
 
 template <typename T, typename Section>
 Field field(Section ResolvedConfig::*section, T Section::*member, const std::string& key) {
-  return {[=](ResolvedConfig& c, const std::string& text) {
-            (c.*section).*member = parse_value<T>(key, text);
-          },
-          [=](const ResolvedConfig& c) { return format_value((c.*section).*member); }};
+  return {
+      [=](ResolvedConfig& c, const std::string& text) { (c.*section).*member = parse_value<T>(key, text); },
+      [=](const ResolvedConfig& c) { return format_value((c.*section).*member); }};
 }
 
 const std::vector<std::pair<std::string, Field>>& fields() {
@@ -167,17 +166,14 @@ bool cpu_has_native_bf16() {
     for (std::string line; std::getline(cpuinfo, line);) {
       if (line.rfind("flags", 0) != 0) continue;
       line += ' ';
-      return line.find(" avx512_bf16 ") != std::string::npos ||
-             line.find(" amx_bf16 ") != std::string::npos;
+      return line.find(" avx512_bf16 ") != std::string::npos || line.find(" amx_bf16 ") != std::string::npos;
     }
     return false;
   }();
   return native;
 }
 
-bool AgentConfig::use_bf16() const {
-  return resolve_switch(bf16, device == "cpu" && cpu_has_native_bf16());
-}
+bool AgentConfig::use_bf16() const { return resolve_switch(bf16, device == "cpu" && cpu_has_native_bf16()); }
 
 bool AgentConfig::use_channels_last() const { return resolve_switch(channels_last, use_bf16()); }
 
@@ -208,12 +204,10 @@ void AgentConfig::validate() const {
   require(critic_tau >= 0 && critic_tau <= 1, "critic_tau must be in [0, 1]");
   require(actor_update_every >= 1 && target_update_every >= 1 && updates_per_step >= 1,
           "update periods must be >= 1");
-  require(init_random_steps >= 0 && aug_pad >= 0 && encoder_chunk >= 0,
-          "counts must be non-negative");
+  require(init_random_steps >= 0 && aug_pad >= 0 && encoder_chunk >= 0, "counts must be non-negative");
   require(threads >= 1 && blas_threads >= 1, "threads and blas_threads must be >= 1");
   require(is_switch(bf16), "bf16 must be auto, true or false, not '" + bf16 + "'");
-  require(is_switch(channels_last),
-          "channels_last must be auto, true or false, not '" + channels_last + "'");
+  require(is_switch(channels_last), "channels_last must be auto, true or false, not '" + channels_last + "'");
   require(log_std_min < log_std_max, "log_std_min must be below log_std_max");
   require(init_temperature > 0, "init_temperature must be positive");
 }
@@ -262,8 +256,7 @@ void apply_yaml_file(ResolvedConfig& config, const std::string& path) {
 #endif
 std::string default_config_dir() { return RLTSC_AGENT_CONFIG_DIR; }
 
-ResolvedConfig resolve_config(const std::string& config_dir,
-                              const std::vector<std::string>& overrides) {
+ResolvedConfig resolve_config(const std::string& config_dir, const std::vector<std::string>& overrides) {
   std::vector<std::pair<std::string, std::string>> parsed;
   for (const std::string& text : overrides) {
     const auto eq = text.find('=');

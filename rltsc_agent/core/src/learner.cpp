@@ -26,11 +26,10 @@ Net copy_of(const Net& source, Net target) {
 // A checkpoint is only loaded into a learner built with the same shapes.
 std::string signature(const AgentConfig& c, const ObservationSpec& s) {
   return c.mode + " action_dim=" + std::to_string(s.action_dim) +
-         " state_dim=" + std::to_string(s.state_dim) + " pixels=" + std::to_string(s.channels) +
-         "x" + std::to_string(s.height) + "x" + std::to_string(s.width) +
-         " feature_dim=" + std::to_string(c.feature_dim) + " hidden_dim=" +
-         std::to_string(c.hidden_dim) + " blocks=" + std::to_string(c.residual_blocks) +
-         " target_encoders=" + c.tsc_target_encoders +
+         " state_dim=" + std::to_string(s.state_dim) + " pixels=" + std::to_string(s.channels) + "x" +
+         std::to_string(s.height) + "x" + std::to_string(s.width) +
+         " feature_dim=" + std::to_string(c.feature_dim) + " hidden_dim=" + std::to_string(c.hidden_dim) +
+         " blocks=" + std::to_string(c.residual_blocks) + " target_encoders=" + c.tsc_target_encoders +
          // Added later: absent from the signatures of checkpoints made before.
          (c.actor_has_own_head() ? " actor_head=own" : "") +
          (c.separate_contrastive_step() ? " contrastive_step=separate" : "");
@@ -67,8 +66,8 @@ bool set_blas_threads(int threads) {
 void prepare_training_process(const AgentConfig& config) {
   torch::set_num_threads(config.threads);
   set_blas_threads(config.blas_threads);
-  mallopt(M_MMAP_MAX, 0);                // large blocks from the heap, not fresh mappings
-  mallopt(M_TRIM_THRESHOLD, 1 << 30);    // and keep up to 1 GiB of freed heap
+  mallopt(M_MMAP_MAX, 0);              // large blocks from the heap, not fresh mappings
+  mallopt(M_TRIM_THRESHOLD, 1 << 30);  // and keep up to 1 GiB of freed heap
 }
 
 Learner::Learner(const AgentConfig& config, const ObservationSpec& spec, std::uint64_t seed)
@@ -109,32 +108,29 @@ Learner::Learner(const AgentConfig& config, const ObservationSpec& spec, std::ui
     int64_t key_dim = feature_dim;
     if (!config.curl_encoder()) {
       key_dim = config.projection_dim;
-      projection = m.register_module(
-          "projection", make_head(feature_dim, config.projection_hidden, key_dim));
-      prediction = m.register_module(
-          "prediction", make_head(key_dim, config.projection_hidden, key_dim));
+      projection = m.register_module("projection", make_head(feature_dim, config.projection_hidden, key_dim));
+      prediction = m.register_module("prediction", make_head(key_dim, config.projection_hidden, key_dim));
       initialize_weights(*projection);
       initialize_weights(*prediction);
-      teacher_projection = m.register_module(
-          "teacher_projection",
-          copy_of(projection, make_head(feature_dim, config.projection_hidden, key_dim)));
+      teacher_projection =
+          m.register_module("teacher_projection",
+                            copy_of(projection, make_head(feature_dim, config.projection_hidden, key_dim)));
     }
     bilinear_w = m.register_parameter("bilinear_w", torch::rand({key_dim, key_dim}));
   }
   critic = m.register_module("critic", Critic(feature_dim, spec.action_dim, config.hidden_dim));
   initialize_weights(*critic);
-  target_critic = m.register_module(
-      "critic_target", copy_of(critic, Critic(feature_dim, spec.action_dim, config.hidden_dim)));
+  target_critic = m.register_module("critic_target",
+                                    copy_of(critic, Critic(feature_dim, spec.action_dim, config.hidden_dim)));
   actor = m.register_module("actor", Actor(feature_dim, spec.action_dim, config.hidden_dim,
                                            config.log_std_min, config.log_std_max));
   initialize_weights(*actor);
   if (config.actor_has_own_head()) {
-    actor_head = m.register_module(
-        "actor_head", FeatureHead(student_encoder->flat_dim, feature_dim, config.use_bf16()));
+    actor_head = m.register_module("actor_head",
+                                   FeatureHead(student_encoder->flat_dim, feature_dim, config.use_bf16()));
     initialize_weights(*actor_head);
   }
-  log_alpha_ = m.register_parameter("log_alpha",
-                                    torch::full({1}, std::log(config.init_temperature)));
+  log_alpha_ = m.register_parameter("log_alpha", torch::full({1}, std::log(config.init_temperature)));
   target_entropy_ = -static_cast<double>(spec.action_dim);
   m.to(device_);
   log_alpha_ = m.named_parameters()["log_alpha"];
@@ -173,9 +169,8 @@ void Learner::build_optimizers() {
   std::vector<torch::Tensor> actor_group = actor->parameters();
   if (actor_head) append(actor_group, actor_head->parameters());
   actor_opt_ = std::make_unique<Adam>(actor_group, AdamOptions(config_.actor_lr));
-  alpha_opt_ = std::make_unique<Adam>(
-      std::vector<torch::Tensor>{log_alpha_},
-      AdamOptions(config_.alpha_lr).betas({config_.alpha_beta1, 0.999}));
+  alpha_opt_ = std::make_unique<Adam>(std::vector<torch::Tensor>{log_alpha_},
+                                      AdamOptions(config_.alpha_lr).betas({config_.alpha_beta1, 0.999}));
 }
 
 torch::Tensor Learner::normal_noise(int64_t rows) {
@@ -252,8 +247,7 @@ torch::Tensor Learner::td_target(const AugmentedBatch& views) {
     const torch::Tensor next_teacher = teacher->forward(views.next_obs_teacher);
     next_value = teacher_student_average(next_value, target_critic->forward(next_teacher, next.action));
   }
-  const torch::Tensor soft_value =
-      torch::min(next_value.first, next_value.second) - alpha() * next.log_prob;
+  const torch::Tensor soft_value = torch::min(next_value.first, next_value.second) - alpha() * next.log_prob;
   return views.reward + config_.gamma * views.discount * soft_value;
 }
 
@@ -263,8 +257,7 @@ TwinQ Learner::critic_estimates(const Encodings& h, const torch::Tensor& action)
   return teacher_student_average(on_student, critic->forward(h.teacher, action));
 }
 
-torch::Tensor Learner::critic_loss(const Encodings& h, const AugmentedBatch& views,
-                                   UpdateMetrics& m) {
+torch::Tensor Learner::critic_loss(const Encodings& h, const AugmentedBatch& views, UpdateMetrics& m) {
   const torch::Tensor y = td_target(views);
   const auto [q1, q2] = critic_estimates(h, views.action);
   const torch::Tensor loss = torch::mse_loss(q1, y) + torch::mse_loss(q2, y);
@@ -282,7 +275,8 @@ torch::Tensor Learner::contrastive_loss(const Encodings& h, UpdateMetrics& m) {
   if (projection) query = prediction->forward(projection->forward(query));
   torch::Tensor logits = query.mm(bilinear_w.mm(key.t()));
   logits = logits - std::get<0>(logits.max(1, true));
-  const torch::Tensor labels = torch::arange(logits.size(0), torch::TensorOptions().dtype(torch::kLong).device(device_));
+  const torch::Tensor labels =
+      torch::arange(logits.size(0), torch::TensorOptions().dtype(torch::kLong).device(device_));
   const torch::Tensor loss = torch::cross_entropy_loss(logits, labels);
   m.contrastive_loss = loss.item<double>();
   return loss;
@@ -326,14 +320,12 @@ void Learner::update_actor_and_alpha(const Encodings& h, UpdateMetrics& m) {
   const torch::Tensor critic_feature = h.student.detach();
   const PolicyOutput policy = actor->forward(policy_input(h), normal_noise(critic_feature.size(0)));
   const auto [q1, q2] = critic->forward(critic_feature, policy.action);
-  const torch::Tensor actor_loss =
-      (alpha().detach() * policy.log_prob - torch::min(q1, q2)).mean();
+  const torch::Tensor actor_loss = (alpha().detach() * policy.log_prob - torch::min(q1, q2)).mean();
   actor_opt_->zero_grad();
   actor_loss.backward();
   actor_opt_->step();
 
-  const torch::Tensor alpha_loss =
-      (alpha() * (-policy.log_prob - target_entropy_).detach()).mean();
+  const torch::Tensor alpha_loss = (alpha() * (-policy.log_prob - target_entropy_).detach()).mean();
   alpha_opt_->zero_grad();
   alpha_loss.backward();
   alpha_opt_->step();
@@ -371,8 +363,8 @@ UpdateMetrics Learner::update(const Batch& batch) {
 std::vector<float> Learner::act(const torch::Tensor& observation, bool deterministic) {
   torch::NoGradGuard no_grad;
   const torch::Tensor feature = policy_features(observation.unsqueeze(0));
-  const PolicyOutput out = actor->forward(feature, deterministic ? torch::zeros({1, spec_.action_dim}, device_)
-                                                                 : normal_noise(1));
+  const PolicyOutput out =
+      actor->forward(feature, deterministic ? torch::zeros({1, spec_.action_dim}, device_) : normal_noise(1));
   const torch::Tensor action = (deterministic ? out.mean_action : out.action).to(torch::kCPU).contiguous();
   return std::vector<float>(action.data_ptr<float>(), action.data_ptr<float>() + spec_.action_dim);
 }
@@ -440,8 +432,8 @@ void Learner::load(const std::string& path) {
     archive.read("signature", saved_signature);
     const std::string expected = signature(config_, spec_);
     if (saved_signature.toStringRef() != expected) {
-      throw std::runtime_error("it was made for '" + saved_signature.toStringRef() +
-                               "', this learner is '" + expected + "'");
+      throw std::runtime_error("it was made for '" + saved_signature.toStringRef() + "', this learner is '" +
+                               expected + "'");
     }
     torch::Tensor count, generator_state;
     archive.read("update_count", count);

@@ -31,8 +31,8 @@ struct AutocastScope {
 
 }  // namespace
 
-EncoderImpl::EncoderImpl(bool curl, int64_t channels, int64_t height, int64_t width,
-                         int64_t feature_dim, int blocks)
+EncoderImpl::EncoderImpl(bool curl, int64_t channels, int64_t height, int64_t width, int64_t feature_dim,
+                         int blocks)
     : curl_layout(curl) {
   constexpr int64_t kFilters = 32;
   if (curl) {
@@ -141,8 +141,7 @@ std::pair<torch::Tensor, torch::Tensor> CriticImpl::forward(const torch::Tensor&
   return {q1->forward(input), q2->forward(input)};
 }
 
-ActorImpl::ActorImpl(int64_t feature_dim, int64_t action_dim, int64_t hidden, double min,
-                     double max)
+ActorImpl::ActorImpl(int64_t feature_dim, int64_t action_dim, int64_t hidden, double min, double max)
     : log_std_min(min), log_std_max(max) {
   trunk = register_module("trunk", make_mlp(feature_dim, hidden, 2 * action_dim));
 }

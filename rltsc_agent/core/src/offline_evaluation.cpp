@@ -19,8 +19,8 @@ torch::Tensor encode_all(Learner& learner, const std::vector<torch::Tensor>& obs
   std::vector<torch::Tensor> parts;
   for (std::size_t start = 0; start < observations.size(); start += 256) {
     const std::size_t end = std::min(observations.size(), start + 256);
-    const torch::Tensor chunk = torch::stack(
-        std::vector<torch::Tensor>(observations.begin() + start, observations.begin() + end));
+    const torch::Tensor chunk =
+        torch::stack(std::vector<torch::Tensor>(observations.begin() + start, observations.begin() + end));
     parts.push_back(for_policy ? learner.policy_features(chunk) : learner.encode_observations(chunk));
   }
   return torch::cat(parts).to(torch::kCPU);
@@ -78,9 +78,11 @@ std::vector<double> fitted_q_evaluation(Learner& learner, const std::vector<Offl
   const torch::Tensor phi = encode_all(learner, obs), phi_next = encode_all(learner, next_obs);
   const torch::Tensor a = stack_rows(actions), r = torch::tensor(rewards).unsqueeze(1),
                       d = torch::tensor(discounts).unsqueeze(1);
-  const torch::Tensor a_next = learner.deterministic_actions(encode_all(learner, next_obs, true)).to(torch::kCPU);
+  const torch::Tensor a_next =
+      learner.deterministic_actions(encode_all(learner, next_obs, true)).to(torch::kCPU);
   const torch::Tensor phi_first = encode_all(learner, first_obs);
-  const torch::Tensor a_first = learner.deterministic_actions(encode_all(learner, first_obs, true)).to(torch::kCPU);
+  const torch::Tensor a_first =
+      learner.deterministic_actions(encode_all(learner, first_obs, true)).to(torch::kCPU);
   const int64_t in = phi.size(1) + a.size(1);
   auto make_net = [&] {
     return torch::nn::Sequential(torch::nn::Linear(in, 256), torch::nn::ReLU(), torch::nn::Linear(256, 256),
@@ -89,7 +91,8 @@ std::vector<double> fitted_q_evaluation(Learner& learner, const std::vector<Offl
   torch::nn::Sequential q = make_net(), target = make_net();
   auto refresh = [&] {
     torch::NoGradGuard no_grad;
-    for (std::size_t i = 0; i < q->parameters().size(); ++i) target->parameters()[i].copy_(q->parameters()[i]);
+    for (std::size_t i = 0; i < q->parameters().size(); ++i)
+      target->parameters()[i].copy_(q->parameters()[i]);
   };
   refresh();
   torch::optim::Adam optimizer(q->parameters(), torch::optim::AdamOptions(3e-4));
@@ -99,9 +102,9 @@ std::vector<double> fitted_q_evaluation(Learner& learner, const std::vector<Offl
     torch::Tensor y;
     {
       torch::NoGradGuard no_grad;
-      y = r.index_select(0, idx) + gamma * d.index_select(0, idx) *
-                                       target->forward(torch::cat({phi_next.index_select(0, idx),
-                                                                   a_next.index_select(0, idx)}, 1));
+      y = r.index_select(0, idx) +
+          gamma * d.index_select(0, idx) *
+              target->forward(torch::cat({phi_next.index_select(0, idx), a_next.index_select(0, idx)}, 1));
     }
     const torch::Tensor loss =
         torch::mse_loss(q->forward(torch::cat({phi.index_select(0, idx), a.index_select(0, idx)}, 1)), y);

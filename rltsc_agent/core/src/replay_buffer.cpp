@@ -24,8 +24,8 @@ std::vector<T> take_sized(std::istream& in, std::uint64_t expected, const std::s
 
 }  // namespace
 
-ReplayBuffer::ReplayBuffer(int capacity, std::vector<int64_t> frame_shape, int state_dim,
-                           int action_dim, int frame_stack)
+ReplayBuffer::ReplayBuffer(int capacity, std::vector<int64_t> frame_shape, int state_dim, int action_dim,
+                           int frame_stack)
     : slots_(capacity + capacity / 100 + frame_stack + 2),
       frame_shape_(std::move(frame_shape)),
       state_dim_(state_dim),
@@ -90,8 +90,7 @@ bool ReplayBuffer::sampleable(std::int64_t entry) const {
   const std::int64_t oldest = std::max<std::int64_t>(0, written_ - slots_);
   if (entry < oldest || entry + 1 >= written_ || !has_next_[slot(entry)]) return false;
   // Every frame of the stack must still be stored.
-  const std::int64_t first_needed =
-      std::max(episode_start_[slot(entry)], entry - (frame_stack_ - 1));
+  const std::int64_t first_needed = std::max(episode_start_[slot(entry)], entry - (frame_stack_ - 1));
   return first_needed >= oldest;
 }
 
@@ -109,8 +108,8 @@ void ReplayBuffer::copy_stack(std::int64_t entry, std::uint8_t* out) const {
 }
 
 torch::Tensor ReplayBuffer::stacked_frames(std::int64_t entry) const {
-  torch::Tensor out = torch::empty(
-      {frame_shape_[0] * frame_stack_, frame_shape_[1], frame_shape_[2]}, torch::kUInt8);
+  torch::Tensor out =
+      torch::empty({frame_shape_[0] * frame_stack_, frame_shape_[1], frame_shape_[2]}, torch::kUInt8);
   copy_stack(entry, out.data_ptr<std::uint8_t>());
   return out;
 }
@@ -135,7 +134,8 @@ Batch ReplayBuffer::sample(int batch_size, std::mt19937_64& rng) const {
   }
   for (int i = 0; i < batch_size; ++i) {
     std::int64_t entry;
-    do entry = pick(rng); while (!sampleable(entry));  // rejects episode ends and stale stacks
+    do entry = pick(rng);
+    while (!sampleable(entry));  // rejects episode ends and stale stacks
     const std::int64_t s = slot(entry), n = slot(entry + 1);
     std::memcpy(batch.action.data_ptr<float>() + i * action_dim_, &actions_[s * action_dim_],
                 action_dim_ * sizeof(float));
@@ -215,8 +215,8 @@ Batch concatenate(const std::vector<Batch>& parts) {
     return rows.empty() ? torch::Tensor() : torch::cat(rows);
   };
   Batch out;
-  for (auto field : {&Batch::obs, &Batch::next_obs, &Batch::state, &Batch::next_state,
-                     &Batch::action, &Batch::reward, &Batch::discount}) {
+  for (auto field : {&Batch::obs, &Batch::next_obs, &Batch::state, &Batch::next_state, &Batch::action,
+                     &Batch::reward, &Batch::discount}) {
     out.*field = cat(field);
   }
   return out;

@@ -67,7 +67,8 @@ void Trainer::check_sources() const {
     auto refuse = [&](const std::string& what) {
       throw std::invalid_argument("environment source '" + source.name() + "' " + what);
     };
-    if (spec.task != config_.train.task) refuse("runs task '" + spec.task + "', the config says '" + config_.train.task + "'");
+    if (spec.task != config_.train.task)
+      refuse("runs task '" + spec.task + "', the config says '" + config_.train.task + "'");
     if (config_.train.action_repeat > 0 && spec.action_repeat != config_.train.action_repeat) {
       refuse("has action repeat " + std::to_string(spec.action_repeat) + ", the config says " +
              std::to_string(config_.train.action_repeat));
@@ -78,7 +79,8 @@ void Trainer::check_sources() const {
     const rltsc_sim::EnvironmentSpec& first = eval_source_->spec();
     if (spec.action_dim != first.action_dim || spec.state_dim != first.state_dim ||
         spec.image_width != first.image_width || spec.image_height != first.image_height) {
-      refuse("has other action, state or image sizes than the evaluation source '" + eval_source_->name() + "'");
+      refuse("has other action, state or image sizes than the evaluation source '" + eval_source_->name() +
+             "'");
     }
   };
   check(*eval_source_);
@@ -128,8 +130,7 @@ EvalResult Trainer::evaluate() {
   // Evaluation episodes have their own seeds, apart from training's.
   const std::uint64_t base = 1000003ULL * (config_.train.seed + 1) + 1000ULL * run_.eval_index;
   const EvalResult result = evaluate_policy(*learner_, *eval_source_, config_.agent.frame_stack,
-                                            config_.train.eval_episodes,
-                                            [base](int e) { return base + e; });
+                                            config_.train.eval_episodes, [base](int e) { return base + e; });
   ++run_.eval_index;
   return result;
 }
@@ -280,7 +281,8 @@ EvalResult Trainer::run() {
   }
   if (stop_requested_) {
     save_checkpoint(dir + "/checkpoint");
-    std::printf("stopped at %ld environment steps; checkpoint in %s/checkpoint\n", run_.env_steps, dir.c_str());
+    std::printf("stopped at %ld environment steps; checkpoint in %s/checkpoint\n", run_.env_steps,
+                dir.c_str());
     return run_.last_eval;
   }
   if (run_.next_eval != run_.env_steps + config_.train.eval_every) run_evaluation();  // off-schedule end

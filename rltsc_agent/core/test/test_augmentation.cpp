@@ -42,10 +42,10 @@ TEST(Augmentation, HalfPixelShiftIsMeanOfNeighbours) {
 torch::Tensor grid_sampler_reference(const torch::Tensor& x, const torch::Tensor& shifts, int pad) {
   const int64_t b = x.size(0), h = x.size(2), w = x.size(3), hp = h + 2 * pad, wp = w + 2 * pad;
   const torch::Tensor padded = torch::replication_pad2d(x, {pad, pad, pad, pad});
-  const torch::Tensor cols = torch::arange(w, torch::kFloat).add(pad).view({1, 1, w}) +
-                             shifts.select(1, 0).view({b, 1, 1});
-  const torch::Tensor rows = torch::arange(h, torch::kFloat).add(pad).view({1, h, 1}) +
-                             shifts.select(1, 1).view({b, 1, 1});
+  const torch::Tensor cols =
+      torch::arange(w, torch::kFloat).add(pad).view({1, 1, w}) + shifts.select(1, 0).view({b, 1, 1});
+  const torch::Tensor rows =
+      torch::arange(h, torch::kFloat).add(pad).view({1, h, 1}) + shifts.select(1, 1).view({b, 1, 1});
   const torch::Tensor grid = torch::stack({cols.mul(2.0 / (wp - 1)).sub(1.0).expand({b, h, w}),
                                            rows.mul(2.0 / (hp - 1)).sub(1.0).expand({b, h, w})},
                                           3);
@@ -71,15 +71,15 @@ TEST(Augmentation, PixelLoopsMatchTensorOpsForBytesAndFloats) {
   // A non-contiguous view reads the same pixels as its contiguous copy.
   const torch::Tensor strided = bytes.transpose(2, 3);
   EXPECT_TRUE(torch::equal(shift_images(strided, shifts, 4), shift_images(strided.contiguous(), shifts, 4)));
-  EXPECT_TRUE(torch::allclose(shift_images_with_tensor_ops(strided, shifts),
-                              shift_images(strided, shifts, 4), 1e-5, 1e-3));
+  EXPECT_TRUE(torch::allclose(shift_images_with_tensor_ops(strided, shifts), shift_images(strided, shifts, 4),
+                              1e-5, 1e-3));
 }
 
 TEST(Augmentation, TensorOpsMatchGeneralBilinearSampler) {
   const torch::Tensor x = ramp_images(3);
   const torch::Tensor shifts = torch::tensor({{0.3f, -1.7f}, {-4.0f, 4.0f}, {2.5f, 0.0f}});
-  EXPECT_TRUE(torch::allclose(shift_images_with_tensor_ops(x, shifts),
-                              grid_sampler_reference(x, shifts, 4), 1e-4, 1e-3));
+  EXPECT_TRUE(torch::allclose(shift_images_with_tensor_ops(x, shifts), grid_sampler_reference(x, shifts, 4),
+                              1e-4, 1e-3));
 }
 
 TEST(Augmentation, RefusesShiftsBeyondThePadding) {

@@ -140,7 +140,7 @@ TEST(Checkpoint, Version2CheckpointStillLoadsAndTrainingGoesOn) {
   EXPECT_EQ(resumed.learner().update_count(), 150);
   std::ifstream eval(run / "eval.csv");
   const std::string after((std::istreambuf_iterator<char>(eval)), {});
-  EXPECT_EQ(after.substr(0, before.size()), before);  // the old rows kept
+  EXPECT_EQ(after.substr(0, before.size()), before);   // the old rows kept
   EXPECT_EQ(after.substr(before.size(), 5), "2400,");  // one more evaluation
   // It checkpoints in the current version.
   std::ifstream state(run / "checkpoint" / "trainer.state", std::ios::binary);

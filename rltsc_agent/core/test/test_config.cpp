@@ -25,8 +25,8 @@ TEST(Config, DefaultsAndTaskFile) {
 }
 
 TEST(Config, OverridesWinAndDottedKeys) {
-  const auto c = resolve_config(default_config_dir(),
-                                {"mode=curl", "tsc.teacher_grad=false", "aug.subpixel=false", "critic_lr=0.5"});
+  const auto c = resolve_config(
+      default_config_dir(), {"mode=curl", "tsc.teacher_grad=false", "aug.subpixel=false", "critic_lr=0.5"});
   EXPECT_EQ(c.agent.mode, "curl");
   EXPECT_FALSE(c.agent.tsc_teacher_grad);
   EXPECT_FALSE(c.agent.aug_subpixel);
@@ -43,7 +43,8 @@ TEST(Config, ActionRepeatLivesInTheTaskDefinition) {
     EXPECT_EQ(text.find("\naction_repeat:"), std::string::npos) << task.name;
   }
   EXPECT_EQ(resolve_config(default_config_dir(), {"task=walker_walk"}).train.action_repeat, 2);
-  EXPECT_EQ(resolve_config(default_config_dir(), {"task=walker_walk", "action_repeat=1"}).train.action_repeat, 1);
+  EXPECT_EQ(resolve_config(default_config_dir(), {"task=walker_walk", "action_repeat=1"}).train.action_repeat,
+            1);
   EXPECT_THROW(resolve_config(default_config_dir(), {"task=cartpole_balance"}), std::invalid_argument);
 }
 

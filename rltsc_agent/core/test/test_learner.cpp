@@ -1,6 +1,5 @@
-#include <gtest/gtest.h>
-
 #include <dlfcn.h>
+#include <gtest/gtest.h>
 
 #include <fstream>
 
@@ -48,7 +47,8 @@ std::vector<torch::Tensor> snapshot(const torch::nn::Module& module) {
 }
 
 bool same(const std::vector<torch::Tensor>& a, const std::vector<torch::Tensor>& b) {
-  for (size_t i = 0; i < a.size(); ++i) if (!torch::equal(a[i], b[i])) return false;
+  for (size_t i = 0; i < a.size(); ++i)
+    if (!torch::equal(a[i], b[i])) return false;
   return true;
 }
 
@@ -80,8 +80,8 @@ TEST(Learner, TscTargetMatchesTheSpecInDoublePrecision) {
   auto [t1, t2] = learner.target_critic->forward(ft, policy.action);
   const auto v1 = 0.5 * (d(s1) + d(t1)), v2 = 0.5 * (d(s2) + d(t2));
   const double alpha = learner.alpha().item<double>();
-  const auto expected = d(views.reward) + 0.99 * d(views.discount) *
-                                              (torch::min(v1, v2) - alpha * d(policy.log_prob));
+  const auto expected =
+      d(views.reward) + 0.99 * d(views.discount) * (torch::min(v1, v2) - alpha * d(policy.log_prob));
   EXPECT_TRUE(torch::allclose(d(y), expected, 1e-5, 1e-6));
   EXPECT_NEAR(alpha, 0.1, 1e-7);  // init temperature
 }
@@ -110,8 +110,10 @@ TEST(Learner, TscEstimateAveragesStudentAndTeacherForBothTwins) {
   EXPECT_TRUE(torch::allclose(q1, 0.5 * (s1 + t1)));
   EXPECT_TRUE(torch::allclose(q2, 0.5 * (s2 + t2)));
   // Student and teacher swapped (each on the other's view) is another value.
-  const auto [w1, w2] = learner.critic->forward(learner.teacher_encoder->forward(views.obs_student), views.action);
-  const auto [v1, v2] = learner.critic->forward(learner.student_encoder->forward(views.obs_teacher), views.action);
+  const auto [w1, w2] =
+      learner.critic->forward(learner.teacher_encoder->forward(views.obs_student), views.action);
+  const auto [v1, v2] =
+      learner.critic->forward(learner.student_encoder->forward(views.obs_teacher), views.action);
   EXPECT_FALSE(torch::allclose(q1, 0.5 * (w1 + v1), 1e-4, 1e-5));
 }
 
@@ -192,9 +194,13 @@ TEST_P(TeacherGrad, TeacherGetsTdGradientIffSwitchOn) {
   for (const auto& p : learner.teacher_encoder->parameters()) {
     if (p.grad().defined()) teacher_grad += p.grad().abs().sum().item<double>();
   }
-  for (const auto& p : learner.student_encoder->parameters()) student_grad += p.grad().abs().sum().item<double>();
+  for (const auto& p : learner.student_encoder->parameters())
+    student_grad += p.grad().abs().sum().item<double>();
   EXPECT_GT(student_grad, 0.0);
-  if (GetParam()) EXPECT_GT(teacher_grad, 0.0); else EXPECT_EQ(teacher_grad, 0.0);
+  if (GetParam())
+    EXPECT_GT(teacher_grad, 0.0);
+  else
+    EXPECT_EQ(teacher_grad, 0.0);
 }
 
 INSTANTIATE_TEST_SUITE_P(Switch, TeacherGrad, ::testing::Bool());
@@ -205,7 +211,8 @@ TEST(Learner, TargetsFollowTheEmaFormula) {
   const auto teacher = snapshot(*learner.teacher_encoder), student = snapshot(*learner.student_encoder);
   const auto target = snapshot(*learner.target_critic), critic = snapshot(*learner.critic);
   learner.update_targets();
-  const auto teacher_after = snapshot(*learner.teacher_encoder), target_after = snapshot(*learner.target_critic);
+  const auto teacher_after = snapshot(*learner.teacher_encoder),
+             target_after = snapshot(*learner.target_critic);
   for (size_t i = 0; i < teacher.size(); ++i) {
     EXPECT_TRUE(torch::allclose(teacher_after[i], 0.95 * teacher[i] + 0.05 * student[i], 1e-6, 1e-7));
   }
@@ -246,8 +253,9 @@ TEST(Learner, OwnActorHeadTrainsTheHeadAndNoConvolution) {
   EXPECT_FALSE(same(snapshot(*learner.actor_head), head));
   for (const auto& p : learner.student_encoder->parameters()) EXPECT_FALSE(p.grad().defined());
   // Acting reads the head: it is the actor's input.
-  EXPECT_TRUE(torch::allclose(learner.policy_features(tiny_batch(1).obs),
-                              learner.actor_head->forward(learner.student_encoder->encode(tiny_batch(1).obs).conv)));
+  EXPECT_TRUE(
+      torch::allclose(learner.policy_features(tiny_batch(1).obs),
+                      learner.actor_head->forward(learner.student_encoder->encode(tiny_batch(1).obs).conv)));
 }
 
 TEST(Learner, SharedActorHeadReadsTheCriticFeature) {
@@ -287,7 +295,9 @@ TEST(Learner, SeparateStepsStepTheStudentEncoderWithBoth) {
   EXPECT_EQ(learner.critic_optimizer().state().count(key(stem)), 1u);
   EXPECT_EQ(learner.contrastive_optimizer()->state().count(key(stem)), 1u);
   EXPECT_EQ(learner.critic_optimizer().state().count(key(learner.bilinear_w)), 0u);
-  EXPECT_EQ(learner.contrastive_optimizer()->state().count(key(learner.critic->q1[0]->as<torch::nn::Linear>()->weight)), 0u);
+  EXPECT_EQ(learner.contrastive_optimizer()->state().count(
+                key(learner.critic->q1[0]->as<torch::nn::Linear>()->weight)),
+            0u);
 }
 
 TEST(Learner, JointStepIsOneAdamOnTheSum) {
@@ -315,13 +325,13 @@ TEST(Learner, CurlTargetReadsTheEmaKeyEncoder) {
   const auto key = learner.teacher_encoder->forward(views.next_obs_student);
   auto [k1, k2] = learner.target_critic->forward(key, policy.action);
   const double alpha = learner.alpha().item<double>();
-  const auto expected = d(views.reward) + 0.99 * d(views.discount) *
-                                              (torch::min(d(k1), d(k2)) - alpha * d(policy.log_prob));
+  const auto expected =
+      d(views.reward) + 0.99 * d(views.discount) * (torch::min(d(k1), d(k2)) - alpha * d(policy.log_prob));
   EXPECT_TRUE(torch::allclose(d(y), expected, 1e-5, 1e-6));
   const auto student = learner.student_encoder->forward(views.next_obs_student);
   auto [s1, s2] = learner.target_critic->forward(student, policy.action);
-  const auto with_student = d(views.reward) + 0.99 * d(views.discount) *
-                                                  (torch::min(d(s1), d(s2)) - alpha * d(policy.log_prob));
+  const auto with_student =
+      d(views.reward) + 0.99 * d(views.discount) * (torch::min(d(s1), d(s2)) - alpha * d(policy.log_prob));
   EXPECT_FALSE(torch::allclose(d(y), with_student, 1e-5, 1e-6));
   EXPECT_FALSE(learner.student_target_encoder);
 }
@@ -348,7 +358,8 @@ TEST(Learner, Bf16ChannelsLastUpdateStaysCloseToFp32) {
     const UpdateMetrics a = reference.update(batch), b = low.update(batch);
     EXPECT_TRUE(std::isfinite(b.critic_loss) && std::isfinite(b.contrastive_loss));
     EXPECT_NEAR(b.critic_loss, a.critic_loss, 0.05 * std::abs(a.critic_loss) + 1e-3) << "update " << i;
-    EXPECT_NEAR(b.contrastive_loss, a.contrastive_loss, 0.05 * std::abs(a.contrastive_loss)) << "update " << i;
+    EXPECT_NEAR(b.contrastive_loss, a.contrastive_loss, 0.05 * std::abs(a.contrastive_loss))
+        << "update " << i;
   }
 }
 

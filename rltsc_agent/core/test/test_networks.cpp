@@ -14,7 +14,8 @@ TEST(Networks, SquashedGaussianLogProbMatchesNumericalDensity) {
   const double mu = 0.3, log_std = -0.4, sigma = std::exp(log_std);
   for (double u : {-2.0, -0.5, 0.0, 0.7, 1.5}) {
     const double a = std::tanh(u), d = 1e-5;
-    const double mass = normal_cdf((std::atanh(a + d) - mu) / sigma) - normal_cdf((std::atanh(a - d) - mu) / sigma);
+    const double mass =
+        normal_cdf((std::atanh(a + d) - mu) / sigma) - normal_cdf((std::atanh(a - d) - mu) / sigma);
     const double numerical = std::log(mass / (2 * d));
     const auto analytic = squashed_gaussian_log_prob(torch::tensor({{u}}, torch::kDouble),
                                                      torch::tensor({{mu}}, torch::kDouble),
@@ -74,9 +75,9 @@ TEST(Networks, ChannelsLastChangesLayoutNotValues) {
 TEST(Networks, Initialisation) {
   Encoder encoder(false, 9, 16, 16, 8, 1);
   initialize_weights(*encoder);
-  const auto w = encoder->stem->weight;  // [32, 9, 3, 3]
+  const auto w = encoder->stem->weight;                       // [32, 9, 3, 3]
   EXPECT_EQ(w.select(3, 0).abs().sum().item<float>(), 0.0f);  // only the centre tap
-  const auto centre = w.select(3, 1).select(2, 1);             // [32, 9]: orthogonal columns x gain
+  const auto centre = w.select(3, 1).select(2, 1);            // [32, 9]: orthogonal columns x gain
   EXPECT_TRUE(torch::allclose(centre.t().mm(centre), 2.0 * torch::eye(9), 1e-4, 1e-4));
   EXPECT_EQ(encoder->stem->bias.abs().sum().item<float>(), 0.0f);
   const auto fc = encoder->fc->weight;  // [8, flat]: orthonormal rows

@@ -56,8 +56,9 @@ TEST(OfflineEvaluation, ReturnsAndActionDifferencesAgainstHandComputedValues) {
   EXPECT_NEAR(mean_action_mse(scores[1]), 0.025, 1e-6);
   // The critic's estimate at the first state and the policy's action.
   const torch::Tensor first = episodes[0].observations[0].unsqueeze(0);
-  const double q = learner.value_estimate(first, learner.deterministic_actions(learner.policy_features(first)))
-                       .item<double>();
+  const double q =
+      learner.value_estimate(first, learner.deterministic_actions(learner.policy_features(first)))
+          .item<double>();
   EXPECT_DOUBLE_EQ(scores[0].q_first, q);
   // "all": returns averaged over episodes, action MSE weighted by steps.
   const EpisodeScore& all = scores[2];

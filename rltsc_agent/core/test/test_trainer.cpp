@@ -18,11 +18,14 @@ int count_lines(const std::string& path) {
 
 ResolvedConfig tiny_run(const std::string& mode, const std::string& dir,
                         std::vector<std::string> extra = {}) {
-  std::vector<std::string> settings = {
-      "mode=" + mode, "task=cartpole_swingup", "env_steps=2400", "eval_every=1200",
-      "eval_episodes=1", "init_random_steps=150", "batch_size=16", "hidden_dim=32",
-      "feature_dim=8", "projection_dim=8", "projection_hidden=16", "residual_blocks=1",
-      "replay_capacity=1000", "threads=1", "output_dir=" + dir};
+  std::vector<std::string> settings = {"mode=" + mode,         "task=cartpole_swingup",
+                                       "env_steps=2400",       "eval_every=1200",
+                                       "eval_episodes=1",      "init_random_steps=150",
+                                       "batch_size=16",        "hidden_dim=32",
+                                       "feature_dim=8",        "projection_dim=8",
+                                       "projection_hidden=16", "residual_blocks=1",
+                                       "replay_capacity=1000", "threads=1",
+                                       "output_dir=" + dir};
   settings.insert(settings.end(), extra.begin(), extra.end());
   return resolve_config(default_config_dir(), settings);
 }
@@ -50,7 +53,7 @@ TEST(Trainer, StateRunWritesLogsAndCheckpoint) {
   EXPECT_LE(result.mean, 1000.0);
   // 2400 env steps = 300 agent steps (repeat 8): header + 2 whole 125-step episodes.
   EXPECT_EQ(count_lines(dir + "/train.csv"), 3);
-  EXPECT_EQ(count_lines(dir + "/eval.csv"), 1 + 3);             // at 0, 1200 and the end
+  EXPECT_EQ(count_lines(dir + "/eval.csv"), 1 + 3);  // at 0, 1200 and the end
   EXPECT_GT(trainer.learner().update_count(), 0);
   EXPECT_TRUE(std::filesystem::exists(dir + "/learner.pt"));
   EXPECT_TRUE(std::filesystem::exists(dir + "/config.yaml"));
@@ -85,12 +88,10 @@ TEST(Trainer, ResumeEqualsUninterruptedRun) {
     std::filesystem::remove_all(b);
     const EvalResult uninterrupted = Trainer(tiny_run(mode, a, {"checkpoint_every=600"})).run();
     Trainer(tiny_run(mode, b, {"env_steps=1200"})).run();  // stops at 1200, checkpointed
-    const EvalResult resumed =
-        Trainer(tiny_run(mode, b, {"resume=" + b + "/checkpoint"})).run();
+    const EvalResult resumed = Trainer(tiny_run(mode, b, {"resume=" + b + "/checkpoint"})).run();
     EXPECT_EQ(resumed.returns, uninterrupted.returns) << mode;
     EXPECT_EQ(read_file(b + "/eval.csv"), read_file(a + "/eval.csv")) << mode;
-    EXPECT_EQ(without_rates(read_file(b + "/train.csv")), without_rates(read_file(a + "/train.csv")))
-        << mode;
+    EXPECT_EQ(without_rates(read_file(b + "/train.csv")), without_rates(read_file(a + "/train.csv"))) << mode;
   }
 }
 
@@ -115,8 +116,7 @@ TEST(Trainer, BadCheckpointIsRefused) {
 }
 
 // Without pixels unless `render` (state-mode runs need no GL context).
-rltsc_sim::EnvironmentConfig local_config(const std::string& task = "cartpole_swingup",
-                                          bool render = false) {
+rltsc_sim::EnvironmentConfig local_config(const std::string& task = "cartpole_swingup", bool render = false) {
   rltsc_sim::EnvironmentConfig c;
   c.task = task;
   c.render = render;
@@ -131,7 +131,8 @@ TEST(FrameStack, EqualsTheEnvironmentsOwnStack) {
     const auto& spec = env.spec();
     std::vector<std::uint8_t> hwc = env.stacked_pixels();
     const torch::Tensor expected =
-        torch::from_blob(hwc.data(), {spec.image_height, spec.image_width, 9}, torch::kUInt8).permute({2, 0, 1});
+        torch::from_blob(hwc.data(), {spec.image_height, spec.image_width, 9}, torch::kUInt8)
+            .permute({2, 0, 1});
     return torch::equal(frames.observation(), expected);
   };
   EXPECT_TRUE(same());  // the first frame three times
@@ -161,7 +162,8 @@ TEST(Trainer, StopRequestCheckpointsAndResumeEqualsUninterruptedRun) {
     EXPECT_EQ(stopped_at, 800);  // off the checkpoint schedule (checkpoint_every 50000)
     EXPECT_FALSE(std::filesystem::exists(b + "/learner.pt"));  // not a finished run
   }
-  const EvalResult resumed = Trainer(tiny_run("sac_state", b, {"log_every=400", "resume=" + b + "/checkpoint"})).run();
+  const EvalResult resumed =
+      Trainer(tiny_run("sac_state", b, {"log_every=400", "resume=" + b + "/checkpoint"})).run();
   EXPECT_EQ(resumed.returns, uninterrupted.returns);
   EXPECT_EQ(read_file(b + "/eval.csv"), read_file(a + "/eval.csv"));
   EXPECT_EQ(without_rates(read_file(b + "/train.csv")), without_rates(read_file(a + "/train.csv")));
@@ -192,7 +194,10 @@ class InterruptingSource : public EnvironmentSource {
  public:
   InterruptingSource(int fail_at) : inner_(local_config()), fail_at_(fail_at) {}
   const rltsc_sim::EnvironmentSpec& spec() const override { return inner_.spec(); }
-  rltsc_sim::TimeStep reset(std::optional<std::uint64_t> seed) override { ++resets; return inner_.reset(seed); }
+  rltsc_sim::TimeStep reset(std::optional<std::uint64_t> seed) override {
+    ++resets;
+    return inner_.reset(seed);
+  }
   rltsc_sim::TimeStep step(const std::vector<double>& action) override {
     if (++steps_ == fail_at_) throw EpisodeInterrupted("simulator restarted");
     return inner_.step(action);
@@ -218,7 +223,7 @@ TEST(Trainer, LostEpisodeStartsANewOneAndTrainingGoesOn) {
   EXPECT_EQ(trainer.progress().env_steps, 1600);
   // The first episode is lost at its 60th step; the next runs its full 125 steps and ends at
   // (59 + 125) * 8 = 1472 environment steps; a third is under way at 1600.
-  EXPECT_EQ(flaky->resets, 3);  // start, after the loss, after the full episode
+  EXPECT_EQ(flaky->resets, 3);                    // start, after the loss, after the full episode
   EXPECT_EQ(count_lines(dir + "/train.csv"), 2);  // the lost episode is not logged
 }
 

@@ -28,9 +28,10 @@ int main(int argc, char** argv) {
   for (int i = 1; i < argc; ++i) {
     const std::string arg = argv[i];
     if (arg == "--help" || arg == "-h") {
-      std::printf("usage: rltsc_train [--config-dir DIR] key=value ...\n"
-                  "keys: see config/defaults.yaml (mode, task, seed, env_steps, device,\n"
-                  "      output_dir, eval_every, batch_size, tsc.teacher_grad, ...)\n");
+      std::printf(
+          "usage: rltsc_train [--config-dir DIR] key=value ...\n"
+          "keys: see config/defaults.yaml (mode, task, seed, env_steps, device,\n"
+          "      output_dir, eval_every, batch_size, tsc.teacher_grad, ...)\n");
       return 0;
     }
     if (arg == "--config-dir" && i + 1 < argc) {

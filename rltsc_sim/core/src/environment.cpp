@@ -1,11 +1,11 @@
 #include "rltsc_sim/environment.h"
 
-#include "rltsc_sim/binary_io.h"
-
 #include <cmath>
 #include <istream>
 #include <ostream>
 #include <stdexcept>
+
+#include "rltsc_sim/binary_io.h"
 
 namespace rltsc_sim {
 
@@ -46,9 +46,7 @@ std::vector<double> copy_array(const T* values, int count) {
 }
 
 // Sizes are checked by restore_state before anything is written.
-void copy_into(const std::vector<double>& from, double* to) {
-  std::copy(from.begin(), from.end(), to);
-}
+void copy_into(const std::vector<double>& from, double* to) { std::copy(from.begin(), from.end(), to); }
 
 }  // namespace
 
@@ -63,8 +61,8 @@ Environment::Environment(EnvironmentConfig config)
   if (substeps_ < 1) throw std::invalid_argument("control timestep shorter than physics timestep");
   if (config_.render) {
     camera_id_ = resolve_camera(*physics_, config_.camera);
-    renderer_ = std::make_unique<Renderer>(physics_->model(), config_.image_width,
-                                           config_.image_height, config_.render_backend);
+    renderer_ = std::make_unique<Renderer>(physics_->model(), config_.image_width, config_.image_height,
+                                           config_.render_backend);
   }
   const int repeat = config_.action_repeat > 0 ? config_.action_repeat : info_->default_action_repeat;
   spec_.task = info_->name;
@@ -197,11 +195,14 @@ void Environment::restore_state(const EnvironmentState& state) {
   mjModel* m = physics_->model();
   mjData* d = physics_->data();
   // Validate every size before writing anything, so a bad state changes nothing.
-  const std::pair<const std::vector<double>*, int> sizes[] = {
-      {&state.qpos, m->nq},          {&state.qvel, m->nv},
-      {&state.act, m->na},           {&state.ctrl, m->nu},
-      {&state.qacc_warmstart, m->nv}, {&state.sensordata, m->nsensordata},
-      {&state.mocap_pos, 3 * m->nmocap}, {&state.mocap_quat, 4 * m->nmocap}};
+  const std::pair<const std::vector<double>*, int> sizes[] = {{&state.qpos, m->nq},
+                                                              {&state.qvel, m->nv},
+                                                              {&state.act, m->na},
+                                                              {&state.ctrl, m->nu},
+                                                              {&state.qacc_warmstart, m->nv},
+                                                              {&state.sensordata, m->nsensordata},
+                                                              {&state.mocap_pos, 3 * m->nmocap},
+                                                              {&state.mocap_quat, 4 * m->nmocap}};
   for (const auto& [values, expected] : sizes) {
     if (static_cast<int>(values->size()) != expected) {
       throw std::invalid_argument("state does not fit task " + spec_.task + ": an array has " +
@@ -236,8 +237,8 @@ const char* const kStateWhat = "environment state";
 }  // namespace
 
 void write_environment_state(std::ostream& out, const EnvironmentState& s) {
-  for (const auto* v : {&s.qpos, &s.qvel, &s.act, &s.ctrl, &s.qacc_warmstart, &s.sensordata,
-                        &s.mocap_pos, &s.mocap_quat}) {
+  for (const auto* v :
+       {&s.qpos, &s.qvel, &s.act, &s.ctrl, &s.qacc_warmstart, &s.sensordata, &s.mocap_pos, &s.mocap_quat}) {
     bio::put_vector(out, *v);
   }
   bio::put(out, s.time);
@@ -257,8 +258,8 @@ void write_environment_state(std::ostream& out, const EnvironmentState& s) {
 
 EnvironmentState read_environment_state(std::istream& in) {
   EnvironmentState s;
-  for (auto* v : {&s.qpos, &s.qvel, &s.act, &s.ctrl, &s.qacc_warmstart, &s.sensordata,
-                  &s.mocap_pos, &s.mocap_quat}) {
+  for (auto* v :
+       {&s.qpos, &s.qvel, &s.act, &s.ctrl, &s.qacc_warmstart, &s.sensordata, &s.mocap_pos, &s.mocap_quat}) {
     *v = bio::take_vector<double>(in, kStateWhat, 1ULL << 32);
   }
   s.time = bio::take<double>(in, kStateWhat);

@@ -26,8 +26,7 @@ Physics::~Physics() {
 int Physics::named_id(mjtObj type, const std::string& name, const char* kind) const {
   const int id = mj_name2id(model_, type, name.c_str());
   if (id < 0) {
-    throw std::out_of_range(std::string("model '") + path_ + "' has no " + kind + " named '" +
-                            name + "'");
+    throw std::out_of_range(std::string("model '") + path_ + "' has no " + kind + " named '" + name + "'");
   }
   return id;
 }
@@ -35,19 +34,13 @@ int Physics::named_id(mjtObj type, const std::string& name, const char* kind) co
 int Physics::joint_id(const std::string& name) const { return named_id(mjOBJ_JOINT, name, "joint"); }
 int Physics::body_id(const std::string& name) const { return named_id(mjOBJ_BODY, name, "body"); }
 int Physics::site_id(const std::string& name) const { return named_id(mjOBJ_SITE, name, "site"); }
-int Physics::sensor_id(const std::string& name) const {
-  return named_id(mjOBJ_SENSOR, name, "sensor");
-}
+int Physics::sensor_id(const std::string& name) const { return named_id(mjOBJ_SENSOR, name, "sensor"); }
 int Physics::geom_id(const std::string& name) const { return named_id(mjOBJ_GEOM, name, "geom"); }
-int Physics::camera_id(const std::string& name) const {
-  return named_id(mjOBJ_CAMERA, name, "camera");
-}
+int Physics::camera_id(const std::string& name) const { return named_id(mjOBJ_CAMERA, name, "camera"); }
 
 double Physics::joint_position(int joint) const { return data_->qpos[model_->jnt_qposadr[joint]]; }
 double Physics::joint_velocity(int joint) const { return data_->qvel[model_->jnt_dofadr[joint]]; }
-void Physics::set_joint_position(int joint, double value) {
-  data_->qpos[model_->jnt_qposadr[joint]] = value;
-}
+void Physics::set_joint_position(int joint, double value) { data_->qpos[model_->jnt_qposadr[joint]] = value; }
 
 void Physics::step(int substeps) {
   for (int i = 0; i < substeps; ++i) mj_step(model_, data_);

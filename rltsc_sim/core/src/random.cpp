@@ -6,13 +6,9 @@
 
 namespace rltsc_sim {
 
-double Random::unit() {
-  return static_cast<double>(engine_() >> 11) * 0x1.0p-53;
-}
+double Random::unit() { return static_cast<double>(engine_() >> 11) * 0x1.0p-53; }
 
-double Random::uniform(double lower, double upper) {
-  return lower + (upper - lower) * unit();
-}
+double Random::uniform(double lower, double upper) { return lower + (upper - lower) * unit(); }
 
 double Random::normal() {
   // 1 - unit() lies in (0, 1], so the log is finite.

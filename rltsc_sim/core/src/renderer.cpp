@@ -20,9 +20,7 @@ RenderBackend parse_render_backend(const std::string& name) {
   throw std::invalid_argument("unknown render backend '" + name + "' (expected osmesa or egl)");
 }
 
-std::string to_string(RenderBackend backend) {
-  return backend == RenderBackend::kEgl ? "egl" : "osmesa";
-}
+std::string to_string(RenderBackend backend) { return backend == RenderBackend::kEgl ? "egl" : "osmesa"; }
 
 RenderBackend built_render_backend() {
 #ifdef RLTSC_SIM_WITH_EGL
@@ -31,7 +29,6 @@ RenderBackend built_render_backend() {
   return RenderBackend::kOsmesa;
 #endif
 }
-
 
 // A GL context that can be made current on the calling thread. MuJoCo
 // renders into its own offscreen framebuffer, so the default framebuffer
@@ -70,10 +67,22 @@ class EglContext : public Renderer::GlContext {
  public:
   EglContext() {
     display_ = open_display();
-    const EGLint config_attributes[] = {EGL_RED_SIZE, 8, EGL_GREEN_SIZE, 8, EGL_BLUE_SIZE, 8,
-                                        EGL_ALPHA_SIZE, 8, EGL_DEPTH_SIZE, 24,
-                                        EGL_STENCIL_SIZE, 8, EGL_RENDERABLE_TYPE,
-                                        EGL_OPENGL_BIT, EGL_SURFACE_TYPE, EGL_PBUFFER_BIT,
+    const EGLint config_attributes[] = {EGL_RED_SIZE,
+                                        8,
+                                        EGL_GREEN_SIZE,
+                                        8,
+                                        EGL_BLUE_SIZE,
+                                        8,
+                                        EGL_ALPHA_SIZE,
+                                        8,
+                                        EGL_DEPTH_SIZE,
+                                        24,
+                                        EGL_STENCIL_SIZE,
+                                        8,
+                                        EGL_RENDERABLE_TYPE,
+                                        EGL_OPENGL_BIT,
+                                        EGL_SURFACE_TYPE,
+                                        EGL_PBUFFER_BIT,
                                         EGL_NONE};
     EGLConfig config;
     EGLint count = 0;
@@ -90,10 +99,9 @@ class EglContext : public Renderer::GlContext {
   static EGLDisplay open_display() {
     EGLDisplay display = eglGetDisplay(EGL_DEFAULT_DISPLAY);
     if (display != EGL_NO_DISPLAY && eglInitialize(display, nullptr, nullptr)) return display;
-    auto query_devices =
-        reinterpret_cast<PFNEGLQUERYDEVICESEXTPROC>(eglGetProcAddress("eglQueryDevicesEXT"));
-    auto platform_display = reinterpret_cast<PFNEGLGETPLATFORMDISPLAYEXTPROC>(
-        eglGetProcAddress("eglGetPlatformDisplayEXT"));
+    auto query_devices = reinterpret_cast<PFNEGLQUERYDEVICESEXTPROC>(eglGetProcAddress("eglQueryDevicesEXT"));
+    auto platform_display =
+        reinterpret_cast<PFNEGLGETPLATFORMDISPLAYEXTPROC>(eglGetProcAddress("eglGetPlatformDisplayEXT"));
     EGLDeviceEXT devices[8];
     EGLint count = 0;
     if (query_devices && platform_display && query_devices(8, devices, &count)) {

@@ -8,8 +8,7 @@ namespace rltsc_sim {
 namespace {
 
 bool allows_zero_at_margin(Sigmoid sigmoid) {
-  return sigmoid == Sigmoid::kCosine || sigmoid == Sigmoid::kLinear ||
-         sigmoid == Sigmoid::kQuadratic;
+  return sigmoid == Sigmoid::kCosine || sigmoid == Sigmoid::kLinear || sigmoid == Sigmoid::kQuadratic;
 }
 
 void check_value_at_margin(Sigmoid sigmoid, double v) {

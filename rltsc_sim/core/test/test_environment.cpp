@@ -139,8 +139,8 @@ TEST_P(EveryTask, SaveRestoreRoundTrip) {
 }
 
 INSTANTIATE_TEST_SUITE_P(Tasks, EveryTask,
-                         ::testing::Values("cartpole_swingup", "finger_spin", "reacher_easy",
-                                           "cheetah_run", "walker_walk", "ball_in_cup_catch"));
+                         ::testing::Values("cartpole_swingup", "finger_spin", "reacher_easy", "cheetah_run",
+                                           "walker_walk", "ball_in_cup_catch"));
 
 TEST(Environment, SpecFollowsTaskAndConfig) {
   Environment env(state_only("cheetah_run"));
@@ -190,7 +190,7 @@ TEST(Environment, EpisodeIdAndMonotonicSimTime) {
   EXPECT_NEAR(step.sim_time, 10.0, 1e-9);  // 1000 x 0.01 s
   const TimeStep next = env.reset();
   EXPECT_EQ(next.episode_id, 1);
-  EXPECT_NEAR(next.sim_time, 10.01, 1e-9);  // one control step later, never back
+  EXPECT_NEAR(next.sim_time, 10.01, 1e-9);         // one control step later, never back
   EXPECT_NEAR(env.reset().sim_time, 10.02, 1e-9);  // even without steps in between
   EXPECT_GT(env.step({0.0}).sim_time, next.sim_time);
 }

@@ -53,8 +53,8 @@ TEST_P(EveryTaskPixels, SameSeedSameFrames) {
 }
 
 INSTANTIATE_TEST_SUITE_P(Tasks, EveryTaskPixels,
-                         ::testing::Values("cartpole_swingup", "finger_spin", "reacher_easy",
-                                           "cheetah_run", "walker_walk", "ball_in_cup_catch"));
+                         ::testing::Values("cartpole_swingup", "finger_spin", "reacher_easy", "cheetah_run",
+                                           "walker_walk", "ball_in_cup_catch"));
 
 TEST(Rendering, RowsAreTopFirst) {
   // The camera is level with the cart: a hanging pole shows below the image

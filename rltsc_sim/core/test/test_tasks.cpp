@@ -16,9 +16,7 @@ namespace {
 // A task with direct access to its physics, for setting states by hand.
 struct TaskUnderTest {
   explicit TaskUnderTest(const std::string& name)
-      : info(find_task(name)),
-        physics(default_mjcf_dir() + "/" + info.mjcf_file),
-        task(info.make(physics)) {}
+      : info(find_task(name)), physics(default_mjcf_dir() + "/" + info.mjcf_file), task(info.make(physics)) {}
 
   void set(const std::string& joint, double position, double velocity = 0.0) {
     const int id = physics.joint_id(joint);
@@ -254,9 +252,9 @@ TEST(Registry, UnknownTaskNamesItAndTheKnownOnes) {
 
 TEST(Registry, ControlTimestepsAndSubsteps) {
   // n = control_dt / timestep per the task table.
-  const std::pair<const char*, int> expected[] = {
-      {"cartpole_swingup", 1}, {"finger_spin", 2}, {"reacher_easy", 1},
-      {"cheetah_run", 1},      {"walker_walk", 10}, {"ball_in_cup_catch", 10}};
+  const std::pair<const char*, int> expected[] = {{"cartpole_swingup", 1}, {"finger_spin", 2},
+                                                  {"reacher_easy", 1},     {"cheetah_run", 1},
+                                                  {"walker_walk", 10},     {"ball_in_cup_catch", 10}};
   for (const auto& [name, substeps] : expected) {
     EnvironmentConfig config;
     config.task = name;

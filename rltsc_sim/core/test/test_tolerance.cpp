@@ -13,9 +13,8 @@ using rltsc_sim::tolerance;
 
 namespace {
 
-const Sigmoid kAll[] = {Sigmoid::kGaussian, Sigmoid::kHyperbolic, Sigmoid::kLongTail,
-                        Sigmoid::kReciprocal, Sigmoid::kCosine, Sigmoid::kLinear,
-                        Sigmoid::kQuadratic, Sigmoid::kTanhSquared};
+const Sigmoid kAll[] = {Sigmoid::kGaussian, Sigmoid::kHyperbolic, Sigmoid::kLongTail,  Sigmoid::kReciprocal,
+                        Sigmoid::kCosine,   Sigmoid::kLinear,     Sigmoid::kQuadratic, Sigmoid::kTanhSquared};
 
 TEST(Statistics, MeanAndPopulationStd) {
   const MeanStd s = mean_and_std({1.0, 2.0, 3.0, 4.0});

@@ -11,8 +11,8 @@
 #include <string>
 
 #include "rltsc_sim/environment.h"
-#include "rltsc_sim/statistics.h"
 #include "rltsc_sim/png_writer.h"
+#include "rltsc_sim/statistics.h"
 
 namespace {
 
@@ -27,19 +27,18 @@ struct Options {
 };
 
 void print_usage() {
-  std::cout <<
-      "usage: rltsc_rollout [options]\n"
-      "  --task NAME           task (default cartpole_swingup); --list-tasks lists them\n"
-      "  --policy P            random | zero | constant (default random)\n"
-      "  --constant V          action value for --policy constant (default 0)\n"
-      "  --episodes N          episodes to run (default 1)\n"
-      "  --seed S              seed for resets and random actions (default 0)\n"
-      "  --action-repeat K     control steps per action (default: the task's)\n"
-      "  --save-frames DIR     write the camera frame of every agent step as PNG\n"
-      "  --frame-every N       only every Nth frame (default 1)\n"
-      "  --width W --height H  image size (default 84 x 84)\n"
-      "  --camera C            camera name or index (default 0)\n"
-      "  --backend B           osmesa | egl (default: the one this build has)\n";
+  std::cout << "usage: rltsc_rollout [options]\n"
+               "  --task NAME           task (default cartpole_swingup); --list-tasks lists them\n"
+               "  --policy P            random | zero | constant (default random)\n"
+               "  --constant V          action value for --policy constant (default 0)\n"
+               "  --episodes N          episodes to run (default 1)\n"
+               "  --seed S              seed for resets and random actions (default 0)\n"
+               "  --action-repeat K     control steps per action (default: the task's)\n"
+               "  --save-frames DIR     write the camera frame of every agent step as PNG\n"
+               "  --frame-every N       only every Nth frame (default 1)\n"
+               "  --width W --height H  image size (default 84 x 84)\n"
+               "  --camera C            camera name or index (default 0)\n"
+               "  --backend B           osmesa | egl (default: the one this build has)\n";
 }
 
 Options parse(int argc, char** argv) {
@@ -51,24 +50,38 @@ Options parse(int argc, char** argv) {
       if (i + 1 >= argc) throw std::invalid_argument("missing value after " + flag);
       return argv[++i];
     };
-    if (flag == "--help" || flag == "-h") { print_usage(); std::exit(0); }
-    else if (flag == "--list-tasks") {
+    if (flag == "--help" || flag == "-h") {
+      print_usage();
+      std::exit(0);
+    } else if (flag == "--list-tasks") {
       for (const auto& info : rltsc_sim::registered_tasks()) std::cout << info.name << "\n";
       std::exit(0);
-    }
-    else if (flag == "--task") options.env.task = value();
-    else if (flag == "--policy") options.policy = value();
-    else if (flag == "--constant") options.constant = std::stod(value());
-    else if (flag == "--episodes") options.episodes = std::stoi(value());
-    else if (flag == "--seed") options.seed = std::stoull(value());
-    else if (flag == "--action-repeat") options.env.action_repeat = std::stoi(value());
-    else if (flag == "--save-frames") options.frames_dir = value();
-    else if (flag == "--frame-every") options.frame_every = std::stoi(value());
-    else if (flag == "--width") options.env.image_width = std::stoi(value());
-    else if (flag == "--height") options.env.image_height = std::stoi(value());
-    else if (flag == "--camera") options.env.camera = value();
-    else if (flag == "--backend") options.env.render_backend = rltsc_sim::parse_render_backend(value());
-    else throw std::invalid_argument("unknown option " + flag + " (see --help)");
+    } else if (flag == "--task")
+      options.env.task = value();
+    else if (flag == "--policy")
+      options.policy = value();
+    else if (flag == "--constant")
+      options.constant = std::stod(value());
+    else if (flag == "--episodes")
+      options.episodes = std::stoi(value());
+    else if (flag == "--seed")
+      options.seed = std::stoull(value());
+    else if (flag == "--action-repeat")
+      options.env.action_repeat = std::stoi(value());
+    else if (flag == "--save-frames")
+      options.frames_dir = value();
+    else if (flag == "--frame-every")
+      options.frame_every = std::stoi(value());
+    else if (flag == "--width")
+      options.env.image_width = std::stoi(value());
+    else if (flag == "--height")
+      options.env.image_height = std::stoi(value());
+    else if (flag == "--camera")
+      options.env.camera = value();
+    else if (flag == "--backend")
+      options.env.render_backend = rltsc_sim::parse_render_backend(value());
+    else
+      throw std::invalid_argument("unknown option " + flag + " (see --help)");
   }
   if (options.policy != "random" && options.policy != "zero" && options.policy != "constant") {
     throw std::invalid_argument("unknown policy '" + options.policy + "' (random, zero, constant)");
@@ -83,8 +96,8 @@ Options parse(int argc, char** argv) {
 void save_frame(const Options& options, const rltsc_sim::TimeStep& step) {
   if (options.frames_dir.empty() || step.step_index % options.frame_every != 0) return;
   char name[64];
-  std::snprintf(name, sizeof(name), "/ep%03lld_step%04lld.png",
-                static_cast<long long>(step.episode_id), static_cast<long long>(step.step_index));
+  std::snprintf(name, sizeof(name), "/ep%03lld_step%04lld.png", static_cast<long long>(step.episode_id),
+                static_cast<long long>(step.step_index));
   rltsc_sim::write_png(options.frames_dir + name, step.frame);
 }
 
@@ -106,7 +119,8 @@ int main(int argc, char** argv) {
       double episode_return = 0;
       while (!step.last()) {
         std::vector<double> action(action_dim, options.policy == "constant" ? options.constant : 0.0);
-        if (options.policy == "random") for (double& a : action) a = uniform(action_rng);
+        if (options.policy == "random")
+          for (double& a : action) a = uniform(action_rng);
         step = env.step(action);
         episode_return += step.reward;
         save_frame(options, step);

@@ -4,10 +4,10 @@
 // is needed, so all of this is unit-tested without a master.
 
 #include <geometry_msgs/TransformStamped.h>
-#include <ros/time.h>
 #include <rltsc_msgs/EnvironmentSpec.h>
 #include <rltsc_msgs/EpisodeStart.h>
 #include <rltsc_msgs/StepRecord.h>
+#include <ros/time.h>
 #include <sensor_msgs/CameraInfo.h>
 #include <sensor_msgs/Image.h>
 #include <sensor_msgs/JointState.h>
@@ -37,8 +37,7 @@ struct FrameNames {
 ros::Time to_ros_time(double sim_seconds);
 
 /// rgb8 image message, rows top first.
-sensor_msgs::Image to_image_msg(const Image& image, const ros::Time& stamp,
-                                const std::string& frame_id);
+sensor_msgs::Image to_image_msg(const Image& image, const ros::Time& stamp, const std::string& frame_id);
 
 /// Pinhole model of a MuJoCo camera: fy from the vertical field of view,
 /// square pixels, principal point at the image centre, no distortion
@@ -48,14 +47,11 @@ sensor_msgs::CameraInfo make_camera_info(const mjModel* model, int camera, int w
 
 /// parent -> child for every body, body -> camera link and camera link ->
 /// optical frame for every camera, from the current mjData.
-std::vector<geometry_msgs::TransformStamped> make_transforms(const mjModel* model,
-                                                             const mjData* data,
-                                                             const ros::Time& stamp,
-                                                             const FrameNames& names);
+std::vector<geometry_msgs::TransformStamped> make_transforms(const mjModel* model, const mjData* data,
+                                                             const ros::Time& stamp, const FrameNames& names);
 
 /// Positions, velocities and actuator forces of the hinge and slide joints.
-sensor_msgs::JointState make_joint_state(const mjModel* model, const mjData* data,
-                                         const ros::Time& stamp);
+sensor_msgs::JointState make_joint_state(const mjModel* model, const mjData* data, const ros::Time& stamp);
 
 rltsc_msgs::EnvironmentSpec to_spec_msg(const EnvironmentSpec& spec, const std::string& camera_frame);
 

@@ -23,7 +23,6 @@ torch::Tensor shift_images_with_tensor_ops(const torch::Tensor& images, const to
 torch::Tensor draw_shifts(int64_t batch, int pad, bool subpixel, at::Generator& generator);
 
 /// draw_shifts + shift_images.
-torch::Tensor random_shift(const torch::Tensor& images, int pad, bool subpixel,
-                           at::Generator& generator);
+torch::Tensor random_shift(const torch::Tensor& images, int pad, bool subpixel, at::Generator& generator);
 
 }  // namespace rltsc_agent

@@ -10,41 +10,41 @@ namespace rltsc_agent {
 /// with the spec's defaults. YAML keys are the field names, dotted where the
 /// spec groups them (tsc.teacher_grad, aug.subpixel).
 struct AgentConfig {
-  std::string mode = "rltsc";          ///< curl | rltsc_no_tsc | rltsc | sac_state
-  int residual_blocks = 2;             ///< residual encoder depth
-  int feature_dim = 50;                ///< encoder output
-  int hidden_dim = 1024;               ///< actor and critic MLP width
-  int projection_dim = 128;            ///< contrastive projection / prediction output
-  int projection_hidden = 512;         ///< their hidden width
+  std::string mode = "rltsc";   ///< curl | rltsc_no_tsc | rltsc | sac_state
+  int residual_blocks = 2;      ///< residual encoder depth
+  int feature_dim = 50;         ///< encoder output
+  int hidden_dim = 1024;        ///< actor and critic MLP width
+  int projection_dim = 128;     ///< contrastive projection / prediction output
+  int projection_hidden = 512;  ///< their hidden width
   int batch_size = 512;
-  int replay_capacity = 100000;        ///< transitions
+  int replay_capacity = 100000;  ///< transitions
   int frame_stack = 3;
   double gamma = 0.99;
-  double critic_lr = 1e-3;             ///< critic heads and encoders
+  double critic_lr = 1e-3;  ///< critic heads and encoders
   double actor_lr = 1e-3;
-  double contrastive_lr = 1e-3;        ///< projection, prediction, W
+  double contrastive_lr = 1e-3;  ///< projection, prediction, W
   double alpha_lr = 1e-4;
   double alpha_beta1 = 0.5;
   double init_temperature = 0.1;
-  double critic_tau = 0.01;            ///< critic target EMA rate
-  double encoder_momentum = 0.95;      ///< teacher EMA m: v_t <- m v_t + (1 - m) v_s
+  double critic_tau = 0.01;        ///< critic target EMA rate
+  double encoder_momentum = 0.95;  ///< teacher EMA m: v_t <- m v_t + (1 - m) v_s
   int actor_update_every = 2;
   int target_update_every = 2;
   int updates_per_step = 1;
-  int init_random_steps = 1000;        ///< agent steps of uniform random actions
+  int init_random_steps = 1000;  ///< agent steps of uniform random actions
   double log_std_min = -10;
   double log_std_max = 2;
-  bool tsc_teacher_grad = true;        ///< tsc.teacher_grad: TD error trains the teacher
+  bool tsc_teacher_grad = true;                 ///< tsc.teacher_grad: TD error trains the teacher
   std::string tsc_target_encoders = "current";  ///< tsc.target_encoders: current | ema_copy
-  bool aug_subpixel = true;            ///< aug.subpixel: continuous shifts (false: DrQ crop)
-  int aug_pad = 4;                     ///< aug.pad: pixels, also the shift range
+  bool aug_subpixel = true;                     ///< aug.subpixel: continuous shifts (false: DrQ crop)
+  int aug_pad = 4;                              ///< aug.pad: pixels, also the shift range
   /// own: the actor has its own Linear+LayerNorm on the student's detached
   /// conv output (CURL); shared: it reads the critic's detached feature.
   std::string actor_head = "own";
   /// separate: the TD loss and InfoNCE each step their own Adam (CURL);
   /// joint: one Adam step on J_Q + InfoNCE.
   std::string contrastive_step = "separate";
-  int encoder_chunk = 0;               ///< run encoders over batches in chunks (0: whole)
+  int encoder_chunk = 0;  ///< run encoders over batches in chunks (0: whole)
   /// CPU bf16 autocast for the encoders: auto | true | false. auto: on where
   /// the CPU computes bf16 natively (cpu_has_native_bf16), where it makes an
   /// update ~2x faster; elsewhere oneDNN emulates it, slower than fp32.
@@ -52,9 +52,9 @@ struct AgentConfig {
   /// NHWC convolutions, what makes bf16 fast (alone, in fp32, they are
   /// slower): auto | true | false; auto: with bf16.
   std::string channels_last = "auto";
-  std::string device = "cpu";          ///< cpu | cuda
-  int threads = 2;                     ///< intra-op threads on CPU
-  int blas_threads = 1;                ///< OpenBLAS's own thread pool (see set_blas_threads)
+  std::string device = "cpu";  ///< cpu | cuda
+  int threads = 2;             ///< intra-op threads on CPU
+  int blas_threads = 1;        ///< OpenBLAS's own thread pool (see set_blas_threads)
 
   bool use_bf16() const;
   bool use_channels_last() const;
@@ -80,14 +80,14 @@ std::string encoder_precision(const AgentConfig& config);
 /// What the in-process trainer runs.
 struct TrainConfig {
   std::string task = "cartpole_swingup";
-  int action_repeat = 0;               ///< 0: the task's own (resolve_config fills it in)
-  long env_steps = 100000;             ///< environment steps (agent steps x repeat)
-  long eval_every = 10000;             ///< environment steps between evaluations
+  int action_repeat = 0;    ///< 0: the task's own (resolve_config fills it in)
+  long env_steps = 100000;  ///< environment steps (agent steps x repeat)
+  long eval_every = 10000;  ///< environment steps between evaluations
   int eval_episodes = 10;
-  long checkpoint_every = 50000;       ///< environment steps; 0: only at the end
+  long checkpoint_every = 50000;  ///< environment steps; 0: only at the end
   int seed = 1;
   std::string output_dir = "runs/default";
-  int log_every = 1000;                ///< environment steps between progress lines
+  int log_every = 1000;  ///< environment steps between progress lines
   /// A checkpoint folder to continue from ("" = start fresh). The run goes
   /// on in output_dir exactly as if it had never stopped.
   std::string resume;
@@ -119,8 +119,7 @@ std::string default_config_dir();
 /// from overrides if given) + "key=value" overrides, then validation; an
 /// action repeat of 0 becomes the task's own. An unknown task throws
 /// std::invalid_argument naming the known ones.
-ResolvedConfig resolve_config(const std::string& config_dir,
-                              const std::vector<std::string>& overrides);
+ResolvedConfig resolve_config(const std::string& config_dir, const std::vector<std::string>& overrides);
 
 /// The config a checkpoint was trained with and its learner file: for
 /// `checkpoint` a checkpoint folder or a learner.pt, the run's config.yaml

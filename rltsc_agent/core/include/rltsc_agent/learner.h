@@ -27,8 +27,8 @@ bool set_blas_threads(int threads);
 /// Observation and action sizes the learner builds its networks from.
 struct ObservationSpec {
   int64_t action_dim = 0;
-  int64_t state_dim = 0;       ///< sac_state input
-  int64_t channels = 0;        ///< 3 * frame_stack for pixels
+  int64_t state_dim = 0;  ///< sac_state input
+  int64_t channels = 0;   ///< 3 * frame_stack for pixels
   int64_t height = 0, width = 0;
 };
 

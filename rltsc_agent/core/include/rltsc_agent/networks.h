@@ -36,8 +36,8 @@ TORCH_MODULE(FeatureHead);
 /// 2,1,1,1, no padding, ReLU), flatten, Linear, LayerNorm. The flattened size
 /// comes from a dummy forward, never from the image size by hand.
 struct EncoderImpl : torch::nn::Module {
-  EncoderImpl(bool curl_layout, int64_t channels, int64_t height, int64_t width,
-              int64_t feature_dim, int blocks);
+  EncoderImpl(bool curl_layout, int64_t channels, int64_t height, int64_t width, int64_t feature_dim,
+              int blocks);
   /// The feature only.
   torch::Tensor forward(const torch::Tensor& pixels);
   /// The conv activations and the feature, in one pass.
@@ -50,8 +50,8 @@ struct EncoderImpl : torch::nn::Module {
   torch::nn::Linear fc{nullptr};
   torch::nn::LayerNorm norm{nullptr};
   int64_t flat_dim = 0;
-  int64_t chunk = 0;   ///< >0: encode the batch in chunks of this size
-  bool bf16 = false;   ///< CPU bf16 autocast for the convolutions
+  int64_t chunk = 0;           ///< >0: encode the batch in chunks of this size
+  bool bf16 = false;           ///< CPU bf16 autocast for the convolutions
   bool channels_last = false;  ///< NHWC activations and weights (see use_channels_last)
 
   /// Stores the conv weights as NHWC and runs activations NHWC: oneDNN's
@@ -66,8 +66,7 @@ torch::nn::Sequential make_mlp(int64_t in, int64_t hidden, int64_t out);
 /// Twin Q heads on [feature, action].
 struct CriticImpl : torch::nn::Module {
   CriticImpl(int64_t feature_dim, int64_t action_dim, int64_t hidden);
-  std::pair<torch::Tensor, torch::Tensor> forward(const torch::Tensor& feature,
-                                                  const torch::Tensor& action);
+  std::pair<torch::Tensor, torch::Tensor> forward(const torch::Tensor& feature, const torch::Tensor& action);
   torch::nn::Sequential q1{nullptr}, q2{nullptr};
 };
 TORCH_MODULE(Critic);
@@ -81,8 +80,7 @@ struct PolicyOutput {
 
 /// tanh-squashed Gaussian policy; log-std squashed into [log_std_min, log_std_max].
 struct ActorImpl : torch::nn::Module {
-  ActorImpl(int64_t feature_dim, int64_t action_dim, int64_t hidden, double log_std_min,
-            double log_std_max);
+  ActorImpl(int64_t feature_dim, int64_t action_dim, int64_t hidden, double log_std_min, double log_std_max);
   /// `noise` [B, A] standard normal draws (given, so callers control RNG).
   PolicyOutput forward(const torch::Tensor& feature, const torch::Tensor& noise);
   torch::nn::Sequential trunk{nullptr};

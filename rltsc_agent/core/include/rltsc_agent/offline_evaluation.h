@@ -11,7 +11,7 @@ namespace rltsc_agent {
 struct OfflineEpisode {
   std::int64_t id = 0;
   bool complete = false;                     ///< ends with its LAST step
-  std::vector<torch::Tensor> observations;  ///< T + 1: o_0 .. o_T (stacked pixels or states)
+  std::vector<torch::Tensor> observations;   ///< T + 1: o_0 .. o_T (stacked pixels or states)
   std::vector<std::vector<double>> actions;  ///< T, in [-1, 1]
   std::vector<double> rewards, discounts;    ///< T
 };
@@ -21,11 +21,11 @@ struct EpisodeScore {
   std::int64_t id = -1;
   std::size_t steps = 0;
   bool complete = true;
-  double recorded_return = 0;    ///< sum of the recorded rewards
-  double discounted_return = 0;  ///< sum of gamma^t r_t
+  double recorded_return = 0;      ///< sum of the recorded rewards
+  double discounted_return = 0;    ///< sum of gamma^t r_t
   std::vector<double> action_mse;  ///< per action dimension: policy's deterministic action vs recorded
-  double q_first = 0;    ///< the critic's min_j q_j at o_0 and pi(o_0) (TSC average in TSC modes)
-  double fqe_first = 0;  ///< fitted-Q evaluation of pi at o_0
+  double q_first = 0;              ///< the critic's min_j q_j at o_0 and pi(o_0) (TSC average in TSC modes)
+  double fqe_first = 0;            ///< fitted-Q evaluation of pi at o_0
 };
 
 /// Mean of action_mse over the dimensions.

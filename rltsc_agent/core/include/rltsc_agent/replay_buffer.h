@@ -40,8 +40,8 @@ class ReplayBuffer {
   void add_first(const std::uint8_t* frame, const std::vector<double>& state);
   /// The transition from the previous observation: action taken, reward,
   /// discount (1 at a time limit), and the observation reached.
-  void add_step(const std::vector<double>& action, double reward, double discount,
-                const std::uint8_t* frame, const std::vector<double>& state);
+  void add_step(const std::vector<double>& action, double reward, double discount, const std::uint8_t* frame,
+                const std::vector<double>& state);
 
   /// Number of transitions that can be sampled.
   std::int64_t size() const;
@@ -57,7 +57,6 @@ class ReplayBuffer {
   void save(const std::string& path) const;
   void load(const std::string& path);
 
-
  private:
   std::int64_t slot(std::int64_t entry) const { return entry % slots_; }
   bool sampleable(std::int64_t entry) const;
@@ -69,9 +68,9 @@ class ReplayBuffer {
   std::vector<int64_t> frame_shape_;
   int state_dim_, action_dim_, frame_stack_;
   std::int64_t frame_bytes_;
-  std::vector<std::uint8_t> frames_;      // slots x C x H x W
-  std::vector<float> states_;             // slots x state_dim
-  std::vector<float> actions_;            // slots x action_dim: action taken at this entry
+  std::vector<std::uint8_t> frames_;  // slots x C x H x W
+  std::vector<float> states_;         // slots x state_dim
+  std::vector<float> actions_;        // slots x action_dim: action taken at this entry
   std::vector<float> rewards_, discounts_;
   std::vector<std::int64_t> episode_start_;  // absolute entry of this entry's episode start
   std::vector<std::uint8_t> has_next_;       // 1 if the next entry continues this episode

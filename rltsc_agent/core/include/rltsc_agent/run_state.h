@@ -35,7 +35,7 @@ struct RunState {
   EvalResult last_eval;
   long last_eval_steps = 0;
   UpdateMetrics last_metrics;
-  std::mt19937_64 rng;  ///< random actions and replay sampling
+  std::mt19937_64 rng;                                    ///< random actions and replay sampling
   std::uint64_t train_log_bytes = 0, eval_log_bytes = 0;  ///< RunLog sizes
   std::vector<StreamState> streams;
 };

@@ -105,7 +105,7 @@ class Trainer {
   std::optional<RunLog> log_;
   std::atomic<bool> stop_requested_{false};
   std::function<void(const TrainerProgress&)> progress_callback_;
-  double elapsed_ = 0;                 ///< seconds since this process started training
+  double elapsed_ = 0;  ///< seconds since this process started training
   // The ETA's rate is measured from here: this session's start, then the
   // first update (random steps before it go ~100x faster than learning ones).
   long eta_origin_steps_ = 0;

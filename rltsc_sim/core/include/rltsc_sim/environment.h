@@ -30,20 +30,20 @@ struct EnvironmentConfig {
   std::string task = "cartpole_swingup";  ///< a registered task name
   /// Control steps per agent step (rewards summed); 0 = the task's default.
   int action_repeat = 0;
-  int frame_stack = 3;        ///< frames kept by frame_stack()
-  bool render = true;         ///< false: no GL context, no pixels
-  int image_width = 84;       ///< pixels
-  int image_height = 84;      ///< pixels
-  std::string camera = "0";   ///< a camera name, or its index in the model
+  int frame_stack = 3;       ///< frames kept by frame_stack()
+  bool render = true;        ///< false: no GL context, no pixels
+  int image_width = 84;      ///< pixels
+  int image_height = 84;     ///< pixels
+  std::string camera = "0";  ///< a camera name, or its index in the model
   RenderBackend render_backend = built_render_backend();
   std::string mjcf_dir = default_mjcf_dir();
-  std::string mjcf_path;      ///< overrides mjcf_dir/<task file> if set
+  std::string mjcf_path;  ///< overrides mjcf_dir/<task file> if set
 };
 
 /// What the learner needs to size its networks.
 struct EnvironmentSpec {
   std::string task;
-  int action_dim = 0;      ///< actions are in [-1, 1]^action_dim
+  int action_dim = 0;  ///< actions are in [-1, 1]^action_dim
   int state_dim = 0;
   int image_width = 0;
   int image_height = 0;
@@ -57,14 +57,14 @@ struct EnvironmentSpec {
 /// The result of reset() or step().
 struct TimeStep {
   StepType step_type = StepType::kFirst;
-  double reward = 0;        ///< summed over the action repeat; 0 on kFirst
+  double reward = 0;  ///< summed over the action repeat; 0 on kFirst
   double discount = 1;
   std::int64_t step_index = 0;  ///< agent steps taken in this episode
   std::int64_t episode_id = 0;  ///< 0 for the first episode, +1 per reset
-  double sim_time = 0;     ///< seconds, strictly increasing across episodes (a reset
-                           ///< starts one control step after the previous end)
-  std::vector<double> state;  ///< Task::state_observation()
-  Image frame;             ///< newest camera frame; empty if render is off
+  double sim_time = 0;          ///< seconds, strictly increasing across episodes (a reset
+                                ///< starts one control step after the previous end)
+  std::vector<double> state;    ///< Task::state_observation()
+  Image frame;                  ///< newest camera frame; empty if render is off
 
   bool last() const { return step_type == StepType::kLast; }
 };

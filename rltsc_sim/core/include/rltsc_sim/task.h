@@ -31,11 +31,11 @@ class Task {
 
 /// A registered task: its name, model file and timing.
 struct TaskInfo {
-  std::string name;            ///< e.g. "cartpole_swingup"
-  std::string mjcf_file;       ///< file name inside the MJCF folder
-  double control_timestep;     ///< seconds per control step
-  int default_action_repeat;   ///< pixel-RL literature's action repeat
-  int state_dim;               ///< length of state_observation()
+  std::string name;           ///< e.g. "cartpole_swingup"
+  std::string mjcf_file;      ///< file name inside the MJCF folder
+  double control_timestep;    ///< seconds per control step
+  int default_action_repeat;  ///< pixel-RL literature's action repeat
+  int state_dim;              ///< length of state_observation()
   std::function<std::unique_ptr<Task>(const Physics&)> make;
 };
 

@@ -23,8 +23,7 @@ enum class Sigmoid {
 /// margin < 0, or a value_at_margin outside the sigmoid's admissible range
 /// ((0, 1) in general; [0, 1) for cosine, linear and quadratic).
 double tolerance(double x, double lower, double upper, double margin = 0.0,
-                 Sigmoid sigmoid = Sigmoid::kGaussian,
-                 double value_at_margin = 0.1);
+                 Sigmoid sigmoid = Sigmoid::kGaussian, double value_at_margin = 0.1);
 
 /// s(d) for d >= 0 as described above; exposed for tests.
 double sigmoid_value(double d, Sigmoid sigmoid, double value_at_margin);

@@ -54,7 +54,11 @@ class BallInCupCatch : public Task {
 TaskInfo ball_in_cup_catch() {
   // name, MJCF file, control timestep (s), action repeat (the pixel-RL
   // literature's), state dim, factory
-  return {"ball_in_cup_catch", "ball_in_cup.xml", 0.02, 4, 8,
+  return {"ball_in_cup_catch",
+          "ball_in_cup.xml",
+          0.02,
+          4,
+          8,
           [](const Physics& physics) -> std::unique_ptr<Task> {
             return std::make_unique<BallInCupCatch>(physics);
           }};

@@ -8,13 +8,12 @@
 namespace rltsc_sim::tasks {
 namespace {
 
-constexpr double kRunSpeed = 10.0;   // m/s for full reward
-constexpr int kSettleSteps = 200;    // physics steps after the random pose
+constexpr double kRunSpeed = 10.0;  // m/s for full reward
+constexpr int kSettleSteps = 200;   // physics steps after the random pose
 
 class CheetahRun : public Task {
  public:
-  explicit CheetahRun(const Physics& physics)
-      : speed_sensor_(physics.sensor_id("torso_subtreelinvel")) {}
+  explicit CheetahRun(const Physics& physics) : speed_sensor_(physics.sensor_id("torso_subtreelinvel")) {}
 
   void initialize_episode(Physics& physics, Random& random) const override {
     const mjModel* model = physics.model();
@@ -53,8 +52,7 @@ class CheetahRun : public Task {
 TaskInfo cheetah_run() {
   // name, MJCF file, control timestep (s), action repeat (the pixel-RL
   // literature's), state dim, factory
-  return {"cheetah_run", "cheetah.xml", 0.01, 4, 17,
-          [](const Physics& physics) -> std::unique_ptr<Task> {
+  return {"cheetah_run", "cheetah.xml", 0.01, 4, 17, [](const Physics& physics) -> std::unique_ptr<Task> {
             return std::make_unique<CheetahRun>(physics);
           }};
 }

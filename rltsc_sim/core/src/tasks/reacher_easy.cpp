@@ -39,8 +39,8 @@ class ReacherEasy : public Task {
 
   std::vector<double> state_observation(const Physics& physics) const override {
     const auto offset = finger_to_target(physics);
-    return {physics.joint_position(shoulder_), physics.joint_position(wrist_), offset[0],
-            offset[1], physics.joint_velocity(shoulder_), physics.joint_velocity(wrist_)};
+    return {physics.joint_position(shoulder_), physics.joint_position(wrist_), offset[0], offset[1],
+            physics.joint_velocity(shoulder_), physics.joint_velocity(wrist_)};
   }
 
  private:
@@ -58,8 +58,7 @@ class ReacherEasy : public Task {
 TaskInfo reacher_easy() {
   // name, MJCF file, control timestep (s), action repeat (the pixel-RL
   // literature's), state dim, factory
-  return {"reacher_easy", "reacher.xml", 0.02, 4, 6,
-          [](const Physics& physics) -> std::unique_ptr<Task> {
+  return {"reacher_easy", "reacher.xml", 0.02, 4, 6, [](const Physics& physics) -> std::unique_ptr<Task> {
             return std::make_unique<ReacherEasy>(physics);
           }};
 }

@@ -16,8 +16,8 @@ class WalkerWalk : public Task {
  public:
   explicit WalkerWalk(const Physics& physics)
       : torso_(physics.body_id("torso")), speed_sensor_(physics.sensor_id("torso_subtreelinvel")) {
-    for (const char* name : {"torso", "right_thigh", "right_leg", "right_foot", "left_thigh",
-                             "left_leg", "left_foot"}) {
+    for (const char* name :
+         {"torso", "right_thigh", "right_leg", "right_foot", "left_thigh", "left_leg", "left_foot"}) {
       observed_bodies_.push_back(physics.body_id(name));
     }
   }
@@ -72,8 +72,7 @@ class WalkerWalk : public Task {
 TaskInfo walker_walk() {
   // name, MJCF file, control timestep (s), action repeat (the pixel-RL
   // literature's), state dim, factory
-  return {"walker_walk", "walker.xml", 0.025, 2, 24,
-          [](const Physics& physics) -> std::unique_ptr<Task> {
+  return {"walker_walk", "walker.xml", 0.025, 2, 24, [](const Physics& physics) -> std::unique_ptr<Task> {
             return std::make_unique<WalkerWalk>(physics);
           }};
 }
