@@ -79,8 +79,10 @@ double update_flops(Learner& learner, const AgentConfig& c, const ObservationSpe
   return flops;
 }
 
-double matmul_gflops() {
-  const torch::Tensor a = torch::randn({2048, 2048}), b = torch::randn({2048, 2048});
+// A 2048^3 matrix product's rate: fp32 (BLAS's sgemm) or bf16 (oneDNN on
+// CPUs with bf16 in hardware), the two ceilings an update is held against.
+double matmul_gflops(torch::ScalarType dtype) {
+  const torch::Tensor a = torch::randn({2048, 2048}).to(dtype), b = torch::randn({2048, 2048}).to(dtype);
   torch::Tensor c = a.mm(b);
   const auto start = Clock::now();
   for (int i = 0; i < 5; ++i) c = a.mm(b);
@@ -128,12 +130,15 @@ int main(int argc, char** argv) {
     // The reference product uses every thread (BLAS included), whatever the
     // updates are given.
     set_blas_threads(base.agent.threads);
-    const double reference = matmul_gflops();
+    const double reference = matmul_gflops(torch::kFloat);
+    const double bf16_reference = matmul_gflops(torch::kBFloat16);
     set_blas_threads(base.agent.blas_threads);
-    std::printf("threads %d (BLAS %d in updates), 2048^3 sgemm on %d threads: %.1f GFLOP/s\n",
-                torch::get_num_threads(), base.agent.blas_threads, base.agent.threads, reference);
-    std::printf("%-13s %6s %11s %12s %9s %9s\n", "mode", "batch", "updates/s", "GFLOP/update", "GFLOP/s",
-                "vs sgemm");
+    std::printf(
+        "threads %d (BLAS %d in updates), 2048^3 products on %d threads: sgemm %.1f GFLOP/s, bf16 %.1f "
+        "GFLOP/s\n",
+        torch::get_num_threads(), base.agent.blas_threads, base.agent.threads, reference, bf16_reference);
+    std::printf("%-13s %6s %11s %12s %9s %9s %9s\n", "mode", "batch", "updates/s", "GFLOP/update", "GFLOP/s",
+                "vs sgemm", "vs bf16");
     for (const std::string& mode : modes) {
       for (int batch_size : batches) {
         AgentConfig config = base.agent;
@@ -148,8 +153,8 @@ int main(int argc, char** argv) {
         for (int i = 0; i < updates; ++i) learner.update(batch);
         const double rate = updates / seconds_since(start);
         const double gflop = update_flops(learner, config, spec) * batch_size / 1e9;
-        std::printf("%-13s %6d %11.2f %12.1f %9.1f %9.3f\n", mode.c_str(), batch_size, rate, gflop,
-                    gflop * rate, gflop * rate / reference);
+        std::printf("%-13s %6d %11.2f %12.1f %9.1f %9.3f %9.3f\n", mode.c_str(), batch_size, rate, gflop,
+                    gflop * rate, gflop * rate / reference, gflop * rate / bf16_reference);
         std::fflush(stdout);
       }
     }
