@@ -2,6 +2,8 @@
 
 #include <cstring>
 
+#include "rltsc_sim/pixel_layout.h"
+
 namespace rltsc_agent {
 
 rltsc_sim::EnvironmentState EnvironmentSource::save_state() const {
@@ -36,10 +38,7 @@ torch::Tensor FrameStack::observation() const {
     const rltsc_sim::Image& frame = frames_[i];
     if (frame.width != w || frame.height != h)
       throw std::invalid_argument("frames of different sizes in a stack");
-    // HWC -> CHW for this frame's three channels.
-    out.narrow(0, 3 * i, 3)
-        .copy_(torch::from_blob(const_cast<std::uint8_t*>(frame.rgb.data()), {h, w, 3}, torch::kUInt8)
-                   .permute({2, 0, 1}));
+    rltsc_sim::hwc_to_chw(frame.rgb.data(), h, w, 3, out.data_ptr<std::uint8_t>() + 3 * i * h * w);
   }
   return out;
 }

@@ -5,6 +5,7 @@
 #include <stdexcept>
 
 #include "rltsc_sim/binary_io.h"
+#include "rltsc_sim/pixel_layout.h"
 
 namespace rltsc_agent {
 namespace {
@@ -50,12 +51,9 @@ void ReplayBuffer::write_observation(const std::uint8_t* frame, const std::vecto
                                      std::int64_t episode_start) {
   const std::int64_t s = slot(written_);
   if (frame_bytes_ > 0) {
-    // HWC from the renderer -> CHW, once per frame.
-    const int64_t channels = frame_shape_[0], pixels = frame_shape_[1] * frame_shape_[2];
-    std::uint8_t* out = &frames_[s * frame_bytes_];
-    for (int64_t p = 0; p < pixels; ++p) {
-      for (int64_t c = 0; c < channels; ++c) out[c * pixels + p] = frame[p * channels + c];
-    }
+    // The renderer's HWC -> CHW, once per frame.
+    rltsc_sim::hwc_to_chw(frame, frame_shape_[1], frame_shape_[2], frame_shape_[0],
+                          &frames_[s * frame_bytes_]);
   }
   if (static_cast<int>(state.size()) != state_dim_) {
     throw std::invalid_argument("ReplayBuffer: state has " + std::to_string(state.size()) +

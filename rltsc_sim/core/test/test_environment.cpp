@@ -9,6 +9,7 @@
 #include <stdexcept>
 
 #include "rltsc_sim/environment.h"
+#include "rltsc_sim/pixel_layout.h"
 
 namespace rltsc_sim {
 namespace {
@@ -272,6 +273,18 @@ TEST(EnvironmentState, TruncatedStreamIsAnError) {
   write_environment_state(stream, env.save_state());
   std::stringstream truncated(stream.str().substr(0, stream.str().size() / 2));
   EXPECT_THROW(read_environment_state(truncated), std::runtime_error);
+}
+
+TEST(PixelLayout, HwcToChwPutsEachChannelInItsPlane) {
+  // 2 x 3 pixels, 3 channels: pixel p's channel c holds 10 p + c.
+  std::vector<std::uint8_t> hwc(18), chw(18, 255);
+  for (int p = 0; p < 6; ++p) {
+    for (int c = 0; c < 3; ++c) hwc[p * 3 + c] = static_cast<std::uint8_t>(10 * p + c);
+  }
+  hwc_to_chw(hwc.data(), 2, 3, 3, chw.data());
+  for (int c = 0; c < 3; ++c) {
+    for (int p = 0; p < 6; ++p) EXPECT_EQ(chw[c * 6 + p], 10 * p + c) << "channel " << c << " pixel " << p;
+  }
 }
 
 }  // namespace
