@@ -369,9 +369,10 @@ std::vector<float> Learner::act(const torch::Tensor& observation, bool determini
   return std::vector<float>(action.data_ptr<float>(), action.data_ptr<float>() + spec_.action_dim);
 }
 
-torch::Tensor Learner::encode_observations(const torch::Tensor& observations) {
+Learner::ObservationFeatures Learner::encode_observations(const torch::Tensor& observations) {
   torch::NoGradGuard no_grad;
-  return encode_student(observations.to(device_)).feature;
+  const EncoderOutput student = encode_student(observations.to(device_));
+  return {student.feature, policy_input(student)};
 }
 
 torch::Tensor Learner::policy_features(const torch::Tensor& observations) {

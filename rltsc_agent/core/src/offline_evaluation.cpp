@@ -12,18 +12,19 @@ torch::Tensor stack_rows(const std::vector<std::vector<double>>& rows) {
   return torch::tensor(flat).view({static_cast<long>(rows.size()), -1});
 }
 
-// The critic's features of observations (`for_policy`: the actor's input),
-// 256 at a time.
-torch::Tensor encode_all(Learner& learner, const std::vector<torch::Tensor>& observations,
-                         bool for_policy = false) {
-  std::vector<torch::Tensor> parts;
+// The critic's and the actor's inputs for observations, 256 at a time, on
+// the learner's device.
+Learner::ObservationFeatures encode_all(Learner& learner, const std::vector<torch::Tensor>& observations) {
+  std::vector<torch::Tensor> critic, policy;
   for (std::size_t start = 0; start < observations.size(); start += 256) {
     const std::size_t end = std::min(observations.size(), start + 256);
     const torch::Tensor chunk =
         torch::stack(std::vector<torch::Tensor>(observations.begin() + start, observations.begin() + end));
-    parts.push_back(for_policy ? learner.policy_features(chunk) : learner.encode_observations(chunk));
+    const Learner::ObservationFeatures features = learner.encode_observations(chunk);
+    critic.push_back(features.critic);
+    policy.push_back(features.policy);
   }
-  return torch::cat(parts).to(torch::kCPU);
+  return {torch::cat(critic), torch::cat(policy)};
 }
 
 EpisodeScore score_episode(Learner& learner, const OfflineEpisode& e, double gamma) {
@@ -75,14 +76,16 @@ std::vector<double> fitted_q_evaluation(Learner& learner, const std::vector<Offl
     }
   }
   if (obs.empty()) throw std::invalid_argument("fitted-Q evaluation needs at least one transition");
-  const torch::Tensor phi = encode_all(learner, obs), phi_next = encode_all(learner, next_obs);
+  // One student encoding per observation set gives both the critic's and
+  // the actor's inputs; the regression itself runs on the CPU.
+  const Learner::ObservationFeatures now = encode_all(learner, obs), next = encode_all(learner, next_obs),
+                                     first = encode_all(learner, first_obs);
+  const torch::Tensor phi = now.critic.to(torch::kCPU), phi_next = next.critic.to(torch::kCPU);
   const torch::Tensor a = stack_rows(actions), r = torch::tensor(rewards).unsqueeze(1),
                       d = torch::tensor(discounts).unsqueeze(1);
-  const torch::Tensor a_next =
-      learner.deterministic_actions(encode_all(learner, next_obs, true)).to(torch::kCPU);
-  const torch::Tensor phi_first = encode_all(learner, first_obs);
-  const torch::Tensor a_first =
-      learner.deterministic_actions(encode_all(learner, first_obs, true)).to(torch::kCPU);
+  const torch::Tensor a_next = learner.deterministic_actions(next.policy).to(torch::kCPU);
+  const torch::Tensor phi_first = first.critic.to(torch::kCPU);
+  const torch::Tensor a_first = learner.deterministic_actions(first.policy).to(torch::kCPU);
   const int64_t in = phi.size(1) + a.size(1);
   auto make_net = [&] {
     return torch::nn::Sequential(torch::nn::Linear(in, 256), torch::nn::ReLU(), torch::nn::Linear(256, 256),

@@ -89,9 +89,12 @@ class Learner {
   std::vector<float> act(const torch::Tensor& observation, bool deterministic);
 
   // Offline evaluation (batched, unaugmented, no gradient).
-  /// The critic's input: student features of observations [B, ...]
-  /// (states pass through).
-  torch::Tensor encode_observations(const torch::Tensor& observations);
+  /// The critic's input (student features; states pass through) and the
+  /// actor's input for observations [B, ...], from one student encoding.
+  struct ObservationFeatures {
+    torch::Tensor critic, policy;
+  };
+  ObservationFeatures encode_observations(const torch::Tensor& observations);
   /// The actor's input for observations [B, ...] (its own head under
   /// actor_head=own, else the student feature).
   torch::Tensor policy_features(const torch::Tensor& observations);
