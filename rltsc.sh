@@ -30,6 +30,8 @@ PACKAGES=(
   python3-rosnode python3-rosparam python3-matplotlib
   libroscpp-dev librosbag-dev libtf2-ros-dev libtf2-dev libtf2-msgs-dev
   libsensor-msgs-dev libgeometry-msgs-dev libstd-msgs-dev libstd-srvs-dev
+  libcv-bridge-dev libdiagnostic-updater-dev python3-numpy
+  python3-sensor-msgs python3-std-srvs python3-geometry-msgs python3-tf2-msgs python3-diagnostic-msgs
   libros-rosgraph-msgs-dev
   libmujoco-dev libqhull-dev libosmesa6-dev libeigen3-dev libpng-dev libyaml-cpp-dev
   libtorch-dev libopenblas0-pthread libopenblas-dev

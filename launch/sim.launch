@@ -10,6 +10,8 @@
   <arg name="ns" default="sim"/>
   <arg name="frame_prefix" default="" doc="tf prefix, for several simulators"/>
   <arg name="publish_clock" default="true"/>
+  <arg name="mode" default="lockstep" doc="lockstep (stepped by the step service) | free_run (advances on its own)"/>
+  <arg name="realtime_factor" default="1.0" doc="free_run: sim seconds per wall second"/>
   <arg name="rviz" default="false"/>
   <arg name="publish_images" default="true"/>
   <arg name="required" default="true" doc="the launch ends if this simulator dies"/>
@@ -29,6 +31,8 @@
       <param name="frame_prefix" value="$(arg frame_prefix)"/>
       <param name="publish_clock" value="$(arg publish_clock)"/>
       <param name="publish_images" value="$(arg publish_images)"/>
+      <param name="mode" value="$(arg mode)"/>
+      <param name="realtime_factor" value="$(arg realtime_factor)"/>
     </node>
   </group>
 

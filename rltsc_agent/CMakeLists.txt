@@ -7,13 +7,15 @@ if(NOT CMAKE_BUILD_TYPE)
   set(CMAKE_BUILD_TYPE Release)
 endif()
 
-find_package(catkin REQUIRED COMPONENTS roscpp rltsc_msgs)
+set(rltsc_agent_ros_deps roscpp std_msgs std_srvs sensor_msgs cv_bridge diagnostic_updater rltsc_msgs)
+find_package(catkin REQUIRED COMPONENTS ${rltsc_agent_ros_deps})
+find_package(OpenCV REQUIRED COMPONENTS core imgproc)
 # Here, not only in core/: imported targets are visible to this directory's
 # test targets only if found at this level.
 find_package(Torch REQUIRED)
 find_package(yaml-cpp REQUIRED)
 catkin_package(INCLUDE_DIRS include core/include LIBRARIES rltsc_agent_core rltsc_agent_ros
-  CATKIN_DEPENDS roscpp rltsc_msgs rltsc_sim)
+  CATKIN_DEPENDS ${rltsc_agent_ros_deps} rltsc_sim)
 
 # rltsc_sim_core comes from the rltsc_sim package's source tree (same build).
 add_subdirectory(core)
@@ -24,15 +26,24 @@ set_target_properties(rltsc_train rltsc_learner_bench PROPERTIES
 
 # The ROS layer: simulator nodes as environment sources, and the node.
 # rltsc_sim_ros is a target of this same catkin build.
-add_library(rltsc_agent_ros src/ros_environment.cpp)
-target_include_directories(rltsc_agent_ros PUBLIC include ${catkin_INCLUDE_DIRS})
-target_link_libraries(rltsc_agent_ros PUBLIC rltsc_agent_core rltsc_sim_ros ${catkin_LIBRARIES})
+add_library(rltsc_agent_ros src/ros_environment.cpp src/image_input.cpp)
+target_include_directories(rltsc_agent_ros PUBLIC include ${catkin_INCLUDE_DIRS} ${OpenCV_INCLUDE_DIRS})
+target_link_libraries(rltsc_agent_ros PUBLIC rltsc_agent_core rltsc_sim_ros ${catkin_LIBRARIES} ${OpenCV_LIBRARIES})
 target_compile_options(rltsc_agent_ros PRIVATE -Wall -Wextra)
 add_dependencies(rltsc_agent_ros ${catkin_EXPORTED_TARGETS})
 
 add_executable(rltsc_agent_node src/agent_node.cpp)
 target_link_libraries(rltsc_agent_node PRIVATE rltsc_agent_ros)
 target_compile_options(rltsc_agent_node PRIVATE -Wall -Wextra)
+
+# A checkpoint's policy on a camera topic (robots, free-running simulators).
+add_executable(rltsc_policy_node src/policy_node.cpp)
+target_link_libraries(rltsc_policy_node PRIVATE rltsc_agent_ros)
+target_compile_options(rltsc_policy_node PRIVATE -Wall -Wextra)
+
+add_executable(rltsc_deploy_bench bench/deploy_bench.cpp)
+target_link_libraries(rltsc_deploy_bench PRIVATE rltsc_agent_ros)
+target_compile_options(rltsc_deploy_bench PRIVATE -Wall -Wextra)
 
 add_executable(rltsc_agent_bench bench/agent_bench.cpp)
 target_link_libraries(rltsc_agent_bench PRIVATE rltsc_agent_ros)
@@ -42,6 +53,8 @@ if(CATKIN_ENABLE_TESTING)
   catkin_add_gtest(rltsc_agent_core_test ${RLTSC_AGENT_CORE_TEST_SOURCES})
   target_link_libraries(rltsc_agent_core_test rltsc_agent_core ${GTEST_MAIN_LIBRARIES})
   target_compile_definitions(rltsc_agent_core_test PRIVATE ${RLTSC_AGENT_CORE_TEST_DEFINITIONS})
+  catkin_add_gtest(rltsc_agent_image_input_test test/test_image_input.cpp)
+  target_link_libraries(rltsc_agent_image_input_test rltsc_agent_ros ${GTEST_MAIN_LIBRARIES})
 
   # The node through roslaunch: sessions, resume, ROS path = in-process,
   # recovery from a dead simulator, SIGINT, bad parameters.
@@ -49,4 +62,8 @@ if(CATKIN_ENABLE_TESTING)
   add_rostest(test/train_session.test DEPENDENCIES rltsc_agent_node rltsc_train rltsc_sim_node)
   add_rostest(test/agent_recovery.test DEPENDENCIES rltsc_agent_node rltsc_sim_node)
   add_rostest(test/agent_bad_params.test DEPENDENCIES rltsc_agent_node)
+  # Deployment: closed loop through topics with a free-running simulator,
+  # the lockstep actions on recorded frames, staleness, image encodings.
+  add_rostest(test/deploy_free_run.test DEPENDENCIES rltsc_policy_node rltsc_sim_node rltsc_train)
+  add_rostest(test/deploy_topics.test DEPENDENCIES rltsc_policy_node rltsc_agent_node rltsc_sim_node rltsc_train)
 endif()

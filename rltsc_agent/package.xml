@@ -8,7 +8,13 @@
 
   <buildtool_depend>catkin</buildtool_depend>
   <depend>roscpp</depend>
+  <depend>std_msgs</depend>
+  <depend>std_srvs</depend>
+  <depend>sensor_msgs</depend>
+  <depend>cv_bridge</depend>
+  <depend>diagnostic_updater</depend>
   <depend>rltsc_msgs</depend>
   <depend>rltsc_sim</depend>
   <test_depend>rostest</test_depend>
+  <test_depend>rosbag</test_depend>
 </package>

@@ -2,7 +2,7 @@
 <package format="2">
   <name>rltsc_msgs</name>
   <version>0.1.0</version>
-  <description>Messages and services of the RLTSC node suite: lockstep simulator control (Step, Reset, LoadTask, GetSpec).</description>
+  <description>Messages and services of the RLTSC node suite: lockstep simulator control (Step, Reset, LoadTask, GetSpec), state access (GetState, SetState), episode records and summaries, training progress.</description>
   <maintainer email="dev@rltsc.invalid">RLTSC developers</maintainer>
   <license>BSD</license>
 

@@ -7,8 +7,10 @@ if(NOT CMAKE_BUILD_TYPE)
   set(CMAKE_BUILD_TYPE Release)
 endif()
 
-set(rltsc_sim_ros_deps roscpp std_msgs sensor_msgs geometry_msgs rosgraph_msgs tf2_ros tf2_msgs rltsc_msgs)
+set(rltsc_sim_ros_deps roscpp std_msgs std_srvs sensor_msgs geometry_msgs rosgraph_msgs tf2_ros tf2_msgs rltsc_msgs)
 find_package(catkin REQUIRED COMPONENTS ${rltsc_sim_ros_deps})
+# The rltsc_env Python client (python/rltsc_env, setup.py).
+catkin_python_setup()
 
 catkin_package(
   INCLUDE_DIRS include core/include
@@ -58,4 +60,7 @@ if(CATKIN_ENABLE_TESTING)
   add_executable(rltsc_sim_command_publisher test/command_publisher.cpp)
   target_link_libraries(rltsc_sim_command_publisher ${catkin_LIBRARIES})
   add_rostest(test/sim_node_hz.test DEPENDENCIES rltsc_sim_node rltsc_sim_command_publisher)
+  # The rltsc_env client: episodes, errors, state round trips, free running.
+  add_rostest(test/python_client.test DEPENDENCIES rltsc_sim_node)
+  add_rostest(test/free_run.test DEPENDENCIES rltsc_sim_node)
 endif()

@@ -29,6 +29,7 @@ add_library(rltsc_agent_core STATIC
   src/run_log.cpp
   src/checkpoint.cpp
   src/offline_evaluation.cpp
+  src/deployment.cpp
   src/trainer.cpp
 )
 set_target_properties(rltsc_agent_core PROPERTIES POSITION_INDEPENDENT_CODE ON)
@@ -52,7 +53,8 @@ set(RLTSC_AGENT_CORE_TEST_SOURCES
   ${CMAKE_CURRENT_SOURCE_DIR}/test/test_learner.cpp
   ${CMAKE_CURRENT_SOURCE_DIR}/test/test_trainer.cpp
   ${CMAKE_CURRENT_SOURCE_DIR}/test/test_checkpoint.cpp
-  ${CMAKE_CURRENT_SOURCE_DIR}/test/test_offline_evaluation.cpp)
+  ${CMAKE_CURRENT_SOURCE_DIR}/test/test_offline_evaluation.cpp
+  ${CMAKE_CURRENT_SOURCE_DIR}/test/test_deployment.cpp)
 # Checked-in files the tests read (a checkpoint of an earlier version).
 set(RLTSC_AGENT_CORE_TEST_DEFINITIONS RLTSC_AGENT_TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/test/data")
 get_directory_property(rltsc_agent_core_has_parent PARENT_DIRECTORY)

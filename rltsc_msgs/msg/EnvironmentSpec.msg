@@ -1,6 +1,9 @@
 # What a simulator offers a learner: sizes of actions and observations.
 string task                 # registered task name, e.g. cartpole_swingup
-int32 action_dim            # actions are in [-1, 1]^action_dim, actuator order
+int32 action_dim            # actions are in [action_low, action_high], actuator order
+string[] actuator_names     # one per action dimension (the MJCF actuator names)
+float64[] action_low        # per dimension; the actuators clamp to these
+float64[] action_high
 int32 state_dim             # length of the physical-state vector
 int32 image_width           # pixels; 0 if the simulator does not render
 int32 image_height          # pixels

@@ -9,4 +9,5 @@ int32 image_width           # 0 if the simulator does not render
 int32 image_height
 string camera               # camera name or index of the observations
 float64[] state             # the first physical-state observation
-uint8[] initial_state       # the environment state right after the reset (rltsc_sim binary format)
+uint8[] initial_state       # the environment state right after the reset: rltsc_sim's versioned
+                            # state blob (magic "RLTSCENV", format version; rltsc_sim/environment.h)

@@ -1,5 +1,8 @@
 # Published by rltsc_sim_node after every step: the action taken and what it
 # brought. step_type LAST marks the end of the episode.
+uint8 FIRST=0
+uint8 MID=1
+uint8 LAST=2
 Header header               # stamp: simulated time of the resulting observation
 int64 episode_id
 int64 step_index            # agent steps taken in this episode, this one included
@@ -7,4 +10,4 @@ float64[] action            # as received (the actuators clamp to [-1, 1])
 float64[] state             # the physical-state observation reached
 float64 reward
 float64 discount
-uint8 step_type             # 1 MID, 2 LAST (EnvironmentSpec/Step.srv constants)
+uint8 step_type             # MID, or LAST at the end of the episode

@@ -148,6 +148,9 @@ rltsc_msgs::EnvironmentSpec to_spec_msg(const EnvironmentSpec& spec, const std::
   rltsc_msgs::EnvironmentSpec msg;
   msg.task = spec.task;
   msg.action_dim = spec.action_dim;
+  msg.actuator_names = spec.actuator_names;
+  msg.action_low = spec.action_low;
+  msg.action_high = spec.action_high;
   msg.state_dim = spec.state_dim;
   msg.image_width = spec.image_width;
   msg.image_height = spec.image_height;
@@ -185,6 +188,9 @@ EnvironmentSpec from_spec_msg(const rltsc_msgs::EnvironmentSpec& msg) {
   EnvironmentSpec spec;
   spec.task = msg.task;
   spec.action_dim = msg.action_dim;
+  spec.actuator_names = msg.actuator_names;
+  spec.action_low = msg.action_low;
+  spec.action_high = msg.action_high;
   spec.state_dim = msg.state_dim;
   spec.image_width = msg.image_width;
   spec.image_height = msg.image_height;
@@ -208,16 +214,12 @@ rltsc_msgs::EpisodeStart make_episode_start(const Environment& env, const TimeSt
   msg.image_height = env.spec().image_height;
   msg.camera = env.config().camera;
   msg.state = first.state;
-  std::ostringstream state(std::ios::binary);
-  write_environment_state(state, env.save_state());
-  const std::string bytes = state.str();
-  msg.initial_state.assign(bytes.begin(), bytes.end());
+  msg.initial_state = encode_environment_state(env.save_state());
   return msg;
 }
 
 EnvironmentState episode_start_state(const rltsc_msgs::EpisodeStart& msg) {
-  std::istringstream in(std::string(msg.initial_state.begin(), msg.initial_state.end()), std::ios::binary);
-  return read_environment_state(in);
+  return decode_environment_state(msg.initial_state);
 }
 
 rltsc_msgs::StepRecord make_step_record(const TimeStep& step, const std::vector<double>& action) {

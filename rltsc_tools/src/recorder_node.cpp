@@ -99,7 +99,7 @@ class Recorder {
 
   void on_step_record(const ros::MessageEvent<rltsc_msgs::StepRecord const>& event) {
     write(event);
-    if (event.getMessage()->step_type == 2) ++episodes_in_bag_;
+    if (event.getMessage()->step_type == rltsc_msgs::StepRecord::LAST) ++episodes_in_bag_;
   }
 
   template <typename M>

@@ -8,7 +8,7 @@
 namespace rltsc_tools {
 
 bool RecordedEpisode::complete() const {
-  if (steps.empty() || steps.rbegin()->second.step_type != 2) return false;
+  if (steps.empty() || steps.rbegin()->second.step_type != rltsc_msgs::StepRecord::LAST) return false;
   return steps.begin()->first == 1 && steps.rbegin()->first == static_cast<std::int64_t>(steps.size());
 }
 

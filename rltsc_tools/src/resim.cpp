@@ -74,7 +74,7 @@ Verdict resimulate(const RecordedEpisode& episode, const Recording& recording) {
     } else {
       v.first_difference = compare_frame(record.header.stamp, step.frame, index);
     }
-    v.complete = record.step_type == 2;
+    v.complete = record.step_type == rltsc_msgs::StepRecord::LAST;
   }
   return v;
 }

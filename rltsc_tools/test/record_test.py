@@ -101,6 +101,20 @@ class RecordTest(unittest.TestCase):
         self.assertEqual(result.returncode, 2, result.stdout)
         self.assertIn("DIFFERS at step 40: reward", result.stdout)
 
+    def test_a_state_of_another_format_version_is_refused_by_name(self):
+        other = self.out + "/other_version.bag"
+        with rosbag.Bag(self.bag_path) as bag, rosbag.Bag(other, "w") as out:
+            for topic, msg, t in bag.read_messages():
+                if topic == "/sim_0/episode_start":
+                    self.assertEqual(bytes(msg.initial_state[:8]), b"RLTSCENV")
+                    blob = bytearray(msg.initial_state)
+                    blob[8] = 9  # format version 9
+                    msg.initial_state = bytes(blob)
+                out.write(topic, msg, t)
+        result = resim(other)
+        self.assertNotEqual(result.returncode, 0, result.stdout)
+        self.assertIn("format version 9", result.stdout)
+
     def test_bag_of_a_killed_recorder_is_reindexed_and_resimulated(self):
         out = self.out + "/crash"
         recorder = subprocess.Popen(["rosrun", "rltsc_tools", "rltsc_recorder", "__name:=crashing",

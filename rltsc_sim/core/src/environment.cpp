@@ -1,8 +1,10 @@
 #include "rltsc_sim/environment.h"
 
+#include <algorithm>
 #include <cmath>
 #include <istream>
 #include <ostream>
+#include <sstream>
 #include <stdexcept>
 
 #include "rltsc_sim/binary_io.h"
@@ -66,7 +68,15 @@ Environment::Environment(EnvironmentConfig config)
   }
   const int repeat = config_.action_repeat > 0 ? config_.action_repeat : info_->default_action_repeat;
   spec_.task = info_->name;
-  spec_.action_dim = physics_->model()->nu;
+  const mjModel* model = physics_->model();
+  spec_.action_dim = model->nu;
+  for (int a = 0; a < model->nu; ++a) {
+    const char* name = mj_id2name(model, mjOBJ_ACTUATOR, a);
+    spec_.actuator_names.push_back(name && *name ? name : "actuator" + std::to_string(a));
+    const bool limited = model->actuator_ctrllimited[a];
+    spec_.action_low.push_back(limited ? model->actuator_ctrlrange[2 * a] : -1.0);
+    spec_.action_high.push_back(limited ? model->actuator_ctrlrange[2 * a + 1] : 1.0);
+  }
   spec_.state_dim = info_->state_dim;
   spec_.image_width = config_.render ? config_.image_width : 0;
   spec_.image_height = config_.render ? config_.image_height : 0;
@@ -144,6 +154,8 @@ TimeStep Environment::make_time_step(StepType type, double reward) {
   if (config_.render) time_step.frame = render_observation();
   return time_step;
 }
+
+std::vector<double> Environment::state_observation() const { return task_->state_observation(*physics_); }
 
 Image Environment::render_observation() {
   return renderer_->render(physics_->data(), camera_id_, config_.image_width, config_.image_height);
@@ -254,6 +266,39 @@ void write_environment_state(std::ostream& out, const EnvironmentState& s) {
     bio::put(out, frame.height);
     bio::put_vector(out, frame.rgb);
   }
+}
+
+namespace {
+const char kStateMagic[8] = {'R', 'L', 'T', 'S', 'C', 'E', 'N', 'V'};
+}
+
+std::vector<std::uint8_t> encode_environment_state(const EnvironmentState& state) {
+  std::ostringstream out(std::ios::binary);
+  out.write(kStateMagic, sizeof(kStateMagic));
+  bio::put(out, kEnvironmentStateFormat);
+  write_environment_state(out, state);
+  const std::string bytes = out.str();
+  return std::vector<std::uint8_t>(bytes.begin(), bytes.end());
+}
+
+EnvironmentState decode_environment_state(const std::vector<std::uint8_t>& blob) {
+  if (blob.size() < sizeof(kStateMagic) + sizeof(std::uint32_t) ||
+      !std::equal(kStateMagic, kStateMagic + sizeof(kStateMagic), blob.begin())) {
+    throw std::runtime_error(
+        "environment state blob has no RLTSCENV header (not a state, or written before format version 1)");
+  }
+  std::istringstream in(std::string(blob.begin(), blob.end()), std::ios::binary);
+  in.ignore(sizeof(kStateMagic));
+  const auto format = bio::take<std::uint32_t>(in, kStateWhat);
+  if (format != kEnvironmentStateFormat) {
+    throw std::runtime_error("environment state blob is format version " + std::to_string(format) +
+                             "; this rltsc_sim reads version " + std::to_string(kEnvironmentStateFormat));
+  }
+  EnvironmentState state = read_environment_state(in);
+  if (in.peek() != std::char_traits<char>::eof()) {
+    throw std::runtime_error("environment state blob has bytes after its end (corrupt)");
+  }
+  return state;
 }
 
 EnvironmentState read_environment_state(std::istream& in) {

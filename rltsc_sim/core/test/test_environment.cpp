@@ -150,6 +150,22 @@ TEST(Environment, SpecFollowsTaskAndConfig) {
   EXPECT_EQ(env.spec().action_repeat, 4);
   EXPECT_EQ(env.spec().episode_agent_steps, 250);
   EXPECT_EQ(env.spec().image_width, 0);  // rendering off
+  EXPECT_EQ(env.spec().actuator_names,
+            (std::vector<std::string>{"bthigh", "bshin", "bfoot", "fthigh", "fshin", "ffoot"}));
+  EXPECT_EQ(env.spec().action_low, std::vector<double>(6, -1.0));
+  EXPECT_EQ(env.spec().action_high, std::vector<double>(6, 1.0));
+}
+
+TEST_P(EveryTask, ActionBoundsAreTheActuatorsControlRanges) {
+  Environment env(state_only(GetParam()));
+  const EnvironmentSpec& spec = env.spec();
+  ASSERT_EQ(spec.actuator_names.size(), static_cast<std::size_t>(spec.action_dim));
+  ASSERT_EQ(spec.action_low.size(), static_cast<std::size_t>(spec.action_dim));
+  for (int a = 0; a < spec.action_dim; ++a) {
+    EXPECT_FALSE(spec.actuator_names[a].empty());
+    EXPECT_EQ(spec.action_low[a], -1.0);  // every suite task: ctrlrange -1 1
+    EXPECT_EQ(spec.action_high[a], 1.0);
+  }
 }
 
 TEST(Environment, WrongActionLengthIsRejectedAndStateKept) {
@@ -273,6 +289,48 @@ TEST(EnvironmentState, TruncatedStreamIsAnError) {
   write_environment_state(stream, env.save_state());
   std::stringstream truncated(stream.str().substr(0, stream.str().size() / 2));
   EXPECT_THROW(read_environment_state(truncated), std::runtime_error);
+}
+
+TEST(EnvironmentState, BlobCarriesMagicAndVersionAndRoundTrips) {
+  EnvironmentConfig config;
+  config.task = "reacher_easy";
+  Environment env(config);
+  env.reset(6);
+  env.step({0.5, -0.5});
+  const std::vector<std::uint8_t> blob = encode_environment_state(env.save_state());
+  ASSERT_GT(blob.size(), 12u);
+  EXPECT_EQ(std::string(blob.begin(), blob.begin() + 8), "RLTSCENV");
+  EXPECT_EQ(blob[8], kEnvironmentStateFormat);  // little-endian uint32 after the magic
+  const TimeStep expected = env.step({0.1, 0.2});
+  env.restore_state(decode_environment_state(blob));
+  EXPECT_EQ(env.step({0.1, 0.2}).state, expected.state);
+}
+
+TEST(EnvironmentState, BlobsOfAnotherVersionOrWithoutHeaderAreRefusedByName) {
+  Environment env(state_only("cartpole_swingup"));
+  env.reset(0);
+  std::vector<std::uint8_t> blob = encode_environment_state(env.save_state());
+  auto message = [](const std::vector<std::uint8_t>& bytes) -> std::string {
+    try {
+      decode_environment_state(bytes);
+    } catch (const std::runtime_error& error) {
+      return error.what();
+    }
+    return "accepted";
+  };
+  std::vector<std::uint8_t> newer = blob;
+  newer[8] = 7;
+  EXPECT_NE(message(newer).find("format version 7"), std::string::npos) << message(newer);
+  std::stringstream bare;  // what EpisodeStart carried before version 1
+  write_environment_state(bare, env.save_state());
+  const std::string bytes = bare.str();
+  EXPECT_NE(message(std::vector<std::uint8_t>(bytes.begin(), bytes.end())).find("no RLTSCENV header"),
+            std::string::npos);
+  EXPECT_NE(message(std::vector<std::uint8_t>(blob.begin(), blob.begin() + blob.size() / 2)).find("truncated"),
+            std::string::npos);
+  std::vector<std::uint8_t> longer = blob;
+  longer.push_back(0);
+  EXPECT_NE(message(longer).find("bytes after its end"), std::string::npos);
 }
 
 TEST(PixelLayout, HwcToChwPutsEachChannelInItsPlane) {

@@ -43,7 +43,9 @@ struct EnvironmentConfig {
 /// What the learner needs to size its networks.
 struct EnvironmentSpec {
   std::string task;
-  int action_dim = 0;  ///< actions are in [-1, 1]^action_dim
+  int action_dim = 0;  ///< actions are in [action_low, action_high]
+  std::vector<std::string> actuator_names;  ///< per action dimension (MJCF names)
+  std::vector<double> action_low, action_high;  ///< the actuators' control ranges
   int state_dim = 0;
   int image_width = 0;
   int image_height = 0;
@@ -88,6 +90,15 @@ struct EnvironmentState {
 void write_environment_state(std::ostream& out, const EnvironmentState& state);
 EnvironmentState read_environment_state(std::istream& in);
 
+/// The state as a self-describing blob for messages and bags: the magic
+/// "RLTSCENV", a format version (kEnvironmentStateFormat), then
+/// write_environment_state's bytes.
+constexpr std::uint32_t kEnvironmentStateFormat = 1;
+std::vector<std::uint8_t> encode_environment_state(const EnvironmentState& state);
+/// std::runtime_error naming the problem for bytes without the magic, of
+/// another format version, truncated or corrupt.
+EnvironmentState decode_environment_state(const std::vector<std::uint8_t>& blob);
+
 /// One task instance: physics, task logic, renderer and episode bookkeeping.
 ///
 /// Not thread-safe; use each Environment from one thread at a time
@@ -117,6 +128,9 @@ class Environment {
 
   /// Renders any camera at any size from the current state.
   Image render(int camera_id, int width, int height);
+
+  /// The task's state observation of the current physics (as in TimeStep).
+  std::vector<double> state_observation() const;
 
   EnvironmentState save_state() const;
   /// Throws std::invalid_argument if the state's sizes do not fit the model.

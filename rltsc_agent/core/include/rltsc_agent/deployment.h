@@ -1,0 +1,99 @@
+#pragma once
+
+// A trained policy acting on a world that runs on its own clock (a robot,
+// a free-running simulator): observations arrive when they arrive, the
+// policy is asked for an action when the controller needs one. ROS-free:
+// times are seconds on whatever clock the caller uses.
+
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "rltsc_agent/config.h"
+#include "rltsc_agent/environment_source.h"
+#include "rltsc_agent/learner.h"
+
+namespace rltsc_agent {
+
+/// What to send while the newest observation is too old (or none came yet).
+enum class StaleAction {
+  kZero,  ///< the zero action (every task's actuators are at rest there)
+  kHold,  ///< the last action the policy gave (zero before the first)
+};
+StaleAction parse_stale_action(const std::string& name);  ///< "zero" | "hold"
+
+struct DeploymentConfig {
+  double max_image_age = 0.5;  ///< s: older observations are stale
+  StaleAction stale_action = StaleAction::kZero;
+  int input_width = 84;  ///< the frame size the policy was trained on (rltsc_train: 84)
+  int input_height = 84;
+};
+
+enum class PolicyStatus {
+  kActing,    ///< the action is the policy's, on a fresh observation
+  kWaiting,   ///< no observation yet: the stale action
+  kStale,     ///< the newest observation is older than max_image_age: the stale action
+  kDisabled,  ///< acting is switched off: no action
+};
+const char* to_string(PolicyStatus status);
+
+struct PolicyDecision {
+  PolicyStatus status = PolicyStatus::kWaiting;
+  std::vector<double> action;  ///< empty when disabled
+  double observation_age = -1;  ///< s; -1 without an observation
+};
+
+/// The deterministic policy of a checkpoint, with its own frame stack.
+///
+/// The stack advances once per act() call (the control rate), with the
+/// newest frame at that moment; it restarts (the next frame fills it, as a
+/// reset does) at construction, after restart(), after a stale spell and
+/// after re-enabling, so frames from before a gap never mix with later ones.
+class DeployedPolicy {
+ public:
+  /// Loads `run`'s learner on the CPU or the device its settings name.
+  /// The task spec (action size and bounds, state size, control timestep)
+  /// comes from the task the checkpoint's config names.
+  DeployedPolicy(const CheckpointRun& run, DeploymentConfig config);
+
+  const rltsc_sim::EnvironmentSpec& task_spec() const { return task_spec_; }
+  const ResolvedConfig& run_config() const { return run_config_; }
+  const DeploymentConfig& config() const { return config_; }
+  bool pixels() const { return run_config_.agent.pixels(); }
+  /// Seconds between actions at the trained control rate: control timestep
+  /// x action repeat.
+  double control_period() const;
+
+  /// The newest camera frame, already of the input size (std::invalid_argument
+  /// otherwise); `stamp`: when it was taken.
+  void observe_frame(rltsc_sim::Image frame, double stamp);
+  /// The newest state observation (sac_state checkpoints); std::invalid_argument
+  /// for a wrong length or a non-finite value.
+  void observe_state(std::vector<double> state, double stamp);
+  /// A new episode: the next frame fills the stack.
+  void restart();
+  void set_enabled(bool enabled);
+  bool enabled() const { return enabled_; }
+
+  /// The action at time `now`, clamped to the task's action bounds.
+  PolicyDecision act(double now);
+
+ private:
+  std::vector<double> stale_action() const;
+  std::vector<double> clamp(const std::vector<float>& action) const;
+
+  ResolvedConfig run_config_;
+  DeploymentConfig config_;
+  rltsc_sim::EnvironmentSpec task_spec_;
+  std::unique_ptr<Learner> learner_;
+  FrameStack frames_;
+  bool restart_stack_ = true;
+  bool enabled_ = true;
+  std::optional<rltsc_sim::Image> newest_frame_;
+  std::optional<std::vector<double>> newest_state_;
+  double newest_stamp_ = 0;
+  std::vector<double> last_action_;
+};
+
+}  // namespace rltsc_agent

@@ -1,0 +1,133 @@
+#include "rltsc_agent/deployment.h"
+
+#include <algorithm>
+#include <cmath>
+#include <stdexcept>
+
+namespace rltsc_agent {
+
+StaleAction parse_stale_action(const std::string& name) {
+  if (name == "zero") return StaleAction::kZero;
+  if (name == "hold") return StaleAction::kHold;
+  throw std::invalid_argument("stale action '" + name + "' is not zero or hold");
+}
+
+const char* to_string(PolicyStatus status) {
+  switch (status) {
+    case PolicyStatus::kActing:
+      return "acting";
+    case PolicyStatus::kWaiting:
+      return "waiting for the first observation";
+    case PolicyStatus::kStale:
+      return "observation stale";
+    case PolicyStatus::kDisabled:
+      return "disabled";
+  }
+  return "?";
+}
+
+namespace {
+
+// The task's spec without a GL context: sizes, bounds and timing only.
+rltsc_sim::EnvironmentSpec task_spec_of(const ResolvedConfig& run) {
+  rltsc_sim::EnvironmentConfig env;
+  env.task = run.train.task;
+  env.action_repeat = run.train.action_repeat;
+  env.frame_stack = run.agent.frame_stack;
+  env.render = false;
+  return rltsc_sim::Environment(env).spec();
+}
+
+}  // namespace
+
+DeployedPolicy::DeployedPolicy(const CheckpointRun& run, DeploymentConfig config)
+    : run_config_(run.config),
+      config_(config),
+      task_spec_(task_spec_of(run.config)),
+      frames_(run.config.agent.frame_stack) {
+  if (!(config_.max_image_age > 0)) throw std::invalid_argument("max_image_age must be positive");
+  if (config_.input_width < 1 || config_.input_height < 1)
+    throw std::invalid_argument("the policy's input size must be positive");
+  rltsc_sim::EnvironmentSpec input = task_spec_;
+  input.image_width = pixels() ? config_.input_width : 0;
+  input.image_height = pixels() ? config_.input_height : 0;
+  learner_ = std::make_unique<Learner>(run_config_.agent, observation_spec(input, run_config_.agent.frame_stack), 0);
+  learner_->load(run.learner_path);
+  last_action_.assign(task_spec_.action_dim, 0.0);
+}
+
+double DeployedPolicy::control_period() const { return task_spec_.control_timestep * task_spec_.action_repeat; }
+
+void DeployedPolicy::observe_frame(rltsc_sim::Image frame, double stamp) {
+  if (frame.width != config_.input_width || frame.height != config_.input_height) {
+    throw std::invalid_argument("frame of " + std::to_string(frame.width) + "x" + std::to_string(frame.height) +
+                                "; the policy takes " + std::to_string(config_.input_width) + "x" +
+                                std::to_string(config_.input_height));
+  }
+  newest_frame_ = std::move(frame);
+  newest_stamp_ = stamp;
+}
+
+void DeployedPolicy::observe_state(std::vector<double> state, double stamp) {
+  if (static_cast<int>(state.size()) != task_spec_.state_dim) {
+    throw std::invalid_argument("state of " + std::to_string(state.size()) + " values; task " + task_spec_.task +
+                                " has " + std::to_string(task_spec_.state_dim));
+  }
+  for (double v : state)
+    if (!std::isfinite(v)) throw std::invalid_argument("state holds a non-finite value");
+  newest_state_ = std::move(state);
+  newest_stamp_ = stamp;
+}
+
+void DeployedPolicy::restart() { restart_stack_ = true; }
+
+void DeployedPolicy::set_enabled(bool enabled) {
+  if (enabled && !enabled_) restart_stack_ = true;
+  enabled_ = enabled;
+}
+
+std::vector<double> DeployedPolicy::stale_action() const {
+  if (config_.stale_action == StaleAction::kHold) return last_action_;
+  return std::vector<double>(task_spec_.action_dim, 0.0);
+}
+
+std::vector<double> DeployedPolicy::clamp(const std::vector<float>& action) const {
+  std::vector<double> out(action.size());
+  for (std::size_t i = 0; i < action.size(); ++i)
+    out[i] = std::clamp<double>(action[i], task_spec_.action_low[i], task_spec_.action_high[i]);
+  return out;
+}
+
+PolicyDecision DeployedPolicy::act(double now) {
+  PolicyDecision decision;
+  const bool have = pixels() ? newest_frame_.has_value() : newest_state_.has_value();
+  if (have) decision.observation_age = now - newest_stamp_;
+  if (!enabled_) {
+    decision.status = PolicyStatus::kDisabled;
+    return decision;
+  }
+  if (!have || decision.observation_age > config_.max_image_age) {
+    decision.status = have ? PolicyStatus::kStale : PolicyStatus::kWaiting;
+    decision.action = stale_action();
+    restart_stack_ = true;
+    return decision;
+  }
+  torch::Tensor observation;
+  if (pixels()) {
+    if (restart_stack_) {
+      frames_.start(*newest_frame_);
+    } else {
+      frames_.push(*newest_frame_);
+    }
+    observation = frames_.observation();
+  } else {
+    observation = torch::tensor(std::vector<float>(newest_state_->begin(), newest_state_->end()));
+  }
+  restart_stack_ = false;
+  decision.status = PolicyStatus::kActing;
+  decision.action = clamp(learner_->act(observation, true));
+  last_action_ = decision.action;
+  return decision;
+}
+
+}  // namespace rltsc_agent

@@ -1,0 +1,242 @@
+// rltsc_policy_node: a checkpoint's deterministic policy driving a robot (or
+// a free-running simulator) from its camera. The policy itself is
+// rltsc_agent/deployment.h; this file translates. Parameters (private):
+//   ~checkpoint      a checkpoint folder or learner.pt                (required)
+//   ~trigger         timer: act on a ros::Timer at ~rate; frame: act on
+//                    every image (state: every state message)          (timer)
+//   ~rate            Hz; 0: the trained rate, 1 / (control timestep x action repeat)   (0)
+//   ~max_image_age   s; an older newest observation is stale            (0.5)
+//   ~stale_action    zero | hold: what is sent while stale              (zero)
+//   ~fit             crop | stretch: how other image sizes become the input   (crop)
+//   ~input_width, ~input_height   the policy's frame size               (84, 84)
+//   ~enabled         act from the start                                (true)
+//   ~device, ~threads   where the policy runs                          (cpu, 1)
+//   ~diagnostic_period  s between diagnostics                          (1)
+// Topics: image (sensor_msgs/Image) or, for sac_state, state
+// (std_msgs/Float64MultiArray) in; episode_start (rltsc_msgs/EpisodeStart,
+// optional: restarts the frame stack) in; command (std_msgs/Float64MultiArray)
+// out; /diagnostics. Service: ~enable (std_srvs/SetBool).
+// Observation age is now - header.stamp (ROS time: sim time where
+// /use_sim_time is set); a zero stamp counts as the arrival time.
+
+#include <diagnostic_updater/diagnostic_updater.h>
+#include <ros/ros.h>
+#include <rltsc_msgs/EpisodeStart.h>
+#include <std_msgs/Float64MultiArray.h>
+#include <std_srvs/SetBool.h>
+
+#include <chrono>
+#include <deque>
+
+#include "rltsc_agent/deployment.h"
+#include "rltsc_agent/image_input.h"
+#include "rltsc_sim/ros_conversions.h"
+
+namespace rltsc_agent {
+namespace {
+
+struct PolicyNodeConfig {
+  std::string checkpoint;
+  bool act_on_frames = false;
+  double rate = 0;
+  FitMode fit = FitMode::kCrop;
+  bool enabled = true;
+  double diagnostic_period = 1.0;
+  std::vector<std::string> settings;
+  DeploymentConfig deployment;
+};
+
+PolicyNodeConfig read_config(const ros::NodeHandle& params) {
+  PolicyNodeConfig c;
+  if (!params.getParam("checkpoint", c.checkpoint) || c.checkpoint.empty())
+    throw std::invalid_argument("~checkpoint is required (a checkpoint folder or learner.pt)");
+  const std::string trigger = params.param<std::string>("trigger", "timer");
+  if (trigger != "timer" && trigger != "frame")
+    throw std::invalid_argument("~trigger '" + trigger + "' is not timer or frame");
+  c.act_on_frames = trigger == "frame";
+  c.rate = params.param("rate", 0.0);
+  if (c.rate < 0) throw std::invalid_argument("~rate must be >= 0 (0: the trained rate)");
+  c.fit = parse_fit_mode(params.param<std::string>("fit", "crop"));
+  c.enabled = params.param("enabled", true);
+  c.diagnostic_period = params.param("diagnostic_period", 1.0);
+  c.settings = {"device=" + params.param<std::string>("device", "cpu"),
+                "threads=" + std::to_string(params.param("threads", 1))};
+  c.deployment.max_image_age = params.param("max_image_age", 0.5);
+  c.deployment.stale_action = parse_stale_action(params.param<std::string>("stale_action", "zero"));
+  c.deployment.input_width = params.param("input_width", 84);
+  c.deployment.input_height = params.param("input_height", 84);
+  return c;
+}
+
+/// Figures for the diagnostics: inference time, action rate, rejections.
+struct PolicyStatistics {
+  std::deque<double> inference_ms;    ///< the last 100 act() calls
+  std::deque<ros::WallTime> actions;  ///< when the last 100 commands went out
+  long rejected = 0;
+  std::string last_rejection;
+  PolicyDecision last;
+
+  void add(double ms, bool published) {
+    inference_ms.push_back(ms);
+    if (inference_ms.size() > 100) inference_ms.pop_front();
+    if (!published) return;
+    actions.push_back(ros::WallTime::now());
+    if (actions.size() > 100) actions.pop_front();
+  }
+  double action_rate() const {
+    if (actions.size() < 2) return 0;
+    return (actions.size() - 1) / (actions.back() - actions.front()).toSec();
+  }
+  double mean_inference_ms() const {
+    double sum = 0;
+    for (double ms : inference_ms) sum += ms;
+    return inference_ms.empty() ? 0 : sum / inference_ms.size();
+  }
+};
+
+class PolicyNode {
+ public:
+  PolicyNode(ros::NodeHandle& node, ros::NodeHandle& params, PolicyNodeConfig config)
+      : config_(std::move(config)),
+        policy_(checkpoint_run(config_.checkpoint, config_.settings), config_.deployment),
+        updater_(node, params) {
+    policy_.set_enabled(config_.enabled);
+    command_pub_ = node.advertise<std_msgs::Float64MultiArray>("command", 10);
+    if (policy_.pixels()) {
+      observation_sub_ = node.subscribe("image", 2, &PolicyNode::on_image, this);
+    } else {
+      observation_sub_ = node.subscribe("state", 2, &PolicyNode::on_state, this);
+    }
+    episode_sub_ = node.subscribe("episode_start", 10, &PolicyNode::on_episode_start, this);
+    enable_srv_ = params.advertiseService("enable", &PolicyNode::on_enable, this);
+    const double period = config_.rate > 0 ? 1.0 / config_.rate : policy_.control_period();
+    if (!config_.act_on_frames) timer_ = node.createTimer(ros::Duration(period), &PolicyNode::on_timer, this);
+    updater_.setHardwareID("rltsc_policy " + policy_.task_spec().task);
+    updater_.add("policy", this, &PolicyNode::diagnose);
+    diagnostics_timer_ = node.createWallTimer(ros::WallDuration(config_.diagnostic_period),
+                                              [this](const ros::WallTimerEvent&) { updater_.force_update(); });
+    ROS_INFO("rltsc_policy: %s policy for %s from %s, %s, %s; stale after %.3f s: %s action",
+             run_mode_name().c_str(), policy_.task_spec().task.c_str(), config_.checkpoint.c_str(),
+             config_.act_on_frames ? "acting on every observation" : ("acting at " + std::to_string(1.0 / period) + " Hz").c_str(),
+             policy_.enabled() ? "enabled" : "disabled", config_.deployment.max_image_age,
+             config_.deployment.stale_action == StaleAction::kZero ? "zero" : "held");
+  }
+
+ private:
+  std::string run_mode_name() const { return policy_.run_config().agent.mode; }
+
+  // Observation time: the stamp, or the arrival time for unstamped messages.
+  static double stamp_seconds(const ros::Time& stamp) { return (stamp.isZero() ? ros::Time::now() : stamp).toSec(); }
+
+  void on_image(const sensor_msgs::ImageConstPtr& msg) {
+    try {
+      policy_.observe_frame(to_policy_frame(*msg, config_.deployment.input_width, config_.deployment.input_height,
+                                            config_.fit),
+                            stamp_seconds(msg->header.stamp));
+    } catch (const std::invalid_argument& error) {
+      reject(error.what());
+    }
+    if (config_.act_on_frames) act();
+  }
+
+  void on_state(const std_msgs::Float64MultiArrayConstPtr& msg) {
+    try {
+      // Float64MultiArray has no stamp: the arrival time.
+      policy_.observe_state(msg->data, ros::Time::now().toSec());
+    } catch (const std::invalid_argument& error) {
+      reject(error.what());
+    }
+    if (config_.act_on_frames) act();
+  }
+
+  void reject(const std::string& why) {
+    ++statistics_.rejected;
+    statistics_.last_rejection = why;
+    ROS_ERROR_THROTTLE(1.0, "rltsc_policy: observation rejected (%ld so far), acting on the last good one: %s",
+                       statistics_.rejected, why.c_str());
+  }
+
+  void on_episode_start(const rltsc_msgs::EpisodeStart& msg) {
+    policy_.restart();
+    if (msg.task != policy_.task_spec().task) {
+      ROS_ERROR_THROTTLE(10.0, "rltsc_policy: the simulator runs %s; this policy was trained on %s", msg.task.c_str(),
+                         policy_.task_spec().task.c_str());
+    }
+  }
+
+  void on_timer(const ros::TimerEvent&) { act(); }
+
+  void act() {
+    const auto start = std::chrono::steady_clock::now();
+    const PolicyDecision decision = policy_.act(ros::Time::now().toSec());
+    const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
+    if (decision.status == PolicyStatus::kStale) {
+      ROS_WARN_THROTTLE(1.0, "rltsc_policy: newest observation is %.3f s old (max %.3f s): sending the %s action",
+                        decision.observation_age, config_.deployment.max_image_age,
+                        config_.deployment.stale_action == StaleAction::kZero ? "zero" : "held");
+    }
+    if (decision.status != PolicyStatus::kDisabled) {
+      std_msgs::Float64MultiArray command;
+      command.data = decision.action;
+      command_pub_.publish(command);
+    }
+    statistics_.add(ms, decision.status != PolicyStatus::kDisabled);
+    statistics_.last = decision;
+  }
+
+  bool on_enable(std_srvs::SetBool::Request& req, std_srvs::SetBool::Response& res) {
+    policy_.set_enabled(req.data);
+    res.success = true;
+    res.message = req.data ? "acting" : "disabled: no commands are published";
+    ROS_INFO("rltsc_policy: %s", res.message.c_str());
+    return true;
+  }
+
+  void diagnose(diagnostic_updater::DiagnosticStatusWrapper& status) {
+    const PolicyDecision& last = statistics_.last;
+    using diagnostic_msgs::DiagnosticStatus;
+    if (last.status == PolicyStatus::kActing) {
+      status.summary(DiagnosticStatus::OK, "acting");
+    } else if (last.status == PolicyStatus::kDisabled) {
+      status.summary(DiagnosticStatus::OK, "disabled");
+    } else {
+      status.summary(DiagnosticStatus::WARN, to_string(last.status));
+    }
+    if (statistics_.rejected > 0 && last.status == PolicyStatus::kActing)
+      status.mergeSummary(DiagnosticStatus::WARN, "observations rejected");
+    status.add("task", policy_.task_spec().task);
+    status.add("mode", run_mode_name());
+    status.add("observation age (s)", last.observation_age);
+    status.add("inference time, mean of the last 100 (ms)", statistics_.mean_inference_ms());
+    status.add("command rate (Hz)", statistics_.action_rate());
+    status.add("observations rejected", statistics_.rejected);
+    status.add("last rejection", statistics_.last_rejection);
+  }
+
+  PolicyNodeConfig config_;
+  DeployedPolicy policy_;
+  diagnostic_updater::Updater updater_;
+  PolicyStatistics statistics_;
+  ros::Publisher command_pub_;
+  ros::Subscriber observation_sub_, episode_sub_;
+  ros::ServiceServer enable_srv_;
+  ros::Timer timer_;
+  ros::WallTimer diagnostics_timer_;
+};
+
+}  // namespace
+}  // namespace rltsc_agent
+
+int main(int argc, char** argv) {
+  ros::init(argc, argv, "policy");
+  ros::NodeHandle node;
+  ros::NodeHandle params("~");
+  try {
+    rltsc_agent::PolicyNode policy(node, params, rltsc_agent::read_config(params));
+    ros::spin();
+  } catch (const std::exception& error) {
+    ROS_FATAL("rltsc_policy_node: %s", error.what());
+    return 1;
+  }
+  return 0;
+}

@@ -1,0 +1,53 @@
+"""Shared by the deployment rostests: a small trained checkpoint, policy
+nodes started and stopped around a test, waiting."""
+
+import os
+import subprocess
+import tempfile
+import time
+
+TINY = ("eval_episodes=1 eval_every=800 init_random_steps=100 batch_size=16 hidden_dim=32 feature_dim=8 "
+        "projection_dim=8 projection_hidden=16 residual_blocks=1 replay_capacity=2000 threads=1 log_every=800")
+
+
+def wait_for(predicate, timeout, what):
+    deadline = time.time() + timeout
+    while time.time() < deadline:
+        if predicate():
+            return
+        time.sleep(0.02)
+    raise AssertionError("timed out after %.1f s waiting for %s" % (timeout, what))
+
+
+def make_checkpoint(mode="rltsc"):
+    """A short real training run (100 updates) of cartpole_swingup; its folder."""
+    out = tempfile.mkdtemp(prefix="rltsc_deploy_ckpt_")
+    run = subprocess.run(["rosrun", "rltsc_agent", "rltsc_train", "mode=" + mode, "task=cartpole_swingup", "seed=2",
+                          "env_steps=1600", "output_dir=" + out] + TINY.split(),
+                         stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, timeout=600)
+    assert run.returncode == 0, run.stdout
+    assert os.path.exists(out + "/learner.pt"), run.stdout
+    return out
+
+
+class PolicyNode:
+    """rltsc_policy_node in namespace `ns`, with its private params."""
+
+    def __init__(self, ns, checkpoint, remaps=(), **params):
+        args = ["rosrun", "rltsc_agent", "rltsc_policy_node", "__name:=policy", "__ns:=" + ns,
+                "_checkpoint:=" + checkpoint] + ["_%s:=%s" % (k, v) for k, v in params.items()] + list(remaps)
+        self.log = tempfile.NamedTemporaryFile(prefix="rltsc_policy_", suffix=".log", delete=False)
+        self.process = subprocess.Popen(args, stdout=self.log, stderr=subprocess.STDOUT)
+
+    def output(self):
+        with open(self.log.name) as log:
+            return log.read()
+
+    def stop(self):
+        if self.process.poll() is None:
+            self.process.terminate()
+            try:
+                self.process.wait(timeout=20)
+            except subprocess.TimeoutExpired:
+                self.process.kill()
+        return self.process.returncode

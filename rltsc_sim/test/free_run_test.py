@@ -1,0 +1,115 @@
+#!/usr/bin/python3
+"""rltsc_sim_node ~mode:=free_run: wall-clock stepping at the real-time
+factor, zero-order hold of the newest command, episode summaries that add up
+the step records, consecutive seeds, pause, and no lockstep stepping."""
+
+import threading
+import time
+import unittest
+
+import rospy
+import rostest
+import std_srvs.srv
+from rltsc_msgs.msg import EpisodeStart, EpisodeSummary, StepRecord
+from rltsc_msgs.srv import Step
+from std_msgs.msg import Float64MultiArray
+
+
+class FreeRunTest(unittest.TestCase):
+    @classmethod
+    def setUpClass(cls):
+        rospy.init_node("free_run_test")
+        cls.lock = threading.Lock()
+        cls.records, cls.summaries, cls.starts = [], [], []
+        rospy.Subscriber("/sim/step_record", StepRecord, cls.keep(cls.records), queue_size=1000)
+        rospy.Subscriber("/sim/episode_summary", EpisodeSummary, cls.keep(cls.summaries), queue_size=100)
+        rospy.Subscriber("/sim/episode_start", EpisodeStart, cls.keep(cls.starts), queue_size=100)
+        cls.command = rospy.Publisher("/sim/command", Float64MultiArray, queue_size=1)
+        deadline = time.time() + 30
+        while not cls.records and time.time() < deadline:
+            time.sleep(0.1)
+
+    @classmethod
+    def keep(cls, into):
+        def callback(msg):
+            with cls.lock:
+                into.append((time.time(), msg))
+        return callback
+
+    def wait_for(self, predicate, timeout, what):
+        deadline = time.time() + timeout
+        while time.time() < deadline:
+            with self.lock:
+                if predicate():
+                    return
+            time.sleep(0.05)
+        self.fail("timed out waiting for " + what)
+
+    def test_1_steps_at_the_realtime_factor(self):
+        with self.lock:
+            start = len(self.records)
+        time.sleep(2.0)
+        with self.lock:
+            window = self.records[start:]
+        # cartpole: 80 ms of sim time per step; at 4x real time, 50 steps/s.
+        rate = (len(window) - 1) / (window[-1][0] - window[0][0])
+        self.assertGreater(rate, 35.0)
+        self.assertLess(rate, 60.0)
+        sim_rate = (window[-1][1].header.stamp - window[0][1].header.stamp).to_sec() / (window[-1][0] - window[0][0])
+        self.assertGreater(sim_rate, 2.8)  # sim seconds per wall second, ~4
+        self.assertLess(sim_rate, 5.2)
+
+    def test_2_the_newest_command_is_held(self):
+        for value in (0.25, -0.75):
+            self.command.publish(Float64MultiArray(data=[value]))
+            sent = time.time()
+            self.wait_for(lambda: any(t > sent and r.action == (value,) for t, r in self.records), 5,
+                          "a step with action %g" % value)
+            time.sleep(0.3)
+            with self.lock:
+                later = [r.action for t, r in self.records if t > time.time() - 0.2]
+            self.assertTrue(later and all(a == (value,) for a in later), later)  # held, not zeroed
+
+    def test_3_summaries_add_up_the_records_and_seeds_follow(self):
+        self.wait_for(lambda: len(self.summaries) >= 2, 20, "two episode summaries")
+        with self.lock:
+            summaries = [s for _, s in self.summaries]
+            records = [r for _, r in self.records]
+            starts = [s for _, s in self.starts]
+        for summary in summaries:
+            own = [r for r in records if r.episode_id == summary.episode_id]
+            if len(own) != 125:
+                continue  # an episode that began before the test listened
+            self.assertEqual(summary.steps, 125)
+            self.assertAlmostEqual(summary.episode_return, sum(r.reward for r in own), places=9)
+            self.assertEqual(own[-1].step_type, StepRecord.LAST)
+            self.assertEqual(summary.task, "cartpole_swingup")
+            self.assertEqual(summary.seed, 20 + summary.episode_id)
+            self.assertGreaterEqual(summary.held_steps, 125 - summary.commands_received)
+            break
+        else:
+            self.fail("no complete episode among %d summaries" % len(summaries))
+        for start in starts:
+            self.assertEqual(start.seed, 20 + start.episode_id)
+
+    def test_4_pause_stops_the_clock(self):
+        pause = rospy.ServiceProxy("/sim/pause", std_srvs.srv.SetBool)
+        self.assertTrue(pause(True).success)
+        time.sleep(0.3)
+        with self.lock:
+            count = len(self.records)
+        time.sleep(1.0)
+        with self.lock:
+            self.assertEqual(len(self.records), count)
+        pause(False)
+        self.wait_for(lambda: len(self.records) > count + 10, 5, "steps after resuming")
+
+    def test_5_lockstep_step_is_refused(self):
+        step = rospy.ServiceProxy("/sim/step", Step)
+        response = step(action=[0.0], steps=1)
+        self.assertFalse(response.success)
+        self.assertIn("free-running", response.message)
+
+
+if __name__ == "__main__":
+    rostest.rosrun("rltsc_sim", "free_run", FreeRunTest)
