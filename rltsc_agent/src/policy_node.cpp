@@ -117,13 +117,18 @@ class PolicyNode {
                                               [this](const ros::WallTimerEvent&) { updater_.force_update(); });
     ROS_INFO("rltsc_policy: %s policy for %s from %s, %s, %s; stale after %.3f s: %s action",
              run_mode_name().c_str(), policy_.task_spec().task.c_str(), config_.checkpoint.c_str(),
-             config_.act_on_frames ? "acting on every observation" : ("acting at " + std::to_string(1.0 / period) + " Hz").c_str(),
+             config_.act_on_frames ? "acting on every observation" : rate_text(1.0 / period).c_str(),
              policy_.enabled() ? "enabled" : "disabled", config_.deployment.max_image_age,
              config_.deployment.stale_action == StaleAction::kZero ? "zero" : "held");
   }
 
  private:
   std::string run_mode_name() const { return policy_.run_config().agent.mode; }
+  static std::string rate_text(double hz) {
+    char text[64];
+    std::snprintf(text, sizeof(text), "acting at %.4g Hz", hz);
+    return text;
+  }
 
   // Observation time: the stamp, or the arrival time for unstamped messages.
   static double stamp_seconds(const ros::Time& stamp) { return (stamp.isZero() ? ros::Time::now() : stamp).toSec(); }

@@ -37,7 +37,8 @@ class PolicyNode:
         args = ["rosrun", "rltsc_agent", "rltsc_policy_node", "__name:=policy", "__ns:=" + ns,
                 "_checkpoint:=" + checkpoint] + ["_%s:=%s" % (k, v) for k, v in params.items()] + list(remaps)
         self.log = tempfile.NamedTemporaryFile(prefix="rltsc_policy_", suffix=".log", delete=False)
-        self.process = subprocess.Popen(args, stdout=self.log, stderr=subprocess.STDOUT)
+        env = dict(os.environ, ROSCONSOLE_STDOUT_LINE_BUFFERED="1")  # the log survives a terminate
+        self.process = subprocess.Popen(args, stdout=self.log, stderr=subprocess.STDOUT, env=env)
 
     def output(self):
         with open(self.log.name) as log:

@@ -150,8 +150,10 @@ class DeployTopicsTest(unittest.TestCase):
                          m.level >= Log.ERROR else None, queue_size=100)
         diagnostics = []
         rospy.Subscriber("/diagnostics", DiagnosticArray, lambda m: diagnostics.extend(
-            s for s in m.status if s.name.startswith("policy")), queue_size=100)
-        policy = PolicyNode("/deploy_d", self.checkpoint, trigger="frame", threads=1, diagnostic_period=0.2)
+            s for s in m.status if s.name.startswith("deploy_d/policy")), queue_size=100)
+        # a long max age: the last good frame stays fresh across the throttle wait
+        policy = PolicyNode("/deploy_d", self.checkpoint, trigger="frame", threads=1, diagnostic_period=0.2,
+                            max_image_age=10.0)
         try:
             pub = self.connect("/deploy_d", commands)
             good = {}
