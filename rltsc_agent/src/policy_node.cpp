@@ -161,8 +161,13 @@ class PolicyNode {
                        statistics_.rejected, why.c_str());
   }
 
+  // The stack restarts at the episode's first frame. That frame may have
+  // come (and been acted on with the old episode's frames) before this
+  // message: then act on it again, and the newer command supersedes.
   void on_episode_start(const rltsc_msgs::EpisodeStart& msg) {
-    policy_.restart();
+    const double first = msg.header.stamp.toSec();
+    policy_.restart(first);
+    if (config_.act_on_frames && policy_.pixels() && policy_.newest_stamp() >= first) act();
     if (msg.task != policy_.task_spec().task) {
       ROS_ERROR_THROTTLE(10.0, "rltsc_policy: the simulator runs %s; this policy was trained on %s", msg.task.c_str(),
                          policy_.task_spec().task.c_str());

@@ -79,10 +79,10 @@ void DeployedPolicy::observe_state(std::vector<double> state, double stamp) {
   newest_stamp_ = stamp;
 }
 
-void DeployedPolicy::restart() { restart_stack_ = true; }
+void DeployedPolicy::restart(double from_stamp) { restart_from_ = from_stamp; }
 
 void DeployedPolicy::set_enabled(bool enabled) {
-  if (enabled && !enabled_) restart_stack_ = true;
+  if (enabled && !enabled_) restart();
   enabled_ = enabled;
 }
 
@@ -109,13 +109,14 @@ PolicyDecision DeployedPolicy::act(double now) {
   if (!have || decision.observation_age > config_.max_image_age) {
     decision.status = have ? PolicyStatus::kStale : PolicyStatus::kWaiting;
     decision.action = stale_action();
-    restart_stack_ = true;
+    restart();
     return decision;
   }
   torch::Tensor observation;
   if (pixels()) {
-    if (restart_stack_) {
+    if (!std::isnan(restart_from_) && newest_stamp_ >= restart_from_) {
       frames_.start(*newest_frame_);
+      restart_from_ = std::nan("");
     } else {
       frames_.push(*newest_frame_);
     }
@@ -123,7 +124,6 @@ PolicyDecision DeployedPolicy::act(double now) {
   } else {
     observation = torch::tensor(std::vector<float>(newest_state_->begin(), newest_state_->end()));
   }
-  restart_stack_ = false;
   decision.status = PolicyStatus::kActing;
   decision.action = clamp(learner_->act(observation, true));
   last_action_ = decision.action;

@@ -142,6 +142,28 @@ TEST(DeployedPolicy, TheStackAdvancesOncePerActionAndRestartsOnRequest) {
   EXPECT_FLOAT_EQ(restarted.action[0], reference->act(frames.observation(), true)[0]);
 }
 
+TEST(DeployedPolicy, ARestartWaitsForTheFirstFrameOfTheNewEpisode) {
+  const CheckpointRun run = saved_run("rltsc", "restart_at");
+  const auto reference = load_learner(run, true);
+  rltsc_sim::Environment env(rltsc_sim::EnvironmentConfig{});
+  const rltsc_sim::Image a = env.reset(3).frame, b = env.step({0.5}).frame, c = env.reset(4).frame;
+  DeployedPolicy policy(run, {});
+  policy.observe_frame(a, 1.0);
+  policy.act(1.0);
+  policy.restart(2.0);  // the next episode starts with the frame stamped 2.0
+  policy.observe_frame(b, 1.5);  // a late frame of the old episode: pushed
+  const PolicyDecision late = policy.act(1.6);
+  FrameStack frames(3);
+  frames.start(a);
+  frames.push(b);
+  EXPECT_FLOAT_EQ(late.action[0], reference->act(frames.observation(), true)[0]);
+  policy.observe_frame(c, 2.0);  // the new episode's first frame fills the stack
+  const PolicyDecision first = policy.act(2.0);
+  frames.start(c);
+  EXPECT_FLOAT_EQ(first.action[0], reference->act(frames.observation(), true)[0]);
+  EXPECT_EQ(policy.newest_stamp(), 2.0);
+}
+
 TEST(DeployedPolicy, DisabledGivesNoActionUntilEnabledAgain) {
   DeployedPolicy policy(saved_run("rltsc", "enable"), {});
   rltsc_sim::Environment env(rltsc_sim::EnvironmentConfig{});

@@ -5,6 +5,7 @@
 // policy is asked for an action when the controller needs one. ROS-free:
 // times are seconds on whatever clock the caller uses.
 
+#include <limits>
 #include <memory>
 #include <optional>
 #include <string>
@@ -71,8 +72,12 @@ class DeployedPolicy {
   /// The newest state observation (sac_state checkpoints); std::invalid_argument
   /// for a wrong length or a non-finite value.
   void observe_state(std::vector<double> state, double stamp);
-  /// A new episode: the next frame fills the stack.
-  void restart();
+  /// A new episode whose first frame is stamped `from_stamp`: the stack
+  /// restarts at the first frame stamped at or after it (frames of the old
+  /// episode that arrive late are pushed as before); by default, at the next frame.
+  void restart(double from_stamp = -std::numeric_limits<double>::infinity());
+  /// The stamp of the newest observation (-infinity before the first).
+  double newest_stamp() const { return newest_stamp_; }
   void set_enabled(bool enabled);
   bool enabled() const { return enabled_; }
 
@@ -88,11 +93,11 @@ class DeployedPolicy {
   rltsc_sim::EnvironmentSpec task_spec_;
   std::unique_ptr<Learner> learner_;
   FrameStack frames_;
-  bool restart_stack_ = true;
+  double restart_from_ = -std::numeric_limits<double>::infinity();  ///< pending restart; NaN: none
   bool enabled_ = true;
   std::optional<rltsc_sim::Image> newest_frame_;
   std::optional<std::vector<double>> newest_state_;
-  double newest_stamp_ = 0;
+  double newest_stamp_ = -std::numeric_limits<double>::infinity();
   std::vector<double> last_action_;
 };
 
