@@ -41,6 +41,8 @@ add_executable(rltsc_policy_node src/policy_node.cpp)
 target_link_libraries(rltsc_policy_node PRIVATE rltsc_agent_ros)
 target_compile_options(rltsc_policy_node PRIVATE -Wall -Wextra)
 
+catkin_install_python(PROGRAMS scripts/rltsc_deploy_score DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
+
 add_executable(rltsc_deploy_bench bench/deploy_bench.cpp)
 target_link_libraries(rltsc_deploy_bench PRIVATE rltsc_agent_ros)
 target_compile_options(rltsc_deploy_bench PRIVATE -Wall -Wextra)

@@ -41,6 +41,8 @@ target_include_directories(rltsc_scripted_policy PRIVATE ${catkin_INCLUDE_DIRS})
 add_dependencies(rltsc_scripted_policy ${catkin_EXPORTED_TARGETS})
 target_compile_options(rltsc_scripted_policy PRIVATE -Wall -Wextra)
 
+catkin_install_python(PROGRAMS scripts/rltsc_env_example DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
+
 add_executable(rltsc_sim_bench bench/sim_bench.cpp)
 target_link_libraries(rltsc_sim_bench PRIVATE rltsc_sim_ros)
 target_compile_options(rltsc_sim_bench PRIVATE -Wall -Wextra)
