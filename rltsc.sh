@@ -25,15 +25,15 @@ BUILD="$ROOT/build"
 # Debian 12 packages the project builds and runs with.
 PACKAGES=(
   g++ cmake make pkg-config
-  catkin ros-core-dev ros-core rosbash rosout
+  catkin ros-core-dev ros-core rosbash rosout ros-message-generation ros-message-runtime python3-setuptools
   python3-rostest python3-roslaunch python3-rosbag python3-rostopic python3-rosservice
   python3-rosnode python3-rosparam python3-matplotlib
-  libroscpp-dev librosbag-dev libtf2-ros-dev libtf2-dev libtf2-msgs-dev
+  python3-rospy libroscpp-dev librosbag-dev librosbag-storage-dev libtf2-ros-dev libtf2-dev libtf2-msgs-dev
   libsensor-msgs-dev libgeometry-msgs-dev libstd-msgs-dev libstd-srvs-dev
   libcv-bridge-dev libdiagnostic-updater-dev python3-numpy
   python3-sensor-msgs python3-std-srvs python3-geometry-msgs python3-tf2-msgs python3-diagnostic-msgs
   libros-rosgraph-msgs-dev
-  libmujoco-dev libqhull-dev libosmesa6-dev libeigen3-dev libpng-dev libyaml-cpp-dev
+  libmujoco-dev libqhull-dev libosmesa6-dev libpng-dev libyaml-cpp-dev
   libtorch-dev libopenblas0-pthread libopenblas-dev
   libgtest-dev googletest clang-format
 )
@@ -121,6 +121,8 @@ run_tests() {
   local results="$BUILD/catkin/test_results"
   rm -rf "$results"
   format_check "$results"
+  # package.xml dependencies against PACKAGES above, as one JUnit case
+  /usr/bin/python3 "$ROOT/tools/check_dependencies.py" --junit "$results/dependencies/check.xml" >&2 || true
   (cd "$BUILD/catkin" && make -j1 run_tests 2>&1 | tee "$BUILD/test.log" \
       | grep -E '^\[ *(RUN|OK|FAILED|PASSED) *\]|^\[ROSTEST\]|^\[Testcase|FAILURE|ERROR' || true)
   /usr/bin/python3 "$ROOT/.ci/count_results.py" "$results"

@@ -21,7 +21,7 @@
   <arg name="device" default="cpu"/>
 
   <group if="$(arg sim)">
-    <param name="/use_sim_time" value="true"/>
+    <!-- sim.launch sets /use_sim_time: the policy's timer follows the sim clock -->
     <include file="$(dirname)/sim.launch">
       <arg name="task" value="$(arg task)"/> <arg name="seed" value="$(arg seed)"/>
       <arg name="mode" value="free_run"/> <arg name="realtime_factor" value="$(arg realtime_factor)"/>

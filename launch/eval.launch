@@ -10,11 +10,12 @@
   <arg name="seed" default="1" doc="evaluation episodes' seeds derive from it"/>
   <arg name="act_only" default="false" doc="run the policy on sim_0 (episodes 0: until Ctrl-C) instead"/>
   <arg name="rviz" default="false"/>
+  <arg name="sim_time" default="$(arg rviz)" doc="the simulator publishes /clock and the session runs on sim time"/>
 
   <include file="$(dirname)/sim.launch">
     <arg name="ns" value="$(eval 'sim_0' if act_only else 'sim_eval')"/>
     <arg name="required" value="false"/> <arg name="respawn" value="true"/>
-    <arg name="publish_clock" value="$(arg rviz)"/>
+    <arg name="publish_clock" value="$(arg sim_time)"/>
   </include>
 
   <node name="agent" pkg="rltsc_agent" type="rltsc_agent_node" output="screen" required="true">
@@ -25,7 +26,6 @@
   </node>
 
   <group if="$(arg rviz)">
-    <param name="/use_sim_time" value="true"/>
     <node name="rviz" pkg="rviz" type="rviz" args="-d $(dirname)/../config/rviz/sim.rviz">
       <remap from="/sim/camera/image_raw" to="$(eval '/sim_0' if act_only else '/sim_eval')/camera/image_raw"/>
     </node>

@@ -18,6 +18,10 @@
   <arg name="respawn" default="false" doc="restart this simulator if it dies (not with required)"/>
   <arg name="machine" default="" doc="a &lt;machine&gt; declared by the including launch file ('' = this host)"/>
 
+  <!-- A simulator that publishes /clock makes the whole session run on sim
+       time: tf, rviz, rosbag and timers then agree with the stamps. -->
+  <param if="$(arg publish_clock)" name="/use_sim_time" value="true"/>
+
   <group ns="$(arg ns)">
     <node name="sim" pkg="rltsc_sim" type="rltsc_sim_node" output="screen"
           required="$(arg required)" respawn="$(arg respawn)" respawn_delay="1"
@@ -37,8 +41,6 @@
   </group>
 
   <group if="$(arg rviz)">
-    <!-- rviz follows the simulator's clock so that tf and images line up. -->
-    <param name="/use_sim_time" value="true"/>
     <node name="rviz" pkg="rviz" type="rviz" args="-d $(dirname)/../config/rviz/sim.rviz"/>
   </group>
 </launch>

@@ -13,6 +13,7 @@
   <arg name="output_dir" default="$(env PWD)/runs/train" doc="CSV logs, config.yaml, checkpoint/"/>
   <arg name="resume" default="" doc="a checkpoint folder to continue from"/>
   <arg name="settings" default="" doc="more settings, 'key=value key=value' (config/defaults.yaml)"/>
+  <arg name="settings_file" default="" doc="a YAML of settings (nested maps for dotted keys), loaded as the agent's private params"/>
   <arg name="sim_timeout" default="30" doc="seconds the agent waits for a simulator that went away"/>
   <arg name="rviz" default="false" doc="watch sim_0's camera and tf"/>
   <arg name="record" default="false" doc="record sim_0's episodes to rosbags in output_dir/bags"/>
@@ -53,6 +54,7 @@
     <param name="output_dir" value="$(arg output_dir)"/>
     <param name="resume" value="$(arg resume)"/>
     <param name="settings" value="$(arg settings)"/>
+    <rosparam if="$(eval settings_file != '')" command="load" file="$(arg settings_file)"/>
   </node>
 
   <node if="$(arg record)" name="recorder" pkg="rltsc_tools" type="rltsc_recorder" output="screen">
@@ -61,8 +63,7 @@
     <param name="episodes_per_bag" value="$(arg episodes_per_bag)"/>
   </node>
 
-  <group if="$(arg rviz)">
-    <param name="/use_sim_time" value="true"/>
+  <group if="$(arg rviz)">  <!-- sim_0 publishes /clock: sim.launch sets /use_sim_time -->
     <node name="rviz" pkg="rviz" type="rviz" args="-d $(dirname)/../config/rviz/sim.rviz">
       <remap from="/sim/camera/image_raw" to="/sim_0/camera/image_raw"/>
     </node>

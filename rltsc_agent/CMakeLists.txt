@@ -66,6 +66,9 @@ if(CATKIN_ENABLE_TESTING)
   add_rostest(test/agent_bad_params.test DEPENDENCIES rltsc_agent_node)
   # Deployment: closed loop through topics with a free-running simulator,
   # the lockstep actions on recorded frames, staleness, image encodings.
+  # The command-line tools on every service, topic and message; settings
+  # from a rosparam YAML, the resolved config, diagnostics, /tf_static.
+  add_rostest(test/ros_interfaces.test DEPENDENCIES rltsc_agent_node rltsc_sim_node)
   add_rostest(test/deploy_free_run.test DEPENDENCIES rltsc_policy_node rltsc_sim_node rltsc_train)
   add_rostest(test/deploy_topics.test DEPENDENCIES rltsc_policy_node rltsc_agent_node rltsc_sim_node rltsc_train)
 endif()

@@ -4,7 +4,7 @@
   <version>0.1.0</version>
   <description>The TSC-SAC learner (libtorch): replay buffer, augmentation, networks, every mode of the RLTSC paper, checkpoints and the in-process trainer, as a ROS-free core library; rltsc_agent_node trains, runs and evaluates it through simulator nodes.</description>
   <maintainer email="dev@rltsc.invalid">RLTSC developers</maintainer>
-  <license>BSD</license>
+  <license>BSD-3-Clause</license>
 
   <buildtool_depend>catkin</buildtool_depend>
   <depend>roscpp</depend>
@@ -15,6 +15,18 @@
   <depend>diagnostic_updater</depend>
   <depend>rltsc_msgs</depend>
   <depend>rltsc_sim</depend>
+  <depend>libtorch-dev</depend>
+  <depend>yaml-cpp</depend>
+  <depend>libopenblas-dev</depend>
+  <!-- the launch files (launch/, installed with this package) and scripts -->
+  <exec_depend>rosout</exec_depend>
+  <exec_depend>rosbash</exec_depend>
+  <exec_depend>rospy</exec_depend>
   <test_depend>rostest</test_depend>
   <test_depend>rosbag</test_depend>
+  <test_depend>gtest</test_depend>
+  <test_depend>diagnostic_msgs</test_depend>
+  <test_depend>rostopic</test_depend>
+  <test_depend>rosservice</test_depend>
+  <test_depend>rosparam</test_depend>
 </package>

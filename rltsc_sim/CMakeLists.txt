@@ -7,7 +7,8 @@ if(NOT CMAKE_BUILD_TYPE)
   set(CMAKE_BUILD_TYPE Release)
 endif()
 
-set(rltsc_sim_ros_deps roscpp std_msgs std_srvs sensor_msgs geometry_msgs rosgraph_msgs tf2_ros tf2_msgs rltsc_msgs)
+set(rltsc_sim_ros_deps roscpp std_msgs std_srvs sensor_msgs geometry_msgs rosgraph_msgs tf2_ros tf2_msgs
+  diagnostic_updater rltsc_msgs)
 find_package(catkin REQUIRED COMPONENTS ${rltsc_sim_ros_deps})
 # The rltsc_env Python client (python/rltsc_env, setup.py).
 catkin_python_setup()

@@ -4,7 +4,7 @@
   <version>0.1.0</version>
   <description>MuJoCo simulator for pixel-based RL: six DeepMind-Control-equivalent tasks in a ROS-free core library, offscreen rendering, and a ROS node with lockstep Step/Reset services, camera topics, tf and /clock.</description>
   <maintainer email="dev@rltsc.invalid">RLTSC developers</maintainer>
-  <license>BSD</license>
+  <license>BSD-3-Clause</license>
 
   <buildtool_depend>catkin</buildtool_depend>
   <buildtool_depend>python3-setuptools</buildtool_depend>
@@ -16,8 +16,14 @@
   <depend>rosgraph_msgs</depend>
   <depend>tf2_ros</depend>
   <depend>tf2_msgs</depend>
+  <depend>diagnostic_updater</depend>
   <depend>rltsc_msgs</depend>
+  <depend>mujoco</depend>
+  <depend>libpng-dev</depend>
+  <depend>libosmesa6-dev</depend>
   <exec_depend>rospy</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <test_depend>rostest</test_depend>
+  <test_depend>rosbash</test_depend>
+  <test_depend>gtest</test_depend>
 </package>

@@ -7,41 +7,26 @@ if(NOT CMAKE_BUILD_TYPE)
   set(CMAKE_BUILD_TYPE Release)
 endif()
 
-find_package(catkin REQUIRED COMPONENTS roscpp sensor_msgs tf2_msgs rltsc_msgs)
+# rosbag_storage the catkin way; its pluginlib dependency needs the shim
+# first (cmake/pluginlib_shim.cmake says why).
+include(${CMAKE_CURRENT_SOURCE_DIR}/cmake/pluginlib_shim.cmake)
+find_package(catkin REQUIRED COMPONENTS roscpp sensor_msgs tf2_msgs rosbag_storage rltsc_msgs)
 # rltsc_agent_core's imported dependencies must be found in every directory
 # that links it.
 find_package(Torch REQUIRED)
 find_package(yaml-cpp REQUIRED)
-catkin_package(CATKIN_DEPENDS roscpp sensor_msgs tf2_msgs rltsc_msgs rltsc_sim)
-# Debian's rosbag CMake config drags in ROS 2's pluginlib (ament), which a
-# catkin build cannot configure; the library and headers are used directly.
-find_library(ROSBAG_STORAGE_LIBRARY rosbag_storage REQUIRED)
-find_path(ROSBAG_INCLUDE_DIR rosbag/bag.h REQUIRED)
-# rosbag/bag.h holds a pluginlib::ClassLoader; Debian builds pluginlib from
-# its ROS 2 sources, installed in ROS 2's nested layout with rcpputils and
-# rcutils and ament_index_cpp underneath: their headers and libraries are
-# needed as well.
-set(rosbag_INCLUDE_DIRS ${ROSBAG_INCLUDE_DIR})
-foreach(dep pluginlib class_loader rcpputils rcutils ament_index_cpp)
-  find_path(${dep}_NESTED_INCLUDE ${dep} PATHS /usr/include/${dep} NO_DEFAULT_PATH REQUIRED)
-  list(APPEND rosbag_INCLUDE_DIRS ${${dep}_NESTED_INCLUDE})
-endforeach()
-foreach(lib class_loader rcpputils rcutils ament_index_cpp tinyxml2)
-  find_library(${lib}_LIBRARY ${lib} REQUIRED)
-  list(APPEND ROSBAG_STORAGE_LIBRARY ${${lib}_LIBRARY})
-endforeach()
-set(rosbag_LIBRARIES ${ROSBAG_STORAGE_LIBRARY})
+catkin_package(CATKIN_DEPENDS roscpp sensor_msgs tf2_msgs rosbag_storage rltsc_msgs rltsc_sim)
 
 # rltsc_sim_ros (conversions, simulator core) and rltsc_agent_core are
 # targets of this same catkin build.
 add_library(rltsc_recording src/recording.cpp)
-target_include_directories(rltsc_recording PUBLIC include ${catkin_INCLUDE_DIRS} ${rosbag_INCLUDE_DIRS})
-target_link_libraries(rltsc_recording PUBLIC ${rosbag_LIBRARIES} ${catkin_LIBRARIES})
+target_include_directories(rltsc_recording PUBLIC include ${catkin_INCLUDE_DIRS})
+target_link_libraries(rltsc_recording PUBLIC ${catkin_LIBRARIES})
 add_dependencies(rltsc_recording ${catkin_EXPORTED_TARGETS})
 
 add_executable(rltsc_recorder src/recorder_node.cpp)
-target_include_directories(rltsc_recorder PRIVATE ${catkin_INCLUDE_DIRS} ${rosbag_INCLUDE_DIRS})
-target_link_libraries(rltsc_recorder PRIVATE rltsc_sim_ros ${rosbag_LIBRARIES} ${catkin_LIBRARIES})
+target_include_directories(rltsc_recorder PRIVATE ${catkin_INCLUDE_DIRS})
+target_link_libraries(rltsc_recorder PRIVATE rltsc_sim_ros ${catkin_LIBRARIES})
 target_compile_options(rltsc_recorder PRIVATE -Wall -Wextra)
 add_dependencies(rltsc_recorder ${catkin_EXPORTED_TARGETS})
 

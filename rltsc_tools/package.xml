@@ -4,15 +4,20 @@
   <version>0.1.0</version>
   <description>Tools around RLTSC sessions: an episode recorder writing rosbags, deterministic re-simulation of recorded episodes, offline evaluation of checkpoints on them, and learning-curve plots.</description>
   <maintainer email="dev@rltsc.invalid">RLTSC developers</maintainer>
-  <license>BSD</license>
+  <license>BSD-3-Clause</license>
 
   <buildtool_depend>catkin</buildtool_depend>
   <depend>roscpp</depend>
-  <build_depend>librosbag-storage-dev</build_depend>
+  <depend>rosbag_storage</depend>
   <depend>sensor_msgs</depend>
   <depend>tf2_msgs</depend>
   <depend>rltsc_msgs</depend>
   <depend>rltsc_sim</depend>
   <depend>rltsc_agent</depend>
+  <exec_depend>rospy</exec_depend>
+  <exec_depend>python3-matplotlib</exec_depend>
   <test_depend>rostest</test_depend>
+  <test_depend>rosbag</test_depend>
+  <test_depend>rosnode</test_depend>
+  <test_depend>std_msgs</test_depend>
 </package>

@@ -59,7 +59,8 @@ class Bench {
  public:
   explicit Bench(ros::NodeHandle& node) {
     image_pub_ = node.advertise<sensor_msgs::Image>("image", 1000);
-    command_sub_ = node.subscribe("command", 1000, &Bench::on_command, this, ros::TransportHints().tcpNoDelay());
+    command_sub_ =
+        node.subscribe("command", 1000, &Bench::on_command, this, ros::TransportHints().tcpNoDelay());
   }
 
   bool wait_for_policy(double timeout_s) {
@@ -129,7 +130,8 @@ int main(int argc, char** argv) {
   try {
     const std::vector<rltsc_sim::Image> images = rendered_frames(task, 64);
     Bench bench(node);
-    if (!bench.wait_for_policy(60)) throw std::runtime_error("no rltsc_policy_node on 'image' -> 'command' within 60 s");
+    if (!bench.wait_for_policy(60))
+      throw std::runtime_error("no rltsc_policy_node on 'image' -> 'command' within 60 s");
     ros::WallDuration(1.0).sleep();  // connections settle
 
     // 1. Latency, one frame in flight.
@@ -142,9 +144,11 @@ int main(int argc, char** argv) {
       if (bench.answered() == before) throw std::runtime_error("no command for frame " + std::to_string(i));
       latency.push_back(ms_between(sent, bench.last_answer()));
     }
-    std::printf("deploy latency (image publish -> command), %s 84x84, %zu frames: median %.2f ms, p99 %.2f ms, max %.2f ms\n",
-                task.c_str(), latency.size(), percentile(latency, 0.5), percentile(latency, 0.99),
-                *std::max_element(latency.begin(), latency.end()));
+    std::printf(
+        "deploy latency (image publish -> command), %s 84x84, %zu frames: median %.2f ms, p99 %.2f ms, max "
+        "%.2f ms\n",
+        task.c_str(), latency.size(), percentile(latency, 0.5), percentile(latency, 0.99),
+        *std::max_element(latency.begin(), latency.end()));
 
     // 2. Open-loop rates.
     double held = 0;
@@ -161,7 +165,8 @@ int main(int argc, char** argv) {
       // Commands come back in order; a missing one shifts the pairing, so
       // pair k-th answer with k-th frame only while counts agree.
       std::vector<double> lat;
-      for (std::size_t k = 0; k < std::min(answers.size(), sent.size()); ++k) lat.push_back(ms_between(sent[k], answers[k]));
+      for (std::size_t k = 0; k < std::min(answers.size(), sent.size()); ++k)
+        lat.push_back(ms_between(sent[k], answers[k]));
       const double share = static_cast<double>(answers.size()) / sent.size();
       const double p99 = percentile(lat, 0.99);
       const bool ok = share >= 0.99 && p99 <= 1000.0 / rate;
@@ -183,9 +188,10 @@ int main(int argc, char** argv) {
         inference.push_back(ms_between(start, Clock::now()));
       }
       const double base = percentile(inference, 0.5);
-      std::printf("baseline, same run: DeployedPolicy::act in-process median %.2f ms, p99 %.2f ms; "
-                  "ROS path / in-process (medians) = %.2f\n",
-                  base, percentile(inference, 0.99), percentile(latency, 0.5) / base);
+      std::printf(
+          "baseline, same run: DeployedPolicy::act in-process median %.2f ms, p99 %.2f ms; "
+          "ROS path / in-process (medians) = %.2f\n",
+          base, percentile(inference, 0.99), percentile(latency, 0.5) / base);
     }
   } catch (const std::exception& error) {
     std::fprintf(stderr, "rltsc_deploy_bench: %s\n", error.what());

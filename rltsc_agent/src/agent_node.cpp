@@ -12,8 +12,13 @@
 //   ~<key>           any single setting: ~task, ~mode, ~seed, ~env_steps,
 //                    ~output_dir, ~resume, ~tsc/teacher_grad, ...
 // Topics: ~progress (rltsc_msgs/TrainingProgress), ~evaluation
-// (rltsc_msgs/EvaluationResult, latched).
+// (rltsc_msgs/EvaluationResult, latched), /diagnostics (update rate,
+// simulators reachable, replay fill). The resolved config is set on the
+// parameter server under ~resolved_config/<key> (dotted keys nested).
+// Settings may come as a <rosparam> YAML under the node: nested maps are
+// the dotted keys (tsc: {teacher_grad: false} is tsc.teacher_grad).
 
+#include <diagnostic_updater/diagnostic_updater.h>
 #include <rltsc_msgs/EvaluationResult.h>
 #include <rltsc_msgs/TrainingProgress.h>
 #include <ros/ros.h>
@@ -21,6 +26,7 @@
 #include <atomic>
 #include <csignal>
 #include <filesystem>
+#include <mutex>
 #include <sstream>
 #include <thread>
 
@@ -140,8 +146,96 @@ rltsc_msgs::EvaluationResult to_msg(const EvalResult& result, const std::string&
   return msg;
 }
 
+// Every "key: value" line of the resolved config as a typed parameter
+// under ~resolved_config, so `rosparam get /agent/resolved_config` shows
+// what the session runs.
+void publish_resolved_config(ros::NodeHandle& params, const ResolvedConfig& config) {
+  std::istringstream lines(to_yaml(config));
+  for (std::string line; std::getline(lines, line);) {
+    const std::size_t colon = line.find(": ");
+    if (colon == std::string::npos || line[0] == '#') continue;
+    std::string key = line.substr(0, colon);
+    const std::string text = line.substr(colon + 2);
+    std::replace(key.begin(), key.end(), '.', '/');
+    const std::string name = "resolved_config/" + key;
+    char* end = nullptr;
+    const long integer = std::strtol(text.c_str(), &end, 10);
+    if (!text.empty() && *end == '\0') {
+      params.setParam(name, static_cast<int>(integer));
+      continue;
+    }
+    const double real = std::strtod(text.c_str(), &end);
+    if (!text.empty() && *end == '\0') {
+      params.setParam(name, real);
+    } else if (text == "true" || text == "false") {
+      params.setParam(name, text == "true");
+    } else {
+      params.setParam(name, text.size() >= 2 && text.front() == '"' ? text.substr(1, text.size() - 2) : text);
+    }
+  }
+}
+
+// The session's health on /diagnostics, from the latest progress report.
+class TrainingDiagnostics {
+ public:
+  TrainingDiagnostics(ros::NodeHandle& node, ros::NodeHandle& params, std::vector<std::string> simulators)
+      : simulators_(std::move(simulators)), updater_(node, params) {
+    updater_.setHardwareID("rltsc_agent");
+    updater_.add("training", this, &TrainingDiagnostics::diagnose);
+    timer_ = node.createWallTimer(ros::WallDuration(params.param("diagnostic_period", 1.0)),
+                                  [this](const ros::WallTimerEvent&) { updater_.force_update(); });
+  }
+  void report(const TrainerProgress& progress) {
+    std::lock_guard<std::mutex> lock(mutex_);
+    progress_ = progress;
+  }
+
+ private:
+  void diagnose(diagnostic_updater::DiagnosticStatusWrapper& status) {
+    using diagnostic_msgs::DiagnosticStatus;
+    TrainerProgress p;
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      p = progress_;
+    }
+    std::vector<std::string> missing;
+    for (const std::string& sim : simulators_) {
+      const bool up = ros::service::exists(ros::names::resolve(sim) + "/step", false);
+      status.add("simulator " + sim, up ? "reachable" : "NOT REACHABLE");
+      if (!up) missing.push_back(sim);
+    }
+    if (missing.empty()) {
+      status.summary(DiagnosticStatus::OK, "training");
+    } else {
+      status.summary(DiagnosticStatus::WARN,
+                     "waiting for " + std::to_string(missing.size()) + " simulator(s)");
+    }
+    status.add("env steps", p.env_steps);
+    status.add("env steps total", p.env_steps_total);
+    status.add("updates", p.updates);
+    status.add("update rate (updates/s)", p.updates_per_second);
+    status.add("replay fill",
+               p.replay_capacity > 0 ? static_cast<double>(p.replay_size) / p.replay_capacity : 0.0);
+    status.add("replay transitions", p.replay_size);
+    status.add("last evaluation", p.last_eval.mean);
+  }
+
+  std::vector<std::string> simulators_;
+  diagnostic_updater::Updater updater_;
+  ros::WallTimer timer_;
+  std::mutex mutex_;
+  TrainerProgress progress_;
+};
+
 int train(ros::NodeHandle& params, const ResolvedConfig& config) {
   const double timeout = params.param("sim_timeout", 30.0);
+  publish_resolved_config(params, config);
+  ros::NodeHandle node;
+  std::vector<std::string> watched = simulator_names(params);
+  watched.push_back(params.param<std::string>("eval_simulator", "sim_eval"));
+  TrainingDiagnostics diagnostics(node, params, watched);
+  ros::AsyncSpinner spinner(1);  // the diagnostics timer; the training loop calls services itself
+  spinner.start();
   std::vector<std::unique_ptr<EnvironmentSource>> training;
   for (const std::string& name : simulator_names(params)) {
     training.push_back(std::make_unique<RosEnvironment>(name, timeout, stop_requested));
@@ -153,6 +247,7 @@ int train(ros::NodeHandle& params, const ResolvedConfig& config) {
   ros::Publisher eval_pub = params.advertise<rltsc_msgs::EvaluationResult>("evaluation", 10, true);
   long published_eval = -1;
   trainer.set_progress_callback([&](const TrainerProgress& p) {
+    diagnostics.report(p);
     progress_pub.publish(to_msg(p));
     ROS_INFO("%s", progress_line(p).c_str());
     if (p.last_eval_env_steps != published_eval) {
@@ -206,7 +301,8 @@ int run_policy(ros::NodeHandle& params, bool evaluate_only, const std::vector<st
   eval_pub.publish(to_msg(result, config.train.task, learner_path, -1));
   ROS_INFO("%s of %s on %s: %.1f +- %.1f over %zu episodes", evaluate_only ? "evaluation" : "policy run",
            learner_path.c_str(), source.name().c_str(), result.mean, result.std, returns.size());
-  ros::Duration(0.5).sleep();  // let latched subscribers connect before the node goes
+  // Wall time: under /use_sim_time the clock stops with the simulator.
+  ros::WallDuration(0.5).sleep();  // let latched subscribers connect before the node goes
   return 0;
 }
 

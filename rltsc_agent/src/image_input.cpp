@@ -39,7 +39,8 @@ cv::Rect centre_crop(const cv::Mat& image, int width, int height) {
 
 rltsc_sim::Image to_policy_frame(const sensor_msgs::Image& msg, int width, int height, FitMode fit) {
   if (msg.width == 0 || msg.height == 0 || msg.data.empty())
-    throw std::invalid_argument("empty image (" + describe(msg) + ", " + std::to_string(msg.data.size()) + " bytes)");
+    throw std::invalid_argument("empty image (" + describe(msg) + ", " + std::to_string(msg.data.size()) +
+                                " bytes)");
   if (msg.step < msg.width || msg.data.size() < static_cast<std::size_t>(msg.step) * msg.height) {
     throw std::invalid_argument(describe(msg) + " with step " + std::to_string(msg.step) + " carries only " +
                                 std::to_string(msg.data.size()) + " bytes");

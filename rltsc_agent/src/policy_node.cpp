@@ -20,8 +20,8 @@
 // /use_sim_time is set); a zero stamp counts as the arrival time.
 
 #include <diagnostic_updater/diagnostic_updater.h>
-#include <ros/ros.h>
 #include <rltsc_msgs/EpisodeStart.h>
+#include <ros/ros.h>
 #include <std_msgs/Float64MultiArray.h>
 #include <std_srvs/SetBool.h>
 
@@ -113,8 +113,9 @@ class PolicyNode {
     if (!config_.act_on_frames) timer_ = node.createTimer(ros::Duration(period), &PolicyNode::on_timer, this);
     updater_.setHardwareID("rltsc_policy " + policy_.task_spec().task);
     updater_.add("policy", this, &PolicyNode::diagnose);
-    diagnostics_timer_ = node.createWallTimer(ros::WallDuration(config_.diagnostic_period),
-                                              [this](const ros::WallTimerEvent&) { updater_.force_update(); });
+    diagnostics_timer_ =
+        node.createWallTimer(ros::WallDuration(config_.diagnostic_period),
+                             [this](const ros::WallTimerEvent&) { updater_.force_update(); });
     ROS_INFO("rltsc_policy: %s policy for %s from %s, %s, %s; stale after %.3f s: %s action",
              run_mode_name().c_str(), policy_.task_spec().task.c_str(), config_.checkpoint.c_str(),
              config_.act_on_frames ? "acting on every observation" : rate_text(1.0 / period).c_str(),
@@ -131,13 +132,15 @@ class PolicyNode {
   }
 
   // Observation time: the stamp, or the arrival time for unstamped messages.
-  static double stamp_seconds(const ros::Time& stamp) { return (stamp.isZero() ? ros::Time::now() : stamp).toSec(); }
+  static double stamp_seconds(const ros::Time& stamp) {
+    return (stamp.isZero() ? ros::Time::now() : stamp).toSec();
+  }
 
   void on_image(const sensor_msgs::ImageConstPtr& msg) {
     try {
-      policy_.observe_frame(to_policy_frame(*msg, config_.deployment.input_width, config_.deployment.input_height,
-                                            config_.fit),
-                            stamp_seconds(msg->header.stamp));
+      policy_.observe_frame(
+          to_policy_frame(*msg, config_.deployment.input_width, config_.deployment.input_height, config_.fit),
+          stamp_seconds(msg->header.stamp));
     } catch (const std::invalid_argument& error) {
       reject(error.what());
     }
@@ -157,7 +160,8 @@ class PolicyNode {
   void reject(const std::string& why) {
     ++statistics_.rejected;
     statistics_.last_rejection = why;
-    ROS_ERROR_THROTTLE(1.0, "rltsc_policy: observation rejected (%ld so far), acting on the last good one: %s",
+    ROS_ERROR_THROTTLE(1.0,
+                       "rltsc_policy: observation rejected (%ld so far), acting on the last good one: %s",
                        statistics_.rejected, why.c_str());
   }
 
@@ -169,8 +173,8 @@ class PolicyNode {
     policy_.restart(first);
     if (config_.act_on_frames && policy_.pixels() && policy_.newest_stamp() >= first) act();
     if (msg.task != policy_.task_spec().task) {
-      ROS_ERROR_THROTTLE(10.0, "rltsc_policy: the simulator runs %s; this policy was trained on %s", msg.task.c_str(),
-                         policy_.task_spec().task.c_str());
+      ROS_ERROR_THROTTLE(10.0, "rltsc_policy: the simulator runs %s; this policy was trained on %s",
+                         msg.task.c_str(), policy_.task_spec().task.c_str());
     }
   }
 
@@ -179,9 +183,11 @@ class PolicyNode {
   void act() {
     const auto start = std::chrono::steady_clock::now();
     const PolicyDecision decision = policy_.act(ros::Time::now().toSec());
-    const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
+    const double ms =
+        std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
     if (decision.status == PolicyStatus::kStale) {
-      ROS_WARN_THROTTLE(1.0, "rltsc_policy: newest observation is %.3f s old (max %.3f s): sending the %s action",
+      ROS_WARN_THROTTLE(1.0,
+                        "rltsc_policy: newest observation is %.3f s old (max %.3f s): sending the %s action",
                         decision.observation_age, config_.deployment.max_image_age,
                         config_.deployment.stale_action == StaleAction::kZero ? "zero" : "held");
     }

@@ -3,6 +3,7 @@
 (b); staleness and ~enable (c); encodings and bad images (d)."""
 
 import glob
+import os
 import subprocess
 import threading
 import time
@@ -10,6 +11,7 @@ import unittest
 
 import numpy as np
 import rosbag
+import rospkg
 import rospy
 import rostest
 from deploy_helpers import PolicyNode, make_checkpoint, wait_for
@@ -176,6 +178,16 @@ class DeployTopicsTest(unittest.TestCase):
             self.assertIsNone(policy.process.poll(), policy.output())  # still running
         finally:
             policy.stop()
+
+    def test_e_eval_launch_on_sim_time_ends_by_itself(self):
+        # The simulator publishes /clock and the session runs on sim time;
+        # the clock stops with the last episode and the agent still exits.
+        launch = os.path.join(rospkg.RosPack().get_path("rltsc_agent"), "..", "launch", "eval.launch")
+        run = subprocess.run(["roslaunch", launch, "checkpoint:=" + self.checkpoint, "episodes:=1", "sim_time:=true"],
+                             stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, timeout=300)
+        self.assertEqual(run.returncode, 0, run.stdout[-3000:])
+        self.assertIn("evaluation of", run.stdout)
+        self.assertTrue(rospy.get_param("/use_sim_time"))
 
 
 if __name__ == "__main__":

@@ -41,15 +41,20 @@ TEST(ImageInput, Rgb8OfTheInputSizeIsCopiedByteForByte) {
 }
 
 TEST(ImageInput, CameraEncodingsBecomeRgb) {
-  const rltsc_sim::Image reference = to_policy_frame(make_image(84, 84, enc::RGB8, 3, noise), 84, 84, FitMode::kCrop);
+  const rltsc_sim::Image reference =
+      to_policy_frame(make_image(84, 84, enc::RGB8, 3, noise), 84, 84, FitMode::kCrop);
   auto swapped = [](int r, int c, int k) { return noise(r, c, 2 - k); };
-  EXPECT_EQ(to_policy_frame(make_image(84, 84, enc::BGR8, 3, swapped), 84, 84, FitMode::kCrop).rgb, reference.rgb);
+  EXPECT_EQ(to_policy_frame(make_image(84, 84, enc::BGR8, 3, swapped), 84, 84, FitMode::kCrop).rgb,
+            reference.rgb);
   auto rgba = [](int r, int c, int k) { return k == 3 ? std::uint8_t(7) : noise(r, c, k); };
-  EXPECT_EQ(to_policy_frame(make_image(84, 84, enc::RGBA8, 4, rgba), 84, 84, FitMode::kCrop).rgb, reference.rgb);
+  EXPECT_EQ(to_policy_frame(make_image(84, 84, enc::RGBA8, 4, rgba), 84, 84, FitMode::kCrop).rgb,
+            reference.rgb);
   auto bgra = [](int r, int c, int k) { return k == 3 ? std::uint8_t(200) : noise(r, c, 2 - k); };
-  EXPECT_EQ(to_policy_frame(make_image(84, 84, enc::BGRA8, 4, bgra), 84, 84, FitMode::kCrop).rgb, reference.rgb);
+  EXPECT_EQ(to_policy_frame(make_image(84, 84, enc::BGRA8, 4, bgra), 84, 84, FitMode::kCrop).rgb,
+            reference.rgb);
   auto gray = [](int r, int c, int) { return static_cast<std::uint8_t>((r + 2 * c) % 256); };
-  const rltsc_sim::Image mono = to_policy_frame(make_image(84, 84, enc::MONO8, 1, gray), 84, 84, FitMode::kCrop);
+  const rltsc_sim::Image mono =
+      to_policy_frame(make_image(84, 84, enc::MONO8, 1, gray), 84, 84, FitMode::kCrop);
   for (int r : {0, 40, 83})
     for (int c : {0, 13, 83}) {
       const int v = (r + 2 * c) % 256;
@@ -66,7 +71,8 @@ TEST(ImageInput, CropKeepsTheCentreStretchKeepsEverything) {
   const sensor_msgs::Image wide = make_image(168, 84, enc::RGB8, 3, bands);
   const rltsc_sim::Image cropped = to_policy_frame(wide, 84, 84, FitMode::kCrop);
   for (int r : {0, 83})
-    for (int c : {0, 42, 83}) EXPECT_EQ(rgb_at(cropped, r, c), (std::array<int, 3>{0, 0, 255})) << r << "," << c;
+    for (int c : {0, 42, 83})
+      EXPECT_EQ(rgb_at(cropped, r, c), (std::array<int, 3>{0, 0, 255})) << r << "," << c;
   const rltsc_sim::Image stretched = to_policy_frame(wide, 84, 84, FitMode::kStretch);
   EXPECT_EQ(rgb_at(stretched, 10, 0), (std::array<int, 3>{255, 0, 0}));
   EXPECT_EQ(rgb_at(stretched, 10, 42), (std::array<int, 3>{0, 0, 255}));
@@ -75,16 +81,21 @@ TEST(ImageInput, CropKeepsTheCentreStretchKeepsEverything) {
 
 TEST(ImageInput, ShrinkingAveragesAreasAndOddSizesWork) {
   // 2x2 blocks of one value each: halving gives the blocks' values exactly.
-  auto blocks = [](int r, int c, int k) { return static_cast<std::uint8_t>(((r / 2) * 7 + (c / 2) * 3 + k) % 256); };
-  const rltsc_sim::Image half = to_policy_frame(make_image(168, 168, enc::RGB8, 3, blocks), 84, 84, FitMode::kCrop);
+  auto blocks = [](int r, int c, int k) {
+    return static_cast<std::uint8_t>(((r / 2) * 7 + (c / 2) * 3 + k) % 256);
+  };
+  const rltsc_sim::Image half =
+      to_policy_frame(make_image(168, 168, enc::RGB8, 3, blocks), 84, 84, FitMode::kCrop);
   for (int r : {0, 17, 83})
     for (int c : {0, 50, 83})
       EXPECT_EQ(rgb_at(half, r, c), (std::array<int, 3>{(r * 7 + c * 3) % 256, (r * 7 + c * 3 + 1) % 256,
                                                         (r * 7 + c * 3 + 2) % 256}));
-  const rltsc_sim::Image odd = to_policy_frame(make_image(101, 77, enc::BGR8, 3, noise), 84, 84, FitMode::kCrop);
+  const rltsc_sim::Image odd =
+      to_policy_frame(make_image(101, 77, enc::BGR8, 3, noise), 84, 84, FitMode::kCrop);
   EXPECT_EQ(odd.width, 84);
   EXPECT_EQ(odd.rgb.size(), 84u * 84u * 3u);
-  const rltsc_sim::Image small = to_policy_frame(make_image(40, 30, enc::MONO8, 1, noise), 84, 84, FitMode::kStretch);
+  const rltsc_sim::Image small =
+      to_policy_frame(make_image(40, 30, enc::MONO8, 1, noise), 84, 84, FitMode::kStretch);
   EXPECT_EQ(small.rgb.size(), 84u * 84u * 3u);
 }
 

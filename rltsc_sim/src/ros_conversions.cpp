@@ -98,12 +98,25 @@ sensor_msgs::CameraInfo make_camera_info(const mjModel* model, int camera, int w
   return info;
 }
 
+int robot_root_body(const mjModel* model) {
+  for (int a = 0; a < model->nu; ++a) {
+    if (model->actuator_trntype[a] != mjTRN_JOINT) continue;
+    int body = model->jnt_bodyid[model->actuator_trnid[2 * a]];
+    while (body > 0 && model->body_parentid[body] != 0) body = model->body_parentid[body];
+    if (body > 0) return body;
+  }
+  return -1;
+}
+
 std::vector<geometry_msgs::TransformStamped> make_transforms(const mjModel* model, const mjData* data,
-                                                             const ros::Time& stamp,
-                                                             const FrameNames& names) {
+                                                             const ros::Time& stamp, const FrameNames& names,
+                                                             TransformSet set) {
+  const bool fixed = set == TransformSet::kFixed;
   std::vector<geometry_msgs::TransformStamped> transforms;
   mjtNum pos[3], quat[4];
   for (int body = 1; body < model->nbody; ++body) {
+    const bool welded = model->body_jntnum[body] == 0 && model->body_mocapid[body] < 0;
+    if (welded != fixed) continue;
     const int parent = model->body_parentid[body];
     relative_pose(data->xpos + 3 * parent, data->xquat + 4 * parent, data->xpos + 3 * body,
                   data->xquat + 4 * body, pos, quat);
@@ -111,20 +124,30 @@ std::vector<geometry_msgs::TransformStamped> make_transforms(const mjModel* mode
         make_transform(stamp, names.body(model, parent), names.body(model, body), pos, quat));
   }
   for (int camera = 0; camera < model->ncam; ++camera) {
-    const int body = model->cam_bodyid[camera];
-    mjtNum camera_to_world[9], link_to_world[9], link_quat[4];
-    mju_copy(camera_to_world, data->cam_xmat + 9 * camera, 9);
-    mju_mulMatMat(link_to_world, camera_to_world, kCameraToLink, 3, 3, 3);
-    mju_mat2Quat(link_quat, link_to_world);
-    // Tracking cameras move relative to their body, so this is recomputed
-    // from world poses every time rather than taken from the model.
-    relative_pose(data->xpos + 3 * body, data->xquat + 4 * body, data->cam_xpos + 3 * camera, link_quat, pos,
-                  quat);
-    transforms.push_back(
-        make_transform(stamp, names.body(model, body), names.camera_link(model, camera), pos, quat));
-    const mjtNum zero[3] = {0, 0, 0};
-    transforms.push_back(make_transform(stamp, names.camera_link(model, camera),
-                                        names.camera_optical(model, camera), zero, kLinkToOptical));
+    const bool fixed_camera = model->cam_mode[camera] == mjCAMLIGHT_FIXED;
+    if (fixed_camera == fixed) {
+      const int body = model->cam_bodyid[camera];
+      mjtNum camera_to_world[9], link_to_world[9], link_quat[4];
+      mju_copy(camera_to_world, data->cam_xmat + 9 * camera, 9);
+      mju_mulMatMat(link_to_world, camera_to_world, kCameraToLink, 3, 3, 3);
+      mju_mat2Quat(link_quat, link_to_world);
+      // Tracking cameras move relative to their body, so this is computed
+      // from world poses rather than taken from the model.
+      relative_pose(data->xpos + 3 * body, data->xquat + 4 * body, data->cam_xpos + 3 * camera, link_quat,
+                    pos, quat);
+      transforms.push_back(
+          make_transform(stamp, names.body(model, body), names.camera_link(model, camera), pos, quat));
+    }
+    if (fixed) {
+      const mjtNum zero[3] = {0, 0, 0};
+      transforms.push_back(make_transform(stamp, names.camera_link(model, camera),
+                                          names.camera_optical(model, camera), zero, kLinkToOptical));
+    }
+  }
+  const int root = robot_root_body(model);
+  if (fixed && root > 0) {
+    const mjtNum zero[3] = {0, 0, 0}, identity[4] = {1, 0, 0, 0};
+    transforms.push_back(make_transform(stamp, names.body(model, root), names.base_link(), zero, identity));
   }
   return transforms;
 }

@@ -12,13 +12,16 @@
 // get_state, set_state (and step, lockstep only).
 // All simulation logic is in the core library; this file only translates.
 
+#include <diagnostic_updater/diagnostic_updater.h>
 #include <ros/ros.h>
 #include <rosgraph_msgs/Clock.h>
 #include <std_msgs/Float64MultiArray.h>
 #include <std_srvs/SetBool.h>
 #include <tf2_msgs/TFMessage.h>
+#include <tf2_ros/static_transform_broadcaster.h>
 
 #include <cmath>
+#include <deque>
 #include <memory>
 #include <optional>
 
@@ -26,8 +29,8 @@
 #include "rltsc_msgs/GetSpec.h"
 #include "rltsc_msgs/GetState.h"
 #include "rltsc_msgs/LoadTask.h"
-#include "rltsc_msgs/SetState.h"
 #include "rltsc_msgs/Reset.h"
+#include "rltsc_msgs/SetState.h"
 #include "rltsc_msgs/Step.h"
 #include "rltsc_sim/environment.h"
 #include "rltsc_sim/ros_conversions.h"
@@ -78,9 +81,15 @@ SimNodeConfig read_config(const ros::NodeHandle& params) {
 
 class SimNode {
  public:
-  SimNode(ros::NodeHandle& node, SimNodeConfig config) : config_(std::move(config)) {
+  SimNode(ros::NodeHandle& node, ros::NodeHandle& params, SimNodeConfig config)
+      : config_(std::move(config)), updater_(node, params) {
     names_.prefix = config_.frame_prefix;
     load(config_.env);
+    updater_.setHardwareID("rltsc_sim");
+    updater_.add("simulator", this, &SimNode::diagnose);
+    diagnostics_timer_ =
+        node.createWallTimer(ros::WallDuration(params.param("diagnostic_period", 1.0)),
+                             [this](const ros::WallTimerEvent&) { updater_.force_update(); });
     // Queues deep enough for a recorder that falls a few hundred ms behind.
     image_pub_ = node.advertise<sensor_msgs::Image>("camera/image_raw", 50);
     info_pub_ = node.advertise<sensor_msgs::CameraInfo>("camera/camera_info", 50);
@@ -111,8 +120,8 @@ class SimNode {
       const double period = env_ ? env_->spec().control_timestep * env_->spec().action_repeat : 0.01;
       free_run_timer_ = node.createWallTimer(ros::WallDuration(period / config_.realtime_factor),
                                              &SimNode::on_free_run_tick, this);
-      ROS_INFO("rltsc_sim: free-running at %.3g x real time, one agent step every %.4f s", config_.realtime_factor,
-               period / config_.realtime_factor);
+      ROS_INFO("rltsc_sim: free-running at %.3g x real time, one agent step every %.4f s",
+               config_.realtime_factor, period / config_.realtime_factor);
     }
   }
 
@@ -128,6 +137,7 @@ class SimNode {
     } catch (const std::exception& error) {
       ROS_ERROR("rltsc_sim: cannot load task '%s': %s", env_config.task.c_str(), error.what());
       if (!env_) load_error_ = error.what();
+      last_load_error_ = "'" + env_config.task + "': " + error.what();
       return std::string(error.what());
     }
   }
@@ -166,7 +176,8 @@ class SimNode {
   bool on_step(rltsc_msgs::Step::Request& req, rltsc_msgs::Step::Response& res) {
     if (config_.free_run) {
       res.success = false;
-      res.message = "the simulator is free-running (~mode free_run): publish commands instead of calling step";
+      res.message =
+          "the simulator is free-running (~mode free_run): publish commands instead of calling step";
       return true;
     }
     return answer(res, "step rejected", [&] {
@@ -219,6 +230,7 @@ class SimNode {
     res.success = true;
     res.spec = to_spec_msg(env_->spec(), camera_frame());
     latest_command_.clear();  // another task may have another action size
+    static_sent_ = false;     // another model, other fixed transforms
     start_episode(config_.seed);
     ROS_INFO("rltsc_sim: loaded task %s", req.task.c_str());
     return true;
@@ -314,6 +326,7 @@ class SimNode {
   // reset() with its messages: the episode's start, the first observation.
   TimeStep start_episode(std::optional<std::uint64_t> seed) {
     const TimeStep first = env_->reset(seed);
+    if (!static_sent_) publish_fixed_transforms(first);
     current_ = EpisodeScore{first.episode_id, seed ? static_cast<std::int64_t>(*seed) : -1, 0, 0.0, 0, 0};
     publish_episode_start(first, seed);
     publish(first);
@@ -324,12 +337,22 @@ class SimNode {
   // the episode's summary when it ends.
   TimeStep advance(const std::vector<double>& action) {
     const TimeStep step = env_->step(action);
+    step_times_.push_back(ros::WallTime::now());
+    if (step_times_.size() > 200) step_times_.pop_front();
     publish(step);
     publish_record(step, action);
     current_.steps = step.step_index;
     current_.episode_return += step.reward;
     if (step.last()) publish_summary(step);
     return step;
+  }
+
+  // The model's fixed transforms, latched on /tf_static: once per model.
+  void publish_fixed_transforms(const TimeStep& first) {
+    static_broadcaster_.sendTransform(make_transforms(env_->physics().model(), env_->physics().data(),
+                                                      to_ros_time(first.sim_time), names_,
+                                                      TransformSet::kFixed));
+    static_sent_ = true;
   }
 
   // For recorders: the episode's start state, then every action and reward.
@@ -349,8 +372,9 @@ class SimNode {
     summary.episode_return = current_.episode_return;
     summary.commands_received = current_.commands_received;
     summary.held_steps = current_.held_steps;
-    ROS_INFO("rltsc_sim: episode %lld ended after %lld steps, return %.2f", static_cast<long long>(summary.episode_id),
-             static_cast<long long>(summary.steps), summary.episode_return);
+    ROS_INFO("rltsc_sim: episode %lld ended after %lld steps, return %.2f",
+             static_cast<long long>(summary.episode_id), static_cast<long long>(summary.steps),
+             summary.episode_return);
     summary_pub_.publish(summary);
   }
 
@@ -367,7 +391,7 @@ class SimNode {
     }
     if (tf_pub_.getNumSubscribers() > 0) {
       tf2_msgs::TFMessage tf;
-      tf.transforms = make_transforms(model, data, stamp, names_);
+      tf.transforms = make_transforms(model, data, stamp, names_, TransformSet::kMoving);
       tf_pub_.publish(tf);
     }
     if (joint_pub_.getNumSubscribers() > 0) joint_pub_.publish(make_joint_state(model, data, stamp));
@@ -377,6 +401,28 @@ class SimNode {
     image_pub_.publish(to_image_msg(step.frame, stamp, frame));
     info_pub_.publish(
         make_camera_info(model, env_->camera_id(), step.frame.width, step.frame.height, stamp, frame));
+  }
+
+  // Load state, render backend, step rate (wall clock, last 200 steps).
+  void diagnose(diagnostic_updater::DiagnosticStatusWrapper& status) {
+    using diagnostic_msgs::DiagnosticStatus;
+    if (!env_) {
+      status.summary(DiagnosticStatus::ERROR, "no task loaded: " + load_error_);
+      return;
+    }
+    status.summary(DiagnosticStatus::OK,
+                   paused_ ? "paused" : (config_.free_run ? "free-running" : "lockstep"));
+    const double window = step_times_.size() < 2 ? 0 : (step_times_.back() - step_times_.front()).toSec();
+    const bool recent = !step_times_.empty() && (ros::WallTime::now() - step_times_.back()).toSec() < 2.0;
+    status.add("task", env_->spec().task);
+    status.add("mode", config_.free_run ? "free_run" : "lockstep");
+    status.add("render backend", to_string(config_.env.render_backend));
+    status.add("step rate (steps/s, wall clock)",
+               recent && window > 0 ? (step_times_.size() - 1) / window : 0.0);
+    status.add("episode", current_.episode_id);
+    status.add("step in episode", current_.steps);
+    if (config_.free_run) status.add("realtime factor", config_.realtime_factor);
+    status.add("last load error", last_load_error_);
   }
 
   /// The running episode's score, for its summary.
@@ -389,9 +435,11 @@ class SimNode {
   SimNodeConfig config_;
   FrameNames names_;
   std::unique_ptr<Environment> env_;
-  std::string load_error_;
+  std::string load_error_;       ///< why no task is loaded (while none is)
+  std::string last_load_error_;  ///< the latest failed load, even if a task is running
   ros::WallTime last_service_call_;
-  ros::Publisher image_pub_, info_pub_, joint_pub_, clock_pub_, tf_pub_, episode_pub_, record_pub_, summary_pub_;
+  ros::Publisher image_pub_, info_pub_, joint_pub_, clock_pub_, tf_pub_, episode_pub_, record_pub_,
+      summary_pub_;
   ros::ServiceServer step_srv_, reset_srv_, load_srv_, spec_srv_, get_state_srv_, set_state_srv_, pause_srv_;
   ros::Subscriber command_sub_;
   ros::WallTimer free_run_timer_;
@@ -399,6 +447,11 @@ class SimNode {
   std::vector<double> latest_command_;  ///< free_run: held until the next command
   bool fresh_command_ = false;          ///< free_run: a command came since the last tick
   bool paused_ = false;
+  tf2_ros::StaticTransformBroadcaster static_broadcaster_;
+  bool static_sent_ = false;
+  diagnostic_updater::Updater updater_;
+  ros::WallTimer diagnostics_timer_;
+  std::deque<ros::WallTime> step_times_;
 };
 
 }  // namespace
@@ -409,7 +462,7 @@ int main(int argc, char** argv) {
   ros::NodeHandle node;
   ros::NodeHandle params("~");
   try {
-    rltsc_sim::SimNode sim(node, rltsc_sim::read_config(params));
+    rltsc_sim::SimNode sim(node, params, rltsc_sim::read_config(params));
     // One thread: every callback, and so every GL call, runs here in turn.
     ros::spin();
   } catch (const std::exception& error) {

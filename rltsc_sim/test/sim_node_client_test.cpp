@@ -138,7 +138,8 @@ TEST(SimNode, TfFramesExist) {
     ros::WallDuration(0.1).sleep();
   }
   std::string error;
-  for (const char* frame : {"cart", "pole_1", "fixed_camera_link", "fixed_camera_optical_frame"}) {
+  for (const char* frame :
+       {"cart", "pole_1", "fixed_camera_link", "fixed_camera_optical_frame", "base_link"}) {
     EXPECT_TRUE(buffer.canTransform("world", frame, ros::Time(0), ros::Duration(5.0), &error))
         << frame << ": " << error;
   }

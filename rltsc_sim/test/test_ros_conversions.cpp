@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 #include <tf2/LinearMath/Transform.h>
 
+#include <algorithm>
 #include <cmath>
 #include <map>
 
@@ -21,6 +22,15 @@ EnvironmentConfig config_for(const std::string& task) {
 tf2::Transform to_tf(const geometry_msgs::Transform& t) {
   return tf2::Transform(tf2::Quaternion(t.rotation.x, t.rotation.y, t.rotation.z, t.rotation.w),
                         tf2::Vector3(t.translation.x, t.translation.y, t.translation.z));
+}
+
+// Both sets, as a tf listener sees /tf and /tf_static together.
+std::vector<geometry_msgs::TransformStamped> all_transforms(const mjModel* m, const mjData* d,
+                                                            const FrameNames& names) {
+  auto all = make_transforms(m, d, ros::Time(1), names, TransformSet::kMoving);
+  const auto fixed = make_transforms(m, d, ros::Time(1), names, TransformSet::kFixed);
+  all.insert(all.end(), fixed.begin(), fixed.end());
+  return all;
 }
 
 // world <- frame, composed along the published parent links.
@@ -92,8 +102,7 @@ TEST(RosConversions, OpticalFrameFollowsRep103) {
   // +x optical, a point above it is -y optical.
   Environment env(config_for("cartpole_swingup"));
   env.reset(0);
-  const auto transforms =
-      make_transforms(env.physics().model(), env.physics().data(), ros::Time(1), FrameNames{});
+  const auto transforms = all_transforms(env.physics().model(), env.physics().data(), FrameNames{});
   const tf2::Transform optical = world_from(transforms, "fixed_camera_optical_frame").inverse();
   const tf2::Vector3 ahead = optical * tf2::Vector3(0, 0, 1);
   EXPECT_NEAR(ahead.x(), 0.0, 1e-9);
@@ -116,7 +125,7 @@ TEST(RosConversions, BodyChainMatchesWorldPoses) {
   const mjModel* m = env.physics().model();
   const mjData* d = env.physics().data();
   FrameNames names{"sim1/"};
-  auto transforms = make_transforms(m, d, ros::Time(1), names);
+  auto transforms = all_transforms(m, d, names);
   for (auto& t : transforms) {  // strip the prefix for world_from()
     if (t.header.frame_id == "sim1/world") t.header.frame_id = "world";
   }
@@ -129,8 +138,53 @@ TEST(RosConversions, BodyChainMatchesWorldPoses) {
   EXPECT_NEAR(camera.x(), d->cam_xpos[0], 1e-9);
   EXPECT_NEAR(camera.y(), d->cam_xpos[1], 1e-9);
   EXPECT_NEAR(camera.z(), d->cam_xpos[2], 1e-9);
-  // One transform per body but the world, two per camera.
-  EXPECT_EQ(static_cast<int>(transforms.size()), m->nbody - 1 + 2 * m->ncam);
+  // One transform per body but the world, two per camera, and base_link.
+  EXPECT_EQ(static_cast<int>(transforms.size()), m->nbody - 1 + 2 * m->ncam + 1);
+  // base_link sits on the torso, the walker's root body.
+  const tf2::Vector3 base = world_from(transforms, "sim1/base_link").getOrigin();
+  const int torso = mj_name2id(m, mjOBJ_BODY, "torso");
+  EXPECT_EQ(robot_root_body(m), torso);
+  EXPECT_NEAR(base.x(), d->xpos[3 * torso], 1e-9);
+  EXPECT_NEAR(base.z(), d->xpos[3 * torso + 2], 1e-9);
+}
+
+TEST(RosConversions, FixedTransformsDoNotMoveAndMovingOnesDo) {
+  // cartpole: the cart and pole have joints; the camera is fixed in the world.
+  Environment env(config_for("cartpole_swingup"));
+  env.reset(2);
+  const mjModel* m = env.physics().model();
+  auto frames = [](const std::vector<geometry_msgs::TransformStamped>& ts) {
+    std::vector<std::string> out;
+    for (const auto& t : ts) out.push_back(t.header.frame_id + ">" + t.child_frame_id);
+    return out;
+  };
+  const auto fixed =
+      make_transforms(m, env.physics().data(), ros::Time(1), FrameNames{}, TransformSet::kFixed);
+  const auto moving =
+      make_transforms(m, env.physics().data(), ros::Time(1), FrameNames{}, TransformSet::kMoving);
+  EXPECT_EQ(frames(moving), (std::vector<std::string>{"world>cart", "cart>pole_1"}));
+  EXPECT_EQ(frames(fixed),
+            (std::vector<std::string>{"world>fixed_camera_link",
+                                      "fixed_camera_link>fixed_camera_optical_frame", "cart>base_link"}));
+  for (int k = 0; k < 20; ++k) env.step({1.0});
+  const auto fixed_later =
+      make_transforms(m, env.physics().data(), ros::Time(2), FrameNames{}, TransformSet::kFixed);
+  const auto moving_later =
+      make_transforms(m, env.physics().data(), ros::Time(2), FrameNames{}, TransformSet::kMoving);
+  for (std::size_t i = 0; i < fixed.size(); ++i) {
+    EXPECT_EQ(fixed[i].transform.translation.y, fixed_later[i].transform.translation.y);
+    EXPECT_EQ(fixed[i].transform.rotation.w, fixed_later[i].transform.rotation.w);
+  }
+  EXPECT_NE(moving[0].transform.translation.x, moving_later[0].transform.translation.x);  // the cart slid
+  // walker: its side camera tracks the torso, so it moves.
+  Environment walker(config_for("walker_walk"));
+  walker.reset(0);
+  const auto walker_moving = frames(make_transforms(walker.physics().model(), walker.physics().data(),
+                                                    ros::Time(1), FrameNames{}, TransformSet::kMoving));
+  EXPECT_EQ(
+      std::count_if(walker_moving.begin(), walker_moving.end(),
+                    [](const std::string& f) { return f.find(">side_camera_link") != std::string::npos; }),
+      1);
 }
 
 TEST(RosConversions, JointStateNamesAndValues) {

@@ -10,8 +10,8 @@
 // Recorded topics (names as published): <sim>/episode_start (metadata and
 // the initial simulator state), <sim>/step_record (action, reward, end
 // marker), <sim>/camera/image_raw, <sim>/camera/camera_info,
-// <sim>/joint_states, /tf. Bag time is wall time; message stamps are
-// simulated time.
+// <sim>/joint_states, /tf. Bag time is each message's stamp (simulated
+// time), so `rosbag play --clock` replays /clock in step with the stamps.
 
 #include <rltsc_msgs/EpisodeStart.h>
 #include <rltsc_msgs/StepRecord.h>
@@ -22,10 +22,12 @@
 #include <sensor_msgs/JointState.h>
 #include <tf2_msgs/TFMessage.h>
 
+#include <algorithm>
 #include <csignal>
 #include <ctime>
 #include <filesystem>
 #include <memory>
+#include <type_traits>
 
 namespace {
 
@@ -102,11 +104,23 @@ class Recorder {
     if (event.getMessage()->step_type == rltsc_msgs::StepRecord::LAST) ++episodes_in_bag_;
   }
 
+  // The message's own (simulated) time; a bag cannot hold time 0, the
+  // stamp of a simulator's very first observation.
+  template <typename M>
+  static ros::Time bag_time(const M& msg) {
+    ros::Time stamp;
+    if constexpr (std::is_same_v<M, tf2_msgs::TFMessage>) {
+      if (!msg.transforms.empty()) stamp = msg.transforms.front().header.stamp;
+    } else {
+      stamp = msg.header.stamp;
+    }
+    return std::max(stamp, ros::TIME_MIN);
+  }
+
   template <typename M>
   void write(const ros::MessageEvent<M const>& event) {
     if (!bag_) open();
-    const ros::WallTime now = ros::WallTime::now();
-    bag_->write(event.getConnectionHeader().at("topic"), ros::Time(now.sec, now.nsec), event.getMessage());
+    bag_->write(event.getConnectionHeader().at("topic"), bag_time(*event.getMessage()), event.getMessage());
   }
 
   void open() {

@@ -15,11 +15,9 @@ import rosbag
 import rospy
 import rostest
 from rostest_helpers import stop_recorder, wait_for_recorder
+from rltsc_msgs.msg import StepRecord
+from rosgraph_msgs.msg import Clock
 from std_msgs.msg import String
-
-
-
-
 
 
 def resim(*bags):
@@ -83,6 +81,26 @@ class RecordTest(unittest.TestCase):
         self.assertEqual(info.returncode, 0, info.stdout)
         self.assertIn("rltsc_msgs/StepRecord", info.stdout)
         self.assertIn("lz4", info.stdout)
+
+    def test_bag_time_is_sim_time_and_play_clock_follows_the_stamps(self):
+        with rosbag.Bag(self.bag_path) as bag:
+            for topic, msg, t in bag.read_messages():
+                stamp = msg.transforms[0].header.stamp if topic == "/tf" else msg.header.stamp
+                self.assertEqual(t, max(stamp, rospy.Time(0, 1)), topic)
+        clock, seen = [], []
+        rospy.Subscriber("/clock", Clock, lambda m: clock.append(m.clock), queue_size=1000)
+        rospy.Subscriber("/replayed/sim_0/step_record", StepRecord,
+                         lambda m: seen.append((m.header.stamp, clock[-1] if clock else None)), queue_size=1000)
+        time.sleep(1.0)
+        play = subprocess.run(["rosbag", "play", "--clock", "-r", "2", "--prefix", "/replayed", "-d", "1",
+                               self.bag_path], stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+                              timeout=300)
+        self.assertEqual(play.returncode, 0, play.stdout)
+        time.sleep(1.0)
+        self.assertGreater(len(seen), 200)
+        for stamp, now in seen:  # /clock had reached each record's stamp, give or take a clock tick
+            self.assertIsNotNone(now)
+            self.assertLess(abs((now - stamp).to_sec()), 0.1)
 
     def test_resimulation_matches_exactly(self):
         result = resim(self.bag_path)

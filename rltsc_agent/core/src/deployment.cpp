@@ -51,17 +51,21 @@ DeployedPolicy::DeployedPolicy(const CheckpointRun& run, DeploymentConfig config
   rltsc_sim::EnvironmentSpec input = task_spec_;
   input.image_width = pixels() ? config_.input_width : 0;
   input.image_height = pixels() ? config_.input_height : 0;
-  learner_ = std::make_unique<Learner>(run_config_.agent, observation_spec(input, run_config_.agent.frame_stack), 0);
+  learner_ =
+      std::make_unique<Learner>(run_config_.agent, observation_spec(input, run_config_.agent.frame_stack), 0);
   learner_->load(run.learner_path);
   last_action_.assign(task_spec_.action_dim, 0.0);
 }
 
-double DeployedPolicy::control_period() const { return task_spec_.control_timestep * task_spec_.action_repeat; }
+double DeployedPolicy::control_period() const {
+  return task_spec_.control_timestep * task_spec_.action_repeat;
+}
 
 void DeployedPolicy::observe_frame(rltsc_sim::Image frame, double stamp) {
   if (frame.width != config_.input_width || frame.height != config_.input_height) {
-    throw std::invalid_argument("frame of " + std::to_string(frame.width) + "x" + std::to_string(frame.height) +
-                                "; the policy takes " + std::to_string(config_.input_width) + "x" +
+    throw std::invalid_argument("frame of " + std::to_string(frame.width) + "x" +
+                                std::to_string(frame.height) + "; the policy takes " +
+                                std::to_string(config_.input_width) + "x" +
                                 std::to_string(config_.input_height));
   }
   newest_frame_ = std::move(frame);
@@ -70,8 +74,8 @@ void DeployedPolicy::observe_frame(rltsc_sim::Image frame, double stamp) {
 
 void DeployedPolicy::observe_state(std::vector<double> state, double stamp) {
   if (static_cast<int>(state.size()) != task_spec_.state_dim) {
-    throw std::invalid_argument("state of " + std::to_string(state.size()) + " values; task " + task_spec_.task +
-                                " has " + std::to_string(task_spec_.state_dim));
+    throw std::invalid_argument("state of " + std::to_string(state.size()) + " values; task " +
+                                task_spec_.task + " has " + std::to_string(task_spec_.state_dim));
   }
   for (double v : state)
     if (!std::isfinite(v)) throw std::invalid_argument("state holds a non-finite value");

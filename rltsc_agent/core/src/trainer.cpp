@@ -146,6 +146,8 @@ TrainerProgress Trainer::progress() const {
   p.episodes = run_.episode;
   p.last_return = run_.last_return;
   p.updates_per_second = updates_per_second();
+  for (const Stream& stream : streams_) p.replay_size += stream.buffer->size();
+  p.replay_capacity = config_.agent.replay_capacity;
   p.elapsed_s = elapsed_;
   // Unknown (-1) until the updates have started: random steps say nothing of their pace.
   p.eta_s = run_.agent_steps < config_.agent.init_random_steps

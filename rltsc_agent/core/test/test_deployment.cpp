@@ -150,7 +150,7 @@ TEST(DeployedPolicy, ARestartWaitsForTheFirstFrameOfTheNewEpisode) {
   DeployedPolicy policy(run, {});
   policy.observe_frame(a, 1.0);
   policy.act(1.0);
-  policy.restart(2.0);  // the next episode starts with the frame stamped 2.0
+  policy.restart(2.0);           // the next episode starts with the frame stamped 2.0
   policy.observe_frame(b, 1.5);  // a late frame of the old episode: pushed
   const PolicyDecision late = policy.act(1.6);
   FrameStack frames(3);

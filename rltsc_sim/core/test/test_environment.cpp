@@ -326,8 +326,9 @@ TEST(EnvironmentState, BlobsOfAnotherVersionOrWithoutHeaderAreRefusedByName) {
   const std::string bytes = bare.str();
   EXPECT_NE(message(std::vector<std::uint8_t>(bytes.begin(), bytes.end())).find("no RLTSCENV header"),
             std::string::npos);
-  EXPECT_NE(message(std::vector<std::uint8_t>(blob.begin(), blob.begin() + blob.size() / 2)).find("truncated"),
-            std::string::npos);
+  EXPECT_NE(
+      message(std::vector<std::uint8_t>(blob.begin(), blob.begin() + blob.size() / 2)).find("truncated"),
+      std::string::npos);
   std::vector<std::uint8_t> longer = blob;
   longer.push_back(0);
   EXPECT_NE(message(longer).find("bytes after its end"), std::string::npos);

@@ -25,6 +25,8 @@ struct FrameNames {
   std::string prefix;  ///< prepended to every frame ("" or e.g. "sim1/")
 
   std::string world() const { return prefix + "world"; }
+  /// The robot's base frame (REP-105): at the robot's root body.
+  std::string base_link() const { return prefix + "base_link"; }
   /// The body's MJCF name, or "body<i>" if it has none.
   std::string body(const mjModel* model, int body) const;
   /// Camera link (x forward, y left, z up) and its optical frame
@@ -45,10 +47,25 @@ sensor_msgs::Image to_image_msg(const Image& image, const ros::Time& stamp, cons
 sensor_msgs::CameraInfo make_camera_info(const mjModel* model, int camera, int width, int height,
                                          const ros::Time& stamp, const std::string& frame_id);
 
-/// parent -> child for every body, body -> camera link and camera link ->
-/// optical frame for every camera, from the current mjData.
+/// The tf tree of a model is split by what can move: kMoving transforms
+/// change with the simulation (published on /tf at every step), kFixed ones
+/// never do for a given model (published once on /tf_static).
+enum class TransformSet {
+  kMoving,  ///< parent -> child of bodies with joints or mocap, body -> camera link of tracking cameras
+  kFixed,   ///< parent -> child of welded bodies, body -> fixed camera links, camera link -> optical frame,
+            ///< robot root body -> base_link
+};
+
+/// The transforms of `set` from the current mjData. Together the two sets
+/// hold parent -> child for every body, body -> camera link and camera link
+/// -> optical frame for every camera, and root body -> base_link.
 std::vector<geometry_msgs::TransformStamped> make_transforms(const mjModel* model, const mjData* data,
-                                                             const ros::Time& stamp, const FrameNames& names);
+                                                             const ros::Time& stamp, const FrameNames& names,
+                                                             TransformSet set);
+
+/// The robot's root body: the child of the world whose subtree holds the
+/// first actuator's joint; -1 for a model without joint actuators.
+int robot_root_body(const mjModel* model);
 
 /// Positions, velocities and actuator forces of the hinge and slide joints.
 sensor_msgs::JointState make_joint_state(const mjModel* model, const mjData* data, const ros::Time& stamp);

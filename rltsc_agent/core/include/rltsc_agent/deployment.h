@@ -41,7 +41,7 @@ const char* to_string(PolicyStatus status);
 
 struct PolicyDecision {
   PolicyStatus status = PolicyStatus::kWaiting;
-  std::vector<double> action;  ///< empty when disabled
+  std::vector<double> action;   ///< empty when disabled
   double observation_age = -1;  ///< s; -1 without an observation
 };
 

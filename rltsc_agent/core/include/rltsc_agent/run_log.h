@@ -16,7 +16,8 @@ struct TrainerProgress {
   int episodes = 0;
   double last_return = 0;
   double updates_per_second = 0;
-  double elapsed_s = 0, eta_s = 0;  ///< eta_s -1: unknown (before the first update)
+  long replay_size = 0, replay_capacity = 0;  ///< transitions stored / room for, over all streams
+  double elapsed_s = 0, eta_s = 0;            ///< eta_s -1: unknown (before the first update)
   EvalResult last_eval;
   long last_eval_env_steps = 0;
   UpdateMetrics metrics;

@@ -43,8 +43,8 @@ struct EnvironmentConfig {
 /// What the learner needs to size its networks.
 struct EnvironmentSpec {
   std::string task;
-  int action_dim = 0;  ///< actions are in [action_low, action_high]
-  std::vector<std::string> actuator_names;  ///< per action dimension (MJCF names)
+  int action_dim = 0;                           ///< actions are in [action_low, action_high]
+  std::vector<std::string> actuator_names;      ///< per action dimension (MJCF names)
   std::vector<double> action_low, action_high;  ///< the actuators' control ranges
   int state_dim = 0;
   int image_width = 0;
