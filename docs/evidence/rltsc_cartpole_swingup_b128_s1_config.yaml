@@ -43,4 +43,4 @@ checkpoint_every: 5000
 seed: 1
 output_dir: /work/main/runs/rltsc_cartpole_swingup_b128_s1
 log_every: 1000
-resume: ""
+resume: /work/main/runs/rltsc_cartpole_swingup_b128_s1/checkpoint
