@@ -57,7 +57,9 @@ class RosInterfacesTest(unittest.TestCase):
                               ("/sim_0/joint_states", "slider"),
                               ("/clock", "clock:"),
                               ("/sim_0/step_record", "step_index:")]:
-            out = self.ok("rostopic", "echo", "--noarr", "-n", "1", topic, timeout=120)
+            # --noarr keeps the image's pixels out of the output (and any array)
+            noarr = ["--noarr"] if topic.endswith("image_raw") else []
+            out = self.ok("rostopic", "echo", *noarr, "-n", "1", topic, timeout=120)
             self.assertIn(expect, out, topic)
         # fixed transforms only on /tf_static, moving ones only on /tf
         static = self.ok("rostopic", "echo", "-n", "1", "/tf_static")
@@ -78,7 +80,7 @@ class RosInterfacesTest(unittest.TestCase):
         self.assertIn("steps_taken: 2", out)
         self.assertIn("step_index: 2", out)
         out = self.ok("rosservice", "call", "/sim_cli/get_spec")
-        self.assertIn("actuator_names: [slide]", out)
+        self.assertRegex(out, r"actuator_names: \s*- slide")
         self.assertIn("action_low: [-1.0]", out)
         out = self.ok("rosservice", "call", "/sim_cli/get_state")
         self.assertIn("step_index: 2", out)
