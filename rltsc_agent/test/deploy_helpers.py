@@ -4,19 +4,17 @@ nodes started and stopped around a test, waiting."""
 import os
 import subprocess
 import tempfile
-import time
+
+import rostest_helpers_path  # noqa: F401  (puts rltsc_tools' rostest_helpers on sys.path)
+import rostest_helpers  # noqa: E402
 
 TINY = ("eval_episodes=1 eval_every=800 init_random_steps=100 batch_size=16 hidden_dim=32 feature_dim=8 "
         "projection_dim=8 projection_hidden=16 residual_blocks=1 replay_capacity=2000 threads=1 log_every=800")
 
 
 def wait_for(predicate, timeout, what):
-    deadline = time.time() + timeout
-    while time.time() < deadline:
-        if predicate():
-            return
-        time.sleep(0.02)
-    raise AssertionError("timed out after %.1f s waiting for %s" % (timeout, what))
+    """rltsc_tools' wait_for, polling fast: some waits are per frame."""
+    rostest_helpers.wait_for(predicate, timeout, what, poll=0.02)
 
 
 def make_checkpoint(mode="rltsc"):

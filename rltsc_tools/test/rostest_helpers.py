@@ -7,13 +7,13 @@ import rosnode
 import rospy
 
 
-def wait_for(predicate, timeout, what):
+def wait_for(predicate, timeout, what, poll=0.2):
     deadline = time.time() + timeout
     while time.time() < deadline:
         if predicate():
             return
-        time.sleep(0.2)
-    raise AssertionError("timed out after %d s waiting for %s" % (timeout, what))
+        time.sleep(poll)
+    raise AssertionError("timed out after %.1f s waiting for %s" % (timeout, what))
 
 
 def wait_for_recorder(recorder):
