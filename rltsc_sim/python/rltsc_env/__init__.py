@@ -145,7 +145,8 @@ class RltscEnv:
 
     def step(self, action, steps=1):
         """Applies `action` for `steps` agent steps (stopping at the episode's
-        end); the reward is their sum."""
+        end); the reward is their sum. The frame stack takes the frame this
+        call returns: with steps > 1 the frames in between are not in it."""
         a = self.check_action(action)
         r = self._call("step", srv.Step, list(a), int(steps))
         frame = image_to_array(r.image)
