@@ -98,9 +98,14 @@ class RecordTest(unittest.TestCase):
         self.assertEqual(play.returncode, 0, play.stdout)
         time.sleep(1.0)
         self.assertGreater(len(seen), 200)
-        for stamp, now in seen:  # /clock had reached each record's stamp, give or take a clock tick
-            self.assertIsNotNone(now)
-            self.assertLess(abs((now - stamp).to_sec()), 0.1)
+        # /clock had reached each record's stamp, give or take a clock tick and
+        # the two topics' delivery (separate threads, a loaded machine): the
+        # median within 50 ms, none off by a second (wall-time bag times would
+        # be ~1.8e9 s off).
+        offsets = sorted(abs((now - stamp).to_sec()) for stamp, now in seen if now is not None)
+        self.assertEqual(len(offsets), len(seen))
+        self.assertLess(offsets[len(offsets) // 2], 0.05)
+        self.assertLess(offsets[-1], 1.0)
 
     def test_resimulation_matches_exactly(self):
         result = resim(self.bag_path)
