@@ -26,17 +26,12 @@
 
 #include "rltsc_agent/deployment.h"
 #include "rltsc_sim/ros_conversions.h"
+#include "rltsc_sim/statistics.h"
 
 namespace {
 
+using rltsc_sim::percentile;
 using Clock = std::chrono::steady_clock;
-
-double percentile(std::vector<double> values, double p) {
-  if (values.empty()) return 0;
-  std::sort(values.begin(), values.end());
-  const std::size_t i = std::min(values.size() - 1, static_cast<std::size_t>(p * (values.size() - 1) + 0.5));
-  return values[i];
-}
 
 // Frames of a random cartpole episode, as the camera would send them.
 std::vector<rltsc_sim::Image> rendered_frames(const std::string& task, int count) {

@@ -14,6 +14,7 @@
 #include "rltsc_msgs/Reset.h"
 #include "rltsc_msgs/Step.h"
 #include "rltsc_sim/environment.h"
+#include "rltsc_sim/statistics.h"
 
 namespace {
 
@@ -54,10 +55,7 @@ double service_fps(ros::ServiceClient& step_client, ros::ServiceClient& reset_cl
   return steps / seconds_since(start);
 }
 
-double median(std::vector<double> values) {
-  std::sort(values.begin(), values.end());
-  return values[values.size() / 2];
-}
+double median(const std::vector<double>& values) { return rltsc_sim::percentile(values, 0.5); }
 
 }  // namespace
 

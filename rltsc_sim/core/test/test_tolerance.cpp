@@ -96,3 +96,20 @@ TEST(Tolerance, RejectsBadArguments) {
 }
 
 }  // namespace
+
+namespace rltsc_sim {
+namespace {
+
+TEST(Statistics, PercentileIsTheNearestRankOfTheSortedValues) {
+  EXPECT_EQ(percentile({}, 0.5), 0.0);
+  EXPECT_EQ(percentile({5, 1, 3}, 0.5), 3.0);     // odd count: the middle
+  EXPECT_EQ(percentile({4, 1, 3, 2}, 0.5), 3.0);  // even count: the upper middle
+  EXPECT_EQ(percentile({4, 1, 3, 2}, 0.0), 1.0);
+  EXPECT_EQ(percentile({4, 1, 3, 2}, 1.0), 4.0);
+  std::vector<double> hundred;
+  for (int i = 100; i >= 1; --i) hundred.push_back(i);
+  EXPECT_EQ(percentile(hundred, 0.99), 99.0);  // rank round(0.99 * 99) = 98
+}
+
+}  // namespace
+}  // namespace rltsc_sim
