@@ -13,6 +13,7 @@
 #   ./rltsc.sh bench-learner [k=v ...] learner benchmark (updates/s, GFLOP/s per mode)
 #   ./rltsc.sh bench-agent [args]      trainer env steps/s through ROS vs in-process, 1/2/4 sims
 #   ./rltsc.sh plot RUN [RUN ...]      learning curves (PNG) + score table (Markdown) of run folders
+#   ./rltsc.sh sweep CMD PROTOCOL ...  rltsc_sweep: plan | run --local -j N | submit --slurm | status | report
 #   ./rltsc.sh resim BAG [BAG ...]     re-simulate recorded episodes, report the first difference
 #   ./rltsc.sh format                  clang-format every C++ source in place (the test checks it)
 #   ./rltsc.sh build                   install and build only
@@ -27,7 +28,7 @@ PACKAGES=(
   g++ cmake make pkg-config
   catkin ros-core-dev ros-core rosbash rosout ros-message-generation ros-message-runtime python3-setuptools
   python3-rostest python3-roslaunch python3-rosbag python3-rostopic python3-rosservice
-  python3-rosnode python3-rosparam python3-matplotlib
+  python3-rosnode python3-rosparam python3-matplotlib python3-yaml
   python3-rospy libroscpp-dev librosbag-dev librosbag-storage-dev libtf2-ros-dev libtf2-dev libtf2-msgs-dev
   libsensor-msgs-dev libgeometry-msgs-dev libstd-msgs-dev libstd-srvs-dev
   libcv-bridge-dev libdiagnostic-updater-dev python3-numpy
@@ -36,6 +37,7 @@ PACKAGES=(
   libmujoco-dev libqhull-dev libosmesa6-dev libpng-dev libyaml-cpp-dev
   libtorch-dev libopenblas0-pthread libopenblas-dev
   libgtest-dev googletest clang-format
+  slurmctld slurmd slurm-client munge
 )
 VIZ_PACKAGES=(rviz)
 
@@ -152,9 +154,10 @@ case "$cmd" in
   bench-learner) build; exec "$BUILD/devel/lib/rltsc_agent/rltsc_learner_bench" "$@" ;;
   bench-agent) build; source_workspace; exec roslaunch "$ROOT/launch/agent_bench.launch" "$@" ;;
   plot) build; exec /usr/bin/python3 "$ROOT/rltsc_tools/scripts/rltsc_plot" "$@" ;;
+  sweep) build; exec /usr/bin/python3 "$ROOT/rltsc_tools/scripts/rltsc_sweep" "$@" ;;
   resim) build; exec "$BUILD/devel/lib/rltsc_tools/rltsc_resim" "$@" ;;
   test) run_tests ;;
   format) install_packages clang-format; cpp_sources | (cd "$ROOT" && xargs clang-format -i) ;;
   shell) build; source_workspace; exec bash -i ;;
-  *) sed -n '2,20p' "$0"; exit 2 ;;
+  *) sed -n '2,21p' "$0"; exit 2 ;;
 esac

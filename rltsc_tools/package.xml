@@ -2,7 +2,7 @@
 <package format="2">
   <name>rltsc_tools</name>
   <version>0.1.0</version>
-  <description>Tools around RLTSC sessions: an episode recorder writing rosbags, deterministic re-simulation of recorded episodes, offline evaluation of checkpoints on them, and learning-curve plots.</description>
+  <description>Tools around RLTSC sessions: an episode recorder writing rosbags, deterministic re-simulation of recorded episodes, offline evaluation of checkpoints on them, learning-curve plots, and sweeps of training runs (locally or as Slurm job arrays).</description>
   <maintainer email="dev@rltsc.invalid">RLTSC developers</maintainer>
   <license>BSD-3-Clause</license>
 
@@ -16,8 +16,12 @@
   <depend>rltsc_agent</depend>
   <exec_depend>rospy</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
+  <exec_depend>python3-yaml</exec_depend>
   <test_depend>rostest</test_depend>
   <test_depend>rosbag</test_depend>
   <test_depend>rosnode</test_depend>
   <test_depend>std_msgs</test_depend>
+  <!-- a one-node cluster for rltsc_sweep's test (tools/slurm_cluster.sh) -->
+  <test_depend>slurm-wlm</test_depend>
+  <test_depend>munge</test_depend>
 </package>

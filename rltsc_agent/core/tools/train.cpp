@@ -1,5 +1,5 @@
 // rltsc_train: trains any mode on any task in process (no ROS).
-//   rltsc_train [--config-dir DIR] key=value ...
+//   rltsc_train [--config-dir DIR] [--check] key=value ...
 // e.g. rltsc_train task=cartpole_swingup mode=sac_state env_steps=100000 output_dir=runs/sac
 
 #include <csignal>
@@ -25,16 +25,20 @@ void stop_training(int signal) {
 int main(int argc, char** argv) {
   std::string config_dir = rltsc_agent::default_config_dir();
   std::vector<std::string> overrides;
+  bool check_only = false;
   for (int i = 1; i < argc; ++i) {
     const std::string arg = argv[i];
     if (arg == "--help" || arg == "-h") {
       std::printf(
-          "usage: rltsc_train [--config-dir DIR] key=value ...\n"
+          "usage: rltsc_train [--config-dir DIR] [--check] key=value ...\n"
           "keys: see config/defaults.yaml (mode, task, seed, env_steps, device,\n"
-          "      output_dir, eval_every, batch_size, tsc.teacher_grad, ...)\n");
+          "      output_dir, eval_every, batch_size, tsc.teacher_grad, ...)\n"
+          "--check: resolve and validate the settings, print them, train nothing\n");
       return 0;
     }
-    if (arg == "--config-dir" && i + 1 < argc) {
+    if (arg == "--check") {
+      check_only = true;
+    } else if (arg == "--config-dir" && i + 1 < argc) {
       config_dir = argv[++i];
     } else {
       overrides.push_back(arg);
@@ -42,6 +46,10 @@ int main(int argc, char** argv) {
   }
   try {
     const auto config = rltsc_agent::resolve_config(config_dir, overrides);
+    if (check_only) {  // what a sweep asks before it submits anything
+      std::printf("%s", rltsc_agent::to_yaml(config).c_str());
+      return 0;
+    }
     rltsc_agent::Trainer trainer(config);
     running_trainer = &trainer;
     std::signal(SIGINT, stop_training);
