@@ -1,7 +1,8 @@
 // rltsc_resim: re-simulates recorded episodes from their bags and checks
 // that rewards, discounts, end markers and camera frames match exactly.
 //   rltsc_resim BAG [BAG ...]
-// Per episode: the first step that differs, if any. Exit status 0: every
+// Per episode: the first step that differs, if any (a camera frame missing
+// from a recording made with images counts). Exit status 0: every
 // recorded step matches; 2: something differs; 1: a bag cannot be used
 // (missing, truncated, another schema, no episodes).
 
@@ -46,8 +47,12 @@ Verdict resimulate(const RecordedEpisode& episode, const Recording& recording) {
   env.restore_state(episode_start_state(start));
   auto compare_frame = [&](const ros::Time& stamp, const Image& frame,
                            std::int64_t index) -> std::optional<std::string> {
+    if (frame.empty()) return std::nullopt;
     const auto recorded = recording.frames.find(stamp);
-    if (recorded == recording.frames.end() || frame.empty()) return std::nullopt;
+    if (recorded == recording.frames.end()) {
+      if (episode.frames_recorded) return at_step(index, "camera frame missing from the recording");
+      return std::nullopt;  // recorded without images
+    }
     ++v.frames_compared;
     if (!(from_image_msg(recorded->second) == frame)) return at_step(index, "camera frame differs");
     return std::nullopt;

@@ -65,6 +65,8 @@ class OfflineEvalTest(unittest.TestCase):
         with rosbag.Bag(self.bag) as bag:
             for _, msg, _ in bag.read_messages(topics=["/sim_0/step_record"]):
                 rewards.setdefault(msg.episode_id, []).append(msg.reward)
+        # zip() stops at the shorter list: a log format change would otherwise compare nothing.
+        self.assertEqual(len(self.agent_returns), 2, "no returns parsed from the agent's log")
         for row, agent_return in zip(episodes, self.agent_returns):
             self.assertEqual(int(row["steps"]), 125)
             self.assertEqual(row["complete"], "1")

@@ -112,6 +112,32 @@ class RecordTest(unittest.TestCase):
         self.assertEqual(result.returncode, 0, result.stdout)
         self.assertIn("2 episodes, 250 steps re-simulated, 0 differ", result.stdout)
         self.assertNotIn("DIFFERS", result.stdout)
+        # Every frame compared: the start's and each of the 125 steps', per episode.
+        self.assertEqual(len(re.findall(r"cartpole_swingup +125 +126 ", result.stdout)), 2, result.stdout)
+
+    def copy_without_frames(self, name, drop):
+        """The bag again, without the camera frames drop(stamp) picks."""
+        path = self.out + "/" + name
+        step_30 = None
+        with rosbag.Bag(self.bag_path) as bag:
+            for topic, msg, _ in bag.read_messages(topics=["/sim_0/step_record"]):
+                if msg.episode_id == 1 and msg.step_index == 30:
+                    step_30 = msg.header.stamp
+        with rosbag.Bag(self.bag_path) as bag, rosbag.Bag(path, "w") as out:
+            for topic, msg, t in bag.read_messages():
+                if topic != "/sim_0/camera/image_raw" or not drop(msg.header.stamp, step_30):
+                    out.write(topic, msg, t)
+        return path
+
+    def test_a_missing_frame_is_reported_at_its_step(self):
+        result = resim(self.copy_without_frames("no_frame_30.bag", lambda stamp, step_30: stamp == step_30))
+        self.assertEqual(result.returncode, 2, result.stdout)
+        self.assertIn("DIFFERS at step 30: camera frame missing from the recording", result.stdout)
+
+    def test_a_recording_without_images_stays_valid(self):
+        result = resim(self.copy_without_frames("no_images.bag", lambda stamp, step_30: True))
+        self.assertEqual(result.returncode, 0, result.stdout)
+        self.assertEqual(len(re.findall(r"cartpole_swingup +125 +0 ", result.stdout)), 2, result.stdout)
 
     def test_a_changed_reward_is_reported_at_its_step(self):
         changed = self.out + "/changed.bag"

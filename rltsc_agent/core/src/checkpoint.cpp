@@ -215,16 +215,24 @@ RunState read_run_state(std::istream& in, const std::string& path, long eval_eve
 void write_checkpoint(const std::string& dir, const Learner& learner,
                       const std::vector<const ReplayBuffer*>& buffers, const RunState& state) {
   const std::string tmp = dir + ".tmp", old = dir + ".old";
-  fs::remove_all(tmp);
-  fs::create_directories(tmp);
-  learner.save(tmp + "/learner.pt");
-  for (std::size_t s = 0; s < buffers.size(); ++s) {
-    buffers[s]->save(tmp + "/replay_" + std::to_string(s) + ".bin");
-  }
-  {
+  // Everything goes to tmp first; only a whole checkpoint replaces the previous one.
+  try {
+    fs::remove_all(tmp);
+    fs::create_directories(tmp);
+    learner.save(tmp + "/learner.pt");
+    for (std::size_t s = 0; s < buffers.size(); ++s) {
+      buffers[s]->save(tmp + "/replay_" + std::to_string(s) + ".bin");
+    }
     std::ofstream out(tmp + "/trainer.state", std::ios::binary);
     write_run_state(out, state);
-    if (!out) throw std::runtime_error("writing checkpoint '" + tmp + "' failed");
+    out.close();
+    if (!out)
+      throw std::runtime_error("writing '" + tmp + "/trainer.state' failed (disk full or not writable)");
+  } catch (const std::exception& error) {
+    std::error_code ignored;
+    fs::remove_all(tmp, ignored);  // give the space back
+    throw std::runtime_error("writing checkpoint '" + dir + "' failed: " + error.what() +
+                             (fs::exists(dir) ? "; the previous checkpoint there is kept" : ""));
   }
   fs::remove_all(old);
   if (fs::exists(dir)) fs::rename(dir, old);

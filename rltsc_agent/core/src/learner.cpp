@@ -4,6 +4,8 @@
 #include <malloc.h>
 
 #include <cmath>
+#include <fstream>
+#include <sstream>
 #include <stdexcept>
 
 #include "rltsc_agent/augmentation.h"
@@ -421,7 +423,15 @@ void Learner::save(const std::string& path) const {
   }
   archive.write("actor_opt", actor_opt);
   archive.write("alpha_opt", alpha_opt);
-  archive.save_to(path);
+  // Through memory: torch's file writer aborts the process when the disk
+  // fills (its destructor throws), where a checked write reports it.
+  std::ostringstream bytes;
+  archive.save_to(bytes);
+  const std::string data = bytes.str();
+  std::ofstream out(path, std::ios::binary);
+  out.write(data.data(), static_cast<std::streamsize>(data.size()));
+  out.close();
+  if (!out) throw std::runtime_error("writing '" + path + "' failed (disk full or not writable)");
 }
 
 void Learner::load(const std::string& path) {

@@ -167,7 +167,9 @@ void ReplayBuffer::save(const std::string& path) const {
   bio::put_vector(out, discounts_);
   bio::put_vector(out, episode_start_);
   bio::put_vector(out, has_next_);
-  if (!out) throw std::runtime_error("writing replay buffer to '" + path + "' failed");
+  out.close();  // the last buffered bytes: a full disk may refuse only these
+  if (!out)
+    throw std::runtime_error("writing replay buffer to '" + path + "' failed (disk full or not writable)");
 }
 
 void ReplayBuffer::load(const std::string& path) {

@@ -46,12 +46,15 @@ RunLog::RunLog(const std::string& dir) : train_path_(dir + "/train.csv"), eval_p
 
 RunLog RunLog::start(const std::string& dir) {
   RunLog log(dir);
-  std::ofstream(log.train_path_) << "env_steps,episode,episode_return,critic_loss,"
-                                    "contrastive_loss,actor_loss,alpha,updates_per_s\n";
-  std::ofstream(log.eval_path_) << "env_steps,eval_mean,eval_std,episodes\n";
-  log.train_.open(log.train_path_, std::ios::app);
-  log.eval_.open(log.eval_path_, std::ios::app);
+  log.train_.open(log.train_path_, std::ios::trunc);
+  log.eval_.open(log.eval_path_, std::ios::trunc);
   if (!log.train_ || !log.eval_) throw std::runtime_error("cannot write logs in '" + dir + "'");
+  log.train_
+      << "env_steps,episode,episode_return,critic_loss,contrastive_loss,actor_loss,alpha,updates_per_s\n"
+      << std::flush;
+  log.eval_ << "env_steps,eval_mean,eval_std,episodes\n" << std::flush;
+  if (!log.train_ || !log.eval_)
+    throw std::runtime_error("writing the logs in '" + dir + "' failed (disk full?)");
   return log;
 }
 
@@ -71,11 +74,13 @@ void RunLog::episode(long env_steps, int episode, double episode_return, const U
   train_ << env_steps << ',' << episode << ',' << episode_return << ',' << m.critic_loss << ','
          << m.contrastive_loss << ',' << m.actor_loss << ',' << m.alpha << ',' << updates_per_second << '\n'
          << std::flush;
+  if (!train_) throw std::runtime_error("writing '" + train_path_ + "' failed (disk full or not writable)");
 }
 
 void RunLog::evaluation(long env_steps, const EvalResult& result) {
   eval_ << env_steps << ',' << result.mean << ',' << result.std << ',' << result.returns.size() << '\n'
         << std::flush;
+  if (!eval_) throw std::runtime_error("writing '" + eval_path_ + "' failed (disk full or not writable)");
 }
 
 std::uint64_t RunLog::train_bytes() const { return file_size_or_zero(train_path_); }

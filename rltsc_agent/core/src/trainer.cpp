@@ -236,7 +236,13 @@ EvalResult Trainer::run() {
   } else {
     log_ = RunLog::start(dir);
   }
-  std::ofstream(dir + "/config.yaml") << to_yaml(config_);
+  {
+    std::ofstream config_file(dir + "/config.yaml");
+    config_file << to_yaml(config_);
+    config_file.close();
+    if (!config_file)
+      throw std::runtime_error("writing '" + dir + "/config.yaml' failed (disk full or not writable)");
+  }
   std::printf("resolved config:\n%s", to_yaml(config_).c_str());
   if (config_.agent.pixels()) std::printf("encoders: %s\n", encoder_precision(config_.agent).c_str());
 
@@ -288,7 +294,9 @@ EvalResult Trainer::run() {
     return run_.last_eval;
   }
   if (run_.next_eval != run_.env_steps + config_.train.eval_every) run_evaluation();  // off-schedule end
-  learner_->save(dir + "/learner.pt");
+  // learner.pt marks a finished run (rltsc_sweep, tools/evidence.sh): never a partial one.
+  learner_->save(dir + "/learner.pt.tmp");
+  std::filesystem::rename(dir + "/learner.pt.tmp", dir + "/learner.pt");
   save_checkpoint(dir + "/checkpoint");
   report_progress(elapsed());
   return run_.last_eval;

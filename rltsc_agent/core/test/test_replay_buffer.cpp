@@ -53,6 +53,24 @@ TEST(ReplayBuffer, TimeLimitIsNotTerminal) {
   EXPECT_FLOAT_EQ(buffer.sample(4, rng).discount[0][0].item<float>(), 1.0f);
 }
 
+TEST(ReplayBuffer, TerminalDiscountZeroReadsBackZero) {
+  ReplayBuffer buffer(100, {}, 1, 1, 1);
+  buffer.add_first(nullptr, {0.0});
+  buffer.add_step({0.5}, 2.0, 0.0, nullptr, {1.0});  // a terminal step: no bootstrap
+  std::mt19937_64 rng(0);
+  const Batch batch = buffer.sample(8, rng);
+  for (int i = 0; i < 8; ++i) {
+    EXPECT_EQ(batch.discount[i][0].item<float>(), 0.0f);
+    EXPECT_FLOAT_EQ(batch.reward[i][0].item<float>(), 2.0f);
+  }
+  // And through a save/load round trip.
+  const std::string path = ::testing::TempDir() + "/terminal.bin";
+  buffer.save(path);
+  ReplayBuffer loaded(100, {}, 1, 1, 1);
+  loaded.load(path);
+  EXPECT_EQ(loaded.sample(4, rng).discount[0][0].item<float>(), 0.0f);
+}
+
 TEST(ReplayBuffer, WrapsAroundKeepingOnlyWholeStacks) {
   ReplayBuffer buffer(50, {3, kH, kW}, 1, 1, 3);
   fill(buffer, 20, 9);  // 200 entries through ~55 slots

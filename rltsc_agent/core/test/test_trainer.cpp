@@ -1,9 +1,11 @@
 #include <gtest/gtest.h>
 
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
 
+#include "rltsc_agent/run_log.h"
 #include "rltsc_agent/trainer.h"
 
 namespace rltsc_agent {
@@ -167,6 +169,87 @@ TEST(Trainer, StopRequestCheckpointsAndResumeEqualsUninterruptedRun) {
   EXPECT_EQ(resumed.returns, uninterrupted.returns);
   EXPECT_EQ(read_file(b + "/eval.csv"), read_file(a + "/eval.csv"));
   EXPECT_EQ(without_rates(read_file(b + "/train.csv")), without_rates(read_file(a + "/train.csv")));
+}
+
+// A tmpfs of a few MB mounted at `dir` while it lives (root only: mounted() says).
+class SmallDisk {
+ public:
+  SmallDisk(const std::string& dir, int megabytes) : dir_(dir) {
+    std::filesystem::create_directories(dir);
+    const std::string mount =
+        "mount -t tmpfs -o size=" + std::to_string(megabytes) + "m tmpfs '" + dir + "' 2>/dev/null";
+    mounted_ = std::system(mount.c_str()) == 0;
+  }
+  ~SmallDisk() {
+    if (mounted_) std::system(("umount '" + dir_ + "'").c_str());
+  }
+  bool mounted() const { return mounted_; }
+  /// Takes every byte left.
+  void fill() {
+    std::ofstream filler(dir_ + "/filler", std::ios::binary);
+    const std::vector<char> block(4096, 'x');
+    while (filler.write(block.data(), block.size())) {
+    }
+  }
+  void free() { std::filesystem::remove(dir_ + "/filler"); }
+
+ private:
+  std::string dir_;
+  bool mounted_ = false;
+};
+
+TEST(Trainer, FullDiskFailsNamingTheFileAndKeepsTheLastCheckpointWhole) {
+  SmallDisk disk(::testing::TempDir() + "/small_disk", 8);
+  if (!disk.mounted()) GTEST_SKIP() << "cannot mount a tmpfs here (needs root)";
+  const std::string dir = ::testing::TempDir() + "/small_disk/run", checkpoint = dir + "/checkpoint";
+  Trainer(tiny_run("sac_state", dir, {"env_steps=1200"})).run();
+  std::filesystem::remove(dir + "/learner.pt");
+  const std::string state_before = read_file(checkpoint + "/trainer.state");
+  disk.fill();
+
+  // A checkpoint that does not fit: an error naming it, nothing half-written, the old one untouched.
+  std::filesystem::create_directories(::testing::TempDir() + "/small_disk_logs");
+  Trainer trainer(tiny_run("sac_state", ::testing::TempDir() + "/small_disk_logs"));
+  trainer.load_checkpoint(checkpoint);
+  try {
+    trainer.save_checkpoint(checkpoint);
+    FAIL() << "a checkpoint was written to a full disk";
+  } catch (const std::runtime_error& error) {
+    const std::string what = error.what();
+    EXPECT_NE(what.find("writing checkpoint '" + checkpoint + "' failed"), std::string::npos) << what;
+    EXPECT_NE(what.find("the previous checkpoint there is kept"), std::string::npos) << what;
+  }
+  EXPECT_FALSE(std::filesystem::exists(checkpoint + ".tmp"));
+  EXPECT_EQ(read_file(checkpoint + "/trainer.state"), state_before);
+
+  // Log rows that do not fit: an error naming the file.
+  RunLog log = RunLog::resume(dir, std::filesystem::file_size(dir + "/train.csv"),
+                              std::filesystem::file_size(dir + "/eval.csv"));
+  try {
+    for (int row = 0; row < 2000; ++row) log.episode(1200 + row, row, 0.0, UpdateMetrics(), 1.0);
+    FAIL() << "2000 rows written to a full disk";
+  } catch (const std::runtime_error& error) {
+    EXPECT_NE(std::string(error.what()).find("writing '" + dir + "/train.csv' failed"), std::string::npos)
+        << error.what();
+  }
+
+  // The session itself stops with an error naming what failed; the checkpoint is still whole.
+  try {
+    Trainer(tiny_run("sac_state", dir, {"resume=" + checkpoint})).run();
+    FAIL() << "a run went on with a full disk";
+  } catch (const std::runtime_error& error) {
+    EXPECT_NE(std::string(error.what()).find(dir), std::string::npos) << error.what();
+  }
+  EXPECT_EQ(read_file(checkpoint + "/trainer.state"), state_before);
+
+  // Space back: it resumes from that checkpoint and finishes, every evaluation once.
+  disk.free();
+  Trainer(tiny_run("sac_state", dir, {"resume=" + checkpoint})).run();
+  EXPECT_TRUE(std::filesystem::exists(dir + "/learner.pt"));
+  std::vector<std::string> steps;
+  std::istringstream eval(read_file(dir + "/eval.csv"));
+  for (std::string line; std::getline(eval, line);) steps.push_back(line.substr(0, line.find(',')));
+  EXPECT_EQ(steps, (std::vector<std::string>{"env_steps", "0", "1200", "2400"}));
 }
 
 TEST(Trainer, RemainingTimeCountsOnlyThisSessionsSteps) {

@@ -1,10 +1,17 @@
 #include "rltsc_sim/physics.h"
 
+#include <filesystem>
+#include <fstream>
 #include <stdexcept>
 
 namespace rltsc_sim {
 
 Physics::Physics(const std::string& mjcf_path) : path_(mjcf_path) {
+  // MuJoCo calls a file it cannot open an "XML parse error": name the real cause.
+  if (!std::filesystem::exists(mjcf_path)) {
+    throw std::runtime_error("MJCF file '" + mjcf_path + "' does not exist");
+  }
+  if (!std::ifstream(mjcf_path)) throw std::runtime_error("MJCF file '" + mjcf_path + "' cannot be read");
   char error[1000] = "";
   model_ = mj_loadXML(mjcf_path.c_str(), nullptr, error, sizeof(error));
   if (!model_) {

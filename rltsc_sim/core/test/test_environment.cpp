@@ -226,7 +226,9 @@ TEST(Environment, MissingMjcfNamesThePath) {
     Environment env(config);
     FAIL() << "no exception";
   } catch (const std::runtime_error& error) {
-    EXPECT_NE(std::string(error.what()).find("/nonexistent/cartpole.xml"), std::string::npos);
+    EXPECT_NE(std::string(error.what()).find("MJCF file '/nonexistent/cartpole.xml' does not exist"),
+              std::string::npos)
+        << error.what();
   }
 }
 

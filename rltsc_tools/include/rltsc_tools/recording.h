@@ -17,6 +17,10 @@ namespace rltsc_tools {
 struct RecordedEpisode {
   rltsc_msgs::EpisodeStart start;                        ///< empty task if not in the bags
   std::map<std::int64_t, rltsc_msgs::StepRecord> steps;  ///< by step_index (1, 2, ...)
+  /// The start says the simulator renders and the episode's bag holds camera
+  /// frames (a recorder with ~images false writes none): every step's frame
+  /// must then be there.
+  bool frames_recorded = false;
   bool has_start() const { return !start.task.empty(); }
   /// Steps 1..n all present and the last one ends the episode.
   bool complete() const;
