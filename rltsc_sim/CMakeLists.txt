@@ -66,4 +66,5 @@ if(CATKIN_ENABLE_TESTING)
   # The rltsc_env client: episodes, errors, state round trips, free running.
   add_rostest(test/python_client.test DEPENDENCIES rltsc_sim_node)
   add_rostest(test/free_run.test DEPENDENCIES rltsc_sim_node)
+  add_rostest(test/bad_input.test DEPENDENCIES rltsc_sim_node)
 endif()

@@ -33,6 +33,7 @@
 #include "rltsc_msgs/SetState.h"
 #include "rltsc_msgs/Step.h"
 #include "rltsc_sim/environment.h"
+#include "rltsc_sim/quote_input.h"
 #include "rltsc_sim/ros_conversions.h"
 
 namespace rltsc_sim {
@@ -223,7 +224,7 @@ class SimNode {
     env_config.action_repeat = req.action_repeat;
     if (const auto error = load(env_config)) {
       res.success = false;
-      res.message = "cannot load task '" + req.task + "': " + *error;
+      res.message = "cannot load task " + quote_input(req.task) + ": " + *error;
       if (env_) res.message += " (still serving " + env_->spec().task + ")";
       return true;
     }

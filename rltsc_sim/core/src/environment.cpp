@@ -8,6 +8,7 @@
 #include <stdexcept>
 
 #include "rltsc_sim/binary_io.h"
+#include "rltsc_sim/quote_input.h"
 
 namespace rltsc_sim {
 
@@ -22,15 +23,15 @@ namespace {
 int resolve_camera(const Physics& physics, const std::string& camera) {
   const mjModel* model = physics.model();
   if (!camera.empty() && camera.find_first_not_of("0123456789") == std::string::npos) {
-    const int id = std::stoi(camera);
-    if (id >= model->ncam) {
-      throw std::invalid_argument("camera " + camera + " out of range: model has " +
+    // Digits: an index (std::stoi would throw out_of_range, unnamed, on a long one).
+    if (camera.size() > 6 || std::stoi(camera) >= model->ncam) {
+      throw std::invalid_argument("camera " + quote_input(camera) + " out of range: model has " +
                                   std::to_string(model->ncam) + " cameras");
     }
-    return id;
+    return std::stoi(camera);
   }
   const int id = mj_name2id(model, mjOBJ_CAMERA, camera.c_str());
-  if (id < 0) throw std::invalid_argument("model has no camera named '" + camera + "'");
+  if (id < 0) throw std::invalid_argument("model has no camera named " + quote_input(camera));
   return id;
 }
 

@@ -3,15 +3,21 @@
 #include <filesystem>
 #include <fstream>
 #include <stdexcept>
+#include <system_error>
+
+#include "rltsc_sim/quote_input.h"
 
 namespace rltsc_sim {
 
 Physics::Physics(const std::string& mjcf_path) : path_(mjcf_path) {
   // MuJoCo calls a file it cannot open an "XML parse error": name the real cause.
-  if (!std::filesystem::exists(mjcf_path)) {
-    throw std::runtime_error("MJCF file '" + mjcf_path + "' does not exist");
+  std::error_code error_code;  // the throwing overload would echo a megabyte path in its message
+  if (!std::filesystem::exists(mjcf_path, error_code)) {
+    throw std::runtime_error("MJCF file " + quote_input(mjcf_path) + " does not exist" +
+                             (error_code ? " (" + error_code.message() + ")" : ""));
   }
-  if (!std::ifstream(mjcf_path)) throw std::runtime_error("MJCF file '" + mjcf_path + "' cannot be read");
+  if (!std::ifstream(mjcf_path))
+    throw std::runtime_error("MJCF file " + quote_input(mjcf_path) + " cannot be read");
   char error[1000] = "";
   model_ = mj_loadXML(mjcf_path.c_str(), nullptr, error, sizeof(error));
   if (!model_) {

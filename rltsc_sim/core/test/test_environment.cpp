@@ -10,6 +10,7 @@
 
 #include "rltsc_sim/environment.h"
 #include "rltsc_sim/pixel_layout.h"
+#include "rltsc_sim/quote_input.h"
 
 namespace rltsc_sim {
 namespace {
@@ -230,6 +231,28 @@ TEST(Environment, MissingMjcfNamesThePath) {
               std::string::npos)
         << error.what();
   }
+}
+
+TEST(QuoteInput, ShortTextsWholeLongOnesCutControlBytesEscaped) {
+  EXPECT_EQ(quote_input(""), "''");
+  EXPECT_EQ(quote_input("walker_walk"), "'walker_walk'");
+  EXPECT_EQ(quote_input(std::string("a\0b\n", 4)), "'a\\x00b\\x0a'");
+  const std::string huge(1000000, 'x');
+  EXPECT_EQ(quote_input(huge), "'" + std::string(60, 'x') + "...' (1000000 characters)");
+}
+
+TEST(Environment, HugeNamesAreNotEchoedWhole) {
+  try {
+    Environment env(state_only(std::string(100000, 'q')));
+    FAIL() << "no exception";
+  } catch (const std::invalid_argument& error) {
+    EXPECT_LT(std::string(error.what()).size(), 400u) << "echoes the name";
+    EXPECT_NE(std::string(error.what()).find("(100000 characters)"), std::string::npos) << error.what();
+  }
+  EnvironmentConfig config;
+  config.task = "cartpole_swingup";
+  config.camera = "99999999999999999999";  // digits: an index, far out of range
+  EXPECT_THROW(Environment{config}, std::invalid_argument);
 }
 
 TEST(Environment, BrokenMjcfIsAnError) {

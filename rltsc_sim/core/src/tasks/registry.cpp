@@ -1,5 +1,6 @@
 #include <stdexcept>
 
+#include "rltsc_sim/quote_input.h"
 #include "rltsc_sim/task.h"
 #include "tasks/tasks.h"
 
@@ -19,7 +20,7 @@ const TaskInfo& find_task(const std::string& name) {
     if (info.name == name) return info;
     known += (known.empty() ? "" : ", ") + info.name;
   }
-  throw std::invalid_argument("unknown task '" + name + "' (known tasks: " + known + ")");
+  throw std::invalid_argument("unknown task " + quote_input(name) + " (known tasks: " + known + ")");
 }
 
 }  // namespace rltsc_sim
