@@ -41,7 +41,7 @@ add_executable(rltsc_policy_node src/policy_node.cpp)
 target_link_libraries(rltsc_policy_node PRIVATE rltsc_agent_ros)
 target_compile_options(rltsc_policy_node PRIVATE -Wall -Wextra)
 
-catkin_install_python(PROGRAMS scripts/rltsc_deploy_score DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
+catkin_install_python(PROGRAMS scripts/rltsc_deploy_score scripts/rltsc_chaos DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
 
 add_executable(rltsc_deploy_bench bench/deploy_bench.cpp)
 target_link_libraries(rltsc_deploy_bench PRIVATE rltsc_agent_ros)
@@ -64,6 +64,7 @@ if(CATKIN_ENABLE_TESTING)
   add_rostest(test/train_session.test DEPENDENCIES rltsc_agent_node rltsc_train rltsc_sim_node)
   add_rostest(test/agent_recovery.test DEPENDENCIES rltsc_agent_node rltsc_sim_node)
   add_rostest(test/agent_bad_params.test DEPENDENCIES rltsc_agent_node)
+  add_rostest(test/chaos.test DEPENDENCIES rltsc_agent_node rltsc_sim_node rltsc_recorder)
   # Deployment: closed loop through topics with a free-running simulator,
   # the lockstep actions on recorded frames, staleness, image encodings.
   # The command-line tools on every service, topic and message; settings

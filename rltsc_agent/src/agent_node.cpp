@@ -117,6 +117,7 @@ rltsc_msgs::TrainingProgress to_msg(const TrainerProgress& p) {
   msg.env_steps = p.env_steps;
   msg.env_steps_total = p.env_steps_total;
   msg.agent_steps = p.agent_steps;
+  msg.lost_steps = p.lost_steps;
   msg.updates = p.updates;
   msg.episodes = p.episodes;
   msg.updates_per_second = p.updates_per_second;

@@ -4,7 +4,8 @@ string mode                 # curl | rltsc_no_tsc | rltsc | sac_state
 string task
 int64 env_steps             # environment (control) steps so far
 int64 env_steps_total       # the run's target
-int64 agent_steps           # actions taken (env_steps / action_repeat)
+int64 agent_steps           # actions taken (env_steps / action_repeat): transitions stored
+int64 lost_steps            # actions whose Step call failed (a simulator went away): not stored
 int64 updates               # learner updates so far
 int32 episodes              # training episodes finished
 float64 updates_per_second  # of the updates themselves

@@ -27,6 +27,7 @@ std::vector<std::pair<std::string, std::int64_t>> integers_of(const RunState& s)
   return {{"env_steps", s.env_steps},
           {"agent_steps", s.agent_steps},
           {"updates", s.updates},
+          {"lost_steps", s.lost_steps},
           {"next_eval", s.next_eval},
           {"next_checkpoint", s.next_checkpoint},
           {"episode", s.episode},
@@ -109,6 +110,7 @@ RunState read_version3(std::istream& in, const std::string& what) {
   s.env_steps = integer("env_steps");
   s.agent_steps = integer("agent_steps");
   s.updates = integer("updates");
+  s.lost_steps = integers.count("lost_steps") ? integers["lost_steps"] : 0;  // counted since it existed
   s.next_eval = integer("next_eval");
   s.next_checkpoint = integer("next_checkpoint");
   s.episode = static_cast<int>(integer("episode"));

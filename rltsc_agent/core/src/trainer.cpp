@@ -142,6 +142,7 @@ TrainerProgress Trainer::progress() const {
   p.env_steps = run_.env_steps;
   p.env_steps_total = config_.train.env_steps;
   p.agent_steps = run_.agent_steps;
+  p.lost_steps = run_.lost_steps;
   p.updates = run_.updates;
   p.episodes = run_.episode;
   p.last_return = run_.last_return;
@@ -215,8 +216,9 @@ void Trainer::agent_step() {
     try {
       stream.step = steps[s].get();
     } catch (const EpisodeInterrupted& interrupted) {
-      std::fprintf(stderr, "training episode on '%s' lost (%s); starting a new one\n",
-                   stream.source->name().c_str(), interrupted.what());
+      ++run_.lost_steps;
+      std::fprintf(stderr, "training episode on '%s' lost (%s); starting a new one (%ld steps lost so far)\n",
+                   stream.source->name().c_str(), interrupted.what(), run_.lost_steps);
       start_episode(stream, std::nullopt);
       continue;
     } catch (const std::runtime_error& error) {

@@ -36,6 +36,7 @@ RunState filled_state() {
   s.rng.seed(77);
   s.rng.discard(5);
   s.train_log_bytes = 1234;
+  s.lost_steps = 7;
   s.eval_log_bytes = 99;
   StreamState restorable;
   restorable.episode_return = 17.5;
@@ -78,6 +79,7 @@ TEST(RunState, RoundTripKeepsEveryField) {
   EXPECT_EQ(r.last_metrics.q_mean, 33.0);
   EXPECT_TRUE(r.rng == s.rng);
   EXPECT_EQ(r.train_log_bytes, 1234u);
+  EXPECT_EQ(r.lost_steps, 7);
   EXPECT_EQ(r.eval_log_bytes, 99u);
   ASSERT_EQ(r.streams.size(), 2u);
   EXPECT_EQ(r.streams[0].episode_return, 17.5);

@@ -306,8 +306,10 @@ TEST(Trainer, LostEpisodeStartsANewOneAndTrainingGoesOn) {
   EXPECT_EQ(trainer.progress().env_steps, 1600);
   // The first episode is lost at its 60th step; the next runs its full 125 steps and ends at
   // (59 + 125) * 8 = 1472 environment steps; a third is under way at 1600.
-  EXPECT_EQ(flaky->resets, 3);                    // start, after the loss, after the full episode
-  EXPECT_EQ(count_lines(dir + "/train.csv"), 2);  // the lost episode is not logged
+  EXPECT_EQ(flaky->resets, 3);                     // start, after the loss, after the full episode
+  EXPECT_EQ(trainer.progress().lost_steps, 1);     // the failed step, counted, not stored
+  EXPECT_EQ(trainer.progress().agent_steps, 200);  // 1600 / 8: every step that succeeded
+  EXPECT_EQ(count_lines(dir + "/train.csv"), 2);   // the lost episode is not logged
 }
 
 TEST(Trainer, SeveralTrainingSourcesShareOneRunDeterministically) {

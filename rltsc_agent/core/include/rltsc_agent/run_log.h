@@ -13,6 +13,7 @@ namespace rltsc_agent {
 struct TrainerProgress {
   std::string mode, task;
   long env_steps = 0, env_steps_total = 0, agent_steps = 0, updates = 0;
+  long lost_steps = 0;  ///< agent steps whose Step call failed: not stored (RunState::lost_steps)
   int episodes = 0;
   double last_return = 0;
   double updates_per_second = 0;

@@ -26,6 +26,9 @@ struct RunState {
   long env_steps = 0;
   long agent_steps = 0;
   long updates = 0;
+  /// Agent steps whose Step call failed (a simulator went away, or came back
+  /// without the episode): nothing was stored for them.
+  long lost_steps = 0;
   long next_eval = 0;        ///< environment steps of the next evaluation
   long next_checkpoint = 0;  ///< and of the next checkpoint
   int episode = 0;           ///< training episodes finished
