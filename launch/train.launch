@@ -16,13 +16,14 @@
   <arg name="settings_file" default="" doc="a YAML of settings (nested maps for dotted keys), loaded as the agent's private params"/>
   <arg name="sim_timeout" default="30" doc="seconds the agent waits for a simulator that went away"/>
   <arg name="rviz" default="false" doc="watch sim_0's camera and tf"/>
+  <arg name="publish_clock" default="$(arg rviz)" doc="sim_0 publishes /clock: the session runs on sim time"/>
   <arg name="record" default="false" doc="record sim_0's episodes to rosbags in output_dir/bags"/>
   <arg name="episodes_per_bag" default="0" doc="with record: a new bag every N episodes (0: one per session)"/>
   <arg name="agent_required" default="true" doc="the session ends when the agent does"/>
 
   <include file="$(dirname)/sim.launch" pass_all_args="false">
     <arg name="ns" value="sim_0"/> <arg name="task" value="$(arg task)"/> <arg name="action_repeat" value="$(arg action_repeat)"/> <arg name="seed" value="$(arg seed)"/>
-    <arg name="required" value="false"/> <arg name="respawn" value="true"/> <arg name="publish_clock" value="$(arg rviz)"/>
+    <arg name="required" value="false"/> <arg name="respawn" value="true"/> <arg name="publish_clock" value="$(arg publish_clock)"/>
   </include>
   <include if="$(eval num_sims >= 2)" file="$(dirname)/sim.launch">
     <arg name="ns" value="sim_1"/> <arg name="task" value="$(arg task)"/> <arg name="action_repeat" value="$(arg action_repeat)"/> <arg name="frame_prefix" value="sim_1/"/>
