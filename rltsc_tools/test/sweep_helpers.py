@@ -3,7 +3,8 @@
 import csv
 import os
 import subprocess
-import time
+
+from rostest_helpers import wait_for  # noqa: F401 (the sweep tests import it from here)
 
 HERE = os.path.dirname(os.path.realpath(__file__))
 SWEEP = os.path.join(HERE, "..", "scripts", "rltsc_sweep")
@@ -36,15 +37,6 @@ def sweep(*args, env=None, timeout=600):
 def rows(path):
     with open(path) as f:
         return list(csv.DictReader(f))
-
-
-def wait_for(predicate, timeout, what, poll=0.2):
-    deadline = time.time() + timeout
-    while time.time() < deadline:
-        if predicate():
-            return
-        time.sleep(poll)
-    raise AssertionError("timed out after %.0f s waiting for %s" % (timeout, what))
 
 
 def last_step(run_dir):
