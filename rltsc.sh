@@ -38,6 +38,7 @@ PACKAGES=(
   libtorch-dev libopenblas0-pthread libopenblas-dev
   libgtest-dev googletest clang-format
   slurmctld slurmd slurm-client munge
+  python3-paramiko openssh-server openssh-client iproute2
 )
 VIZ_PACKAGES=(rviz)
 
@@ -116,6 +117,20 @@ format_check() {
   if [ ${#bad[@]} -gt 0 ]; then log "not clang-formatted (./rltsc.sh format fixes it): ${bad[*]}"; fi
 }
 
+remote_session() {
+  local results="$1"
+  if [ "$(id -u)" -ne 0 ]; then
+    log "remote session skipped: it needs root (ip netns, sshd)"
+    mkdir -p "$results/remote_session"
+    printf '%s\n' '<?xml version="1.0" encoding="UTF-8"?>' '<testsuite name="remote_session" tests="1">' \
+      '  <testcase classname="remote_session" name="train_remote_on_a_second_host"><skipped message="needs root"/></testcase>' \
+      '</testsuite>' >"$results/remote_session/remote.xml"
+    return 0
+  fi
+  /usr/bin/python3 "$ROOT/tools/remote_session.py" --out "$BUILD/remote_session" \
+    --junit "$results/remote_session/remote.xml" >&2 || true
+}
+
 run_tests() {
   build
   catkin_make_workspace tests
@@ -125,6 +140,8 @@ run_tests() {
   format_check "$results"
   # package.xml dependencies against PACKAGES above, as one JUnit case
   /usr/bin/python3 "$ROOT/tools/check_dependencies.py" --junit "$results/dependencies/check.xml" >&2 || true
+  # train_remote.launch against a second host in a network namespace (root only), as one JUnit case
+  remote_session "$results"
   (cd "$BUILD/catkin" && make -j1 run_tests 2>&1 | tee "$BUILD/test.log" \
       | grep -E '^\[ *(RUN|OK|FAILED|PASSED) *\]|^\[ROSTEST\]|^\[Testcase|FAILURE|ERROR' || true)
   /usr/bin/python3 "$ROOT/.ci/count_results.py" "$results"

@@ -29,4 +29,9 @@
   <test_depend>rostopic</test_depend>
   <test_depend>rosservice</test_depend>
   <test_depend>rosparam</test_depend>
+  <!-- train_remote.launch: roslaunch's <machine> connects over ssh (paramiko) -->
+  <exec_depend>python3-paramiko</exec_depend>
+  <!-- tools/remote_session.py: a second host in a network namespace with sshd -->
+  <test_depend>openssh-server</test_depend>
+  <test_depend>iproute2</test_depend>
 </package>
