@@ -17,7 +17,10 @@ set +u
 source "$ROOT/build/devel/setup.bash"
 set -u
 export ROS_HOME="${ROS_HOME:-$ROOT/build/ros_home}" PATH="/usr/bin:$PATH"
-roslaunch "$ROOT/launch/chaos.launch" output_dir:="$out" >"$out/launch.log" 2>&1 &
+# A master of its own (port 11511): a session on the default port keeps running undisturbed.
+port="${RLTSC_CHAOS_PORT:-11511}"
+export ROS_MASTER_URI="http://localhost:$port"
+roslaunch -p "$port" "$ROOT/launch/chaos.launch" output_dir:="$out" >"$out/launch.log" 2>&1 &
 launch=$!
 trap 'kill -INT $launch 2>/dev/null; wait $launch 2>/dev/null || true' EXIT
 status=0
