@@ -93,7 +93,8 @@ class Soak:
         launch = subprocess.Popen(
             ["roslaunch", os.path.join(ROOT, "launch", "train.launch"), "mode:=rltsc", "env_steps:=100000000",
              "record:=true", "publish_clock:=true", "output_dir:=" + os.path.join(a.out, "run"),
-             "settings:=batch_size=%d replay_capacity=%d eval_every=100000000 threads=1" % (a.batch, a.replay)]
+             "settings:=batch_size=%d replay_capacity=%d eval_every=100000000 checkpoint_every=%d threads=1"
+             % (a.batch, a.replay, a.checkpoint_every)]
             + a.launch_args, stdout=open(os.path.join(a.out, "launch.log"), "w"), stderr=subprocess.STDOUT,
             start_new_session=True)
         try:
@@ -233,6 +234,8 @@ def main(argv):
     parser.add_argument("--out", default=os.path.join(ROOT, "runs", "soak"))
     parser.add_argument("--replay", type=int, default=3000, help="replay capacity (full early)")
     parser.add_argument("--batch", type=int, default=64)
+    parser.add_argument("--checkpoint-every", type=int, default=5000,
+                        help="env steps: several checkpoints fall in the window (each one serialises the learner)")
     parser.add_argument("--max-slope", type=float, default=1.0, help="MB per 10 minutes")
     parser.add_argument("--warmup", type=float, default=10, help="minutes of updates before the steady window")
     parser.add_argument("launch_args", nargs="*", help="more roslaunch args for train.launch")

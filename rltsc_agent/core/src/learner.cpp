@@ -5,7 +5,6 @@
 
 #include <cmath>
 #include <fstream>
-#include <sstream>
 #include <stdexcept>
 
 #include "rltsc_agent/augmentation.h"
@@ -423,15 +422,18 @@ void Learner::save(const std::string& path) const {
   }
   archive.write("actor_opt", actor_opt);
   archive.write("alpha_opt", alpha_opt);
-  // Through memory: torch's file writer aborts the process when the disk
-  // fills (its destructor throws), where a checked write reports it.
-  std::ostringstream bytes;
-  archive.save_to(bytes);
-  const std::string data = bytes.str();
+  // Torch's own file writer aborts the process when a write fails (its
+  // destructor throws): it is handed a writer that reports every chunk
+  // written, and a failure is reported here once it is done. Streamed, not
+  // staged in memory (a copy of the learner would stay in the heap).
   std::ofstream out(path, std::ios::binary);
-  out.write(data.data(), static_cast<std::streamsize>(data.size()));
+  bool failed = !out;
+  archive.save_to([&](const void* data, std::size_t size) -> std::size_t {
+    if (!failed) failed = !out.write(static_cast<const char*>(data), static_cast<std::streamsize>(size));
+    return size;
+  });
   out.close();
-  if (!out) throw std::runtime_error("writing '" + path + "' failed (disk full or not writable)");
+  if (failed || !out) throw std::runtime_error("writing '" + path + "' failed (disk full or not writable)");
 }
 
 void Learner::load(const std::string& path) {
