@@ -9,9 +9,8 @@
 # Needs the workspace built (./rltsc.sh build). Exit status: rltsc_chaos's.
 set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
-out="${1:-$ROOT/runs/chaos}"
+out="$(mkdir -p "${1:-$ROOT/runs/chaos}" && cd "${1:-$ROOT/runs/chaos}" && pwd)"
 shift || true
-mkdir -p "$out"
 set +u
 # shellcheck disable=SC1091
 source "$ROOT/build/devel/setup.bash"
