@@ -26,7 +26,7 @@ set_target_properties(rltsc_sim_core PROPERTIES
 set_target_properties(rltsc_rollout PROPERTIES
   RUNTIME_OUTPUT_DIRECTORY ${CATKIN_DEVEL_PREFIX}/${CATKIN_PACKAGE_BIN_DESTINATION})
 
-add_library(rltsc_sim_ros src/ros_conversions.cpp)
+add_library(rltsc_sim_ros src/ros_conversions.cpp src/sim_server.cpp)
 target_include_directories(rltsc_sim_ros PUBLIC include ${catkin_INCLUDE_DIRS})
 target_link_libraries(rltsc_sim_ros PUBLIC rltsc_sim_core ${catkin_LIBRARIES})
 target_compile_options(rltsc_sim_ros PRIVATE -Wall -Wextra)

@@ -19,9 +19,9 @@ catkin_package(CATKIN_DEPENDS roscpp sensor_msgs tf2_msgs rosbag_storage rltsc_m
 
 # rltsc_sim_ros (conversions, simulator core) and rltsc_agent_core are
 # targets of this same catkin build.
-add_library(rltsc_recording src/recording.cpp)
+add_library(rltsc_recording src/recording.cpp src/resimulation.cpp)
 target_include_directories(rltsc_recording PUBLIC include ${catkin_INCLUDE_DIRS})
-target_link_libraries(rltsc_recording PUBLIC ${catkin_LIBRARIES})
+target_link_libraries(rltsc_recording PUBLIC rltsc_sim_ros ${catkin_LIBRARIES})
 add_dependencies(rltsc_recording ${catkin_EXPORTED_TARGETS})
 
 add_executable(rltsc_recorder src/recorder_node.cpp)

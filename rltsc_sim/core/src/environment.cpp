@@ -35,11 +35,25 @@ int resolve_camera(const Physics& physics, const std::string& camera) {
   return id;
 }
 
+// Limits far above any real use, so that a corrupt request or bag cannot
+// make one step run for hours or one frame need gigabytes.
+constexpr int kMaxActionRepeat = 1000;
+constexpr int kMaxFrameStack = 64;
+constexpr int kMaxImageSide = 4096;
+constexpr double kMaxSubsteps = 10000;  ///< physics steps per control step
+
 void validate_config(const EnvironmentConfig& config) {
-  if (config.action_repeat < 0) throw std::invalid_argument("action_repeat must be >= 0");
-  if (config.frame_stack < 1) throw std::invalid_argument("frame_stack must be >= 1");
-  if (config.render && (config.image_width <= 0 || config.image_height <= 0)) {
-    throw std::invalid_argument("image width and height must be positive");
+  if (config.action_repeat < 0 || config.action_repeat > kMaxActionRepeat)
+    throw std::invalid_argument("action_repeat " + std::to_string(config.action_repeat) + " is not in [0, " +
+                                std::to_string(kMaxActionRepeat) + "]");
+  if (config.frame_stack < 1 || config.frame_stack > kMaxFrameStack)
+    throw std::invalid_argument("frame_stack " + std::to_string(config.frame_stack) + " is not in [1, " +
+                                std::to_string(kMaxFrameStack) + "]");
+  if (config.render && (config.image_width <= 0 || config.image_height <= 0 ||
+                        config.image_width > kMaxImageSide || config.image_height > kMaxImageSide)) {
+    throw std::invalid_argument("image size " + std::to_string(config.image_width) + "x" +
+                                std::to_string(config.image_height) + " is not within 1.." +
+                                std::to_string(kMaxImageSide) + " pixels a side");
   }
 }
 
@@ -60,7 +74,14 @@ Environment::Environment(EnvironmentConfig config)
       config_.mjcf_path.empty() ? config_.mjcf_dir + "/" + info_->mjcf_file : config_.mjcf_path;
   physics_ = std::make_unique<Physics>(path);
   task_ = info_->make(*physics_);
-  substeps_ = static_cast<int>(std::lround(info_->control_timestep / physics_->model()->opt.timestep));
+  const double timestep = physics_->model()->opt.timestep;
+  const double substeps = info_->control_timestep / timestep;
+  if (!(timestep > 0) || !(substeps <= kMaxSubsteps))
+    throw std::invalid_argument("physics timestep " + std::to_string(timestep) + " s of '" + path +
+                                "' does not fit the control timestep " +
+                                std::to_string(info_->control_timestep) + " s (at most " +
+                                std::to_string(static_cast<int>(kMaxSubsteps)) + " substeps)");
+  substeps_ = static_cast<int>(std::lround(substeps));
   if (substeps_ < 1) throw std::invalid_argument("control timestep shorter than physics timestep");
   if (config_.render) {
     camera_id_ = resolve_camera(*physics_, config_.camera);

@@ -16,6 +16,12 @@ Physics::Physics(const std::string& mjcf_path) : path_(mjcf_path) {
     throw std::runtime_error("MJCF file " + quote_input(mjcf_path) + " does not exist" +
                              (error_code ? " (" + error_code.message() + ")" : ""));
   }
+  // A device or fifo (/dev/zero) would be read forever.
+  if (!std::filesystem::is_regular_file(mjcf_path, error_code))
+    throw std::runtime_error("MJCF file " + quote_input(mjcf_path) + " is not a regular file");
+  constexpr std::uintmax_t kMaxMjcfBytes = 64u << 20;
+  if (std::filesystem::file_size(mjcf_path, error_code) > kMaxMjcfBytes)
+    throw std::runtime_error("MJCF file " + quote_input(mjcf_path) + " is over 64 MiB");
   if (!std::ifstream(mjcf_path))
     throw std::runtime_error("MJCF file " + quote_input(mjcf_path) + " cannot be read");
   char error[1000] = "";

@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <filesystem>
 #include <fstream>
 #include <random>
 #include <sstream>
@@ -231,6 +232,56 @@ TEST(Environment, MissingMjcfNamesThePath) {
               std::string::npos)
         << error.what();
   }
+}
+
+// What a corrupt request or bag could ask for: refused before anything
+// runs, each naming the value (found by the fuzzers' review, fuzz/).
+std::string error_of(const EnvironmentConfig& config) {
+  try {
+    Environment env(config);
+  } catch (const std::exception& error) {
+    return error.what();
+  }
+  return "";
+}
+
+TEST(Environment, ConfigsThatWouldHangOrExhaustMemoryAreRefused) {
+  EnvironmentConfig config = state_only("cartpole_swingup");
+  config.action_repeat = 2000000000;
+  EXPECT_NE(error_of(config).find("action_repeat 2000000000 is not in [0, 1000]"), std::string::npos)
+      << error_of(config);
+  config.action_repeat = 1000;
+  EXPECT_EQ(error_of(config), "");
+  config = state_only("cartpole_swingup");
+  config.frame_stack = 65;
+  EXPECT_NE(error_of(config).find("frame_stack 65 is not in [1, 64]"), std::string::npos) << error_of(config);
+  config = EnvironmentConfig{};
+  config.image_width = 100000;
+  EXPECT_NE(error_of(config).find("image size 100000x84 is not within 1..4096"), std::string::npos)
+      << error_of(config);
+}
+
+TEST(Environment, MjcfPathOfADeviceOrWithATinyTimestepIsRefused) {
+  EnvironmentConfig config = state_only("cartpole_swingup");
+  config.mjcf_path = "/dev/zero";  // would be read forever
+  EXPECT_NE(error_of(config).find("MJCF file '/dev/zero' is not a regular file"), std::string::npos)
+      << error_of(config);
+  config.mjcf_path = "/";
+  EXPECT_NE(error_of(config).find("is not a regular file"), std::string::npos) << error_of(config);
+  // The real cartpole with timestep 1e-9 s: 10^7 physics steps per control step.
+  std::ifstream model(default_mjcf_dir() + "/cartpole.xml");
+  std::string xml((std::istreambuf_iterator<char>(model)), {});
+  const std::size_t option = xml.find("timestep=\"");
+  ASSERT_NE(option, std::string::npos);
+  xml.replace(option, xml.find('"', option + 10) - option + 1, "timestep=\"1e-9\"");
+  const std::filesystem::path dir = std::filesystem::path(::testing::TempDir()) / "tiny_timestep";
+  std::filesystem::remove_all(dir);
+  std::filesystem::create_directories(dir);
+  std::filesystem::create_directory_symlink(default_mjcf_dir() + "/common", dir / "common");  // its includes
+  config.mjcf_path = (dir / "cartpole.xml").string();
+  std::ofstream(config.mjcf_path) << xml;
+  EXPECT_NE(error_of(config).find("does not fit the control timestep"), std::string::npos)
+      << error_of(config);
 }
 
 TEST(QuoteInput, ShortTextsWholeLongOnesCutControlBytesEscaped) {

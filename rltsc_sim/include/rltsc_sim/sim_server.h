@@ -1,0 +1,119 @@
+#pragma once
+
+// The simulator's services and command handling without a node handle:
+// ROS requests in, responses out, and what happened (episodes started,
+// steps taken, episodes ended) reported to a Listener. rltsc_sim_node
+// publishes what the listener hears; the request fuzzer (fuzz/) drives
+// this same code from bytes.
+
+#include <rltsc_msgs/EpisodeSummary.h>
+#include <rltsc_msgs/GetSpec.h>
+#include <rltsc_msgs/GetState.h>
+#include <rltsc_msgs/LoadTask.h>
+#include <rltsc_msgs/Reset.h>
+#include <rltsc_msgs/SetState.h>
+#include <rltsc_msgs/Step.h>
+
+#include <chrono>
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "rltsc_sim/environment.h"
+#include "rltsc_sim/ros_conversions.h"
+
+namespace rltsc_sim {
+
+struct SimServerConfig {
+  EnvironmentConfig env;
+  std::int64_t seed = 0;          ///< seed of the first reset (and of free-run episodes: seed + n)
+  bool free_run = false;          ///< ~mode free_run: no step service, commands held per tick
+  double lockstep_timeout = 1.0;  ///< s after a service call during which commands are ignored
+  std::string frame_prefix;       ///< tf prefix, for several simulators
+};
+
+class SimServer {
+ public:
+  /// What a node publishes. Called in the order things happen.
+  class Listener {
+   public:
+    virtual ~Listener() = default;
+    /// `new_model`: the first episode since a model was loaded.
+    virtual void episode_started(const Environment& env, const TimeStep& first,
+                                 std::optional<std::uint64_t> seed, bool new_model) = 0;
+    virtual void stepped(const Environment& env, const TimeStep& step, const std::vector<double>& action) = 0;
+    virtual void episode_ended(const rltsc_msgs::EpisodeSummary& summary) = 0;
+  };
+
+  /// Loads config.env; a task that does not load leaves the server up
+  /// without one (every request then says why). No episode starts yet.
+  SimServer(SimServerConfig config, Listener& listener);
+
+  /// The first episode (seed config.seed), once the listener can publish.
+  void start();
+
+  // The services. Each returns true (the call is answered) and puts any
+  // failure in res.success / res.message; the server keeps serving.
+  bool step(rltsc_msgs::Step::Request& req, rltsc_msgs::Step::Response& res);
+  bool reset(rltsc_msgs::Reset::Request& req, rltsc_msgs::Reset::Response& res);
+  bool load_task(rltsc_msgs::LoadTask::Request& req, rltsc_msgs::LoadTask::Response& res);
+  bool get_spec(rltsc_msgs::GetSpec::Request& req, rltsc_msgs::GetSpec::Response& res);
+  bool get_state(rltsc_msgs::GetState::Request& req, rltsc_msgs::GetState::Response& res);
+  bool set_state(rltsc_msgs::SetState::Request& req, rltsc_msgs::SetState::Response& res);
+  /// Free run: stops or restarts the clock. Returns what the node reports.
+  std::string pause(bool paused);
+
+  /// A command topic message. Lockstep: one step unless a service call came
+  /// within lockstep_timeout; free run: held from the next tick on.
+  /// Errors are returned (the node logs them, throttled).
+  std::optional<std::string> command(const std::vector<double>& action);
+  /// Free run: one agent step with the held command (zeros before the
+  /// first, and instead of a bad one); an episode's end starts the next.
+  std::optional<std::string> free_run_tick();
+
+  /// The running environment; null while no task is loaded.
+  const Environment* environment() const { return env_.get(); }
+  const SimServerConfig& config() const { return config_; }
+  /// The camera's optical frame of the loaded model ("" without one).
+  std::string camera_frame() const;
+  const FrameNames& frame_names() const { return names_; }
+  bool paused() const { return paused_; }
+  /// Why no task is loaded (while none is); the latest failed load.
+  const std::string& load_error() const { return load_error_; }
+  const std::string& last_load_error() const { return last_load_error_; }
+  std::int64_t episode_id() const { return current_.episode_id; }
+  std::int64_t steps_in_episode() const { return current_.steps; }
+
+ private:
+  /// The running episode's score, for its summary.
+  struct EpisodeScore {
+    std::int64_t episode_id = -1, seed = -1, steps = 0;
+    double episode_return = 0;
+    std::int64_t commands_received = 0, held_steps = 0;
+  };
+  using Clock = std::chrono::steady_clock;
+
+  std::optional<std::string> load(const EnvironmentConfig& env_config);
+  template <typename Response>
+  bool have_env(Response& res);
+  template <typename Response, typename Body>
+  bool answer(Response& res, Body body);
+  TimeStep start_episode(std::optional<std::uint64_t> seed);
+  TimeStep advance(const std::vector<double>& action);
+  std::uint64_t next_free_run_seed() const;
+
+  SimServerConfig config_;
+  Listener& listener_;
+  FrameNames names_;
+  std::unique_ptr<Environment> env_;
+  std::string load_error_, last_load_error_;
+  Clock::time_point last_service_call_{};
+  EpisodeScore current_;
+  bool new_model_ = true;               ///< no episode started since the last load
+  std::vector<double> latest_command_;  ///< free_run: held until the next command
+  bool fresh_command_ = false;          ///< free_run: a command came since the last tick
+  bool paused_ = false;
+};
+
+}  // namespace rltsc_sim

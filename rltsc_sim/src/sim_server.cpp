@@ -1,0 +1,236 @@
+#include "rltsc_sim/sim_server.h"
+
+#include <ros/console.h>
+
+#include "rltsc_sim/quote_input.h"
+
+namespace rltsc_sim {
+
+SimServer::SimServer(SimServerConfig config, Listener& listener)
+    : config_(std::move(config)), listener_(listener) {
+  names_.prefix = config_.frame_prefix;
+  load(config_.env);
+}
+
+void SimServer::start() {
+  if (env_) start_episode(config_.seed);
+}
+
+// Replaces the environment only if the new one loads; returns the error.
+std::optional<std::string> SimServer::load(const EnvironmentConfig& env_config) {
+  try {
+    auto env = std::make_unique<Environment>(env_config);
+    env_ = std::move(env);
+    config_.env = env_config;
+    load_error_.clear();
+    new_model_ = true;
+    latest_command_.clear();  // another task may have another action size
+    return std::nullopt;
+  } catch (const std::exception& error) {
+    ROS_ERROR("rltsc_sim: cannot load task %s: %s", quote_input(env_config.task).c_str(), error.what());
+    if (!env_) load_error_ = error.what();
+    last_load_error_ = quote_input(env_config.task) + ": " + error.what();
+    return std::string(error.what());
+  }
+}
+
+// Fails the request with a message if no task could be loaded.
+template <typename Response>
+bool SimServer::have_env(Response& res) {
+  if (env_) return true;
+  res.success = false;
+  res.message = "no task loaded: " + load_error_;
+  return false;
+}
+
+// A lockstep service call: refused without a task, and an exception from
+// the environment (bad action, NaN, ...) becomes success = false with its
+// message.
+template <typename Response, typename Body>
+bool SimServer::answer(Response& res, Body body) {
+  last_service_call_ = Clock::now();
+  if (!have_env(res)) return true;
+  try {
+    body();
+    res.success = true;
+  } catch (const std::exception& error) {
+    res.success = false;
+    res.message = error.what();
+    ROS_ERROR("rltsc_sim: request refused: %s", error.what());
+  }
+  return true;
+}
+
+std::string SimServer::camera_frame() const {
+  return env_ ? names_.camera_optical(env_->physics().model(), env_->camera_id()) : "";
+}
+
+bool SimServer::step(rltsc_msgs::Step::Request& req, rltsc_msgs::Step::Response& res) {
+  if (config_.free_run) {
+    res.success = false;
+    res.message = "the simulator is free-running (~mode free_run): publish commands instead of calling step";
+    return true;
+  }
+  return answer(res, [&] {
+    // steps > 1 holds the action; each step is published and recorded as
+    // if called one by one, so recorders and resim see every step.
+    TimeStep step = advance(req.action);
+    double reward = step.reward;
+    res.steps_taken = 1;
+    for (; res.steps_taken < req.steps && !step.last(); ++res.steps_taken) {
+      step = advance(req.action);
+      reward += step.reward;
+    }
+    const ros::Time stamp = to_ros_time(step.sim_time);
+    res.image = to_image_msg(step.frame, stamp, camera_frame());
+    res.state = step.state;
+    res.reward = reward;
+    res.discount = step.discount;
+    res.step_type = static_cast<std::uint8_t>(step.step_type);
+    res.episode_end = step.last();
+    res.step_index = step.step_index;
+    res.episode_id = step.episode_id;
+    res.sim_time = stamp;
+  });
+}
+
+bool SimServer::reset(rltsc_msgs::Reset::Request& req, rltsc_msgs::Reset::Response& res) {
+  return answer(res, [&] {
+    const auto seed = req.seed >= 0 ? std::optional<std::uint64_t>(req.seed) : std::nullopt;
+    const TimeStep first = start_episode(seed);
+    const ros::Time stamp = to_ros_time(first.sim_time);
+    res.image = to_image_msg(first.frame, stamp, camera_frame());
+    res.state = first.state;
+    res.episode_id = first.episode_id;
+    res.sim_time = stamp;
+  });
+}
+
+bool SimServer::load_task(rltsc_msgs::LoadTask::Request& req, rltsc_msgs::LoadTask::Response& res) {
+  last_service_call_ = Clock::now();
+  EnvironmentConfig env_config = config_.env;
+  env_config.task = req.task;
+  env_config.mjcf_path = req.mjcf_path;
+  env_config.action_repeat = req.action_repeat;
+  if (const auto error = load(env_config)) {
+    res.success = false;
+    res.message = "cannot load task " + quote_input(req.task) + ": " + *error;
+    if (env_) res.message += " (still serving " + env_->spec().task + ")";
+    return true;
+  }
+  res.success = true;
+  res.spec = to_spec_msg(env_->spec(), camera_frame());
+  start_episode(config_.seed);
+  ROS_INFO("rltsc_sim: loaded task %s", req.task.c_str());
+  return true;
+}
+
+bool SimServer::get_spec(rltsc_msgs::GetSpec::Request&, rltsc_msgs::GetSpec::Response& res) {
+  if (!have_env(res)) return true;
+  res.success = true;
+  res.spec = to_spec_msg(env_->spec(), camera_frame());
+  return true;
+}
+
+bool SimServer::get_state(rltsc_msgs::GetState::Request&, rltsc_msgs::GetState::Response& res) {
+  return answer(res, [&] {
+    const EnvironmentState state = env_->save_state();
+    res.state = encode_environment_state(state);
+    res.sim_time = state.time_before_episode + state.time;
+    res.episode_id = state.episode_id;
+    res.step_index = state.step_index;
+  });
+}
+
+// A state that does not decode or fit the model changes nothing.
+bool SimServer::set_state(rltsc_msgs::SetState::Request& req, rltsc_msgs::SetState::Response& res) {
+  return answer(res, [&] {
+    const EnvironmentState state = decode_environment_state(req.state);
+    env_->restore_state(state);
+    current_ = EpisodeScore{state.episode_id, -1, state.step_index, 0.0, 0, 0};
+    const ros::Time stamp = to_ros_time(state.time_before_episode + state.time);
+    if (!env_->frames().empty()) res.image = to_image_msg(env_->frames().back(), stamp, camera_frame());
+    res.observation = env_->state_observation();
+    res.episode_id = state.episode_id;
+    res.step_index = state.step_index;
+    res.episode_running = state.episode_running;
+  });
+}
+
+std::string SimServer::pause(bool paused) {
+  paused_ = paused;
+  return config_.free_run ? (paused_ ? "paused" : "running")
+                          : "lockstep mode: the simulation advances only when stepped";
+}
+
+std::optional<std::string> SimServer::command(const std::vector<double>& action) {
+  if (!env_) return std::nullopt;
+  if (config_.free_run) {
+    latest_command_ = action;
+    fresh_command_ = true;
+    ++current_.commands_received;
+    return std::nullopt;
+  }
+  const std::chrono::duration<double> since_call = Clock::now() - last_service_call_;
+  if (since_call.count() < config_.lockstep_timeout) return "command ignored, a lockstep client is stepping";
+  try {
+    if (!env_->episode_running()) start_episode(std::nullopt);
+    advance(action);
+  } catch (const std::exception& error) {
+    return std::string("command rejected: ") + error.what();
+  }
+  return std::nullopt;
+}
+
+std::optional<std::string> SimServer::free_run_tick() {
+  if (!env_ || paused_) return std::nullopt;
+  try {
+    if (!env_->episode_running()) start_episode(next_free_run_seed());
+    if (latest_command_.empty()) latest_command_.assign(env_->spec().action_dim, 0.0);
+    if (!fresh_command_) ++current_.held_steps;
+    fresh_command_ = false;
+    if (advance(latest_command_).last()) start_episode(next_free_run_seed());
+  } catch (const std::invalid_argument& error) {
+    // A command of the wrong size or with NaN: the zero action instead.
+    latest_command_.assign(env_->spec().action_dim, 0.0);
+    return std::string("command rejected, holding zeros: ") + error.what();
+  } catch (const std::exception& error) {
+    return std::string("free-run step failed: ") + error.what();
+  }
+  return std::nullopt;
+}
+
+// Episode n of a free run has seed ~seed + n.
+std::uint64_t SimServer::next_free_run_seed() const {
+  return static_cast<std::uint64_t>(config_.seed + current_.episode_id + 1);
+}
+
+TimeStep SimServer::start_episode(std::optional<std::uint64_t> seed) {
+  const TimeStep first = env_->reset(seed);
+  current_ = EpisodeScore{first.episode_id, seed ? static_cast<std::int64_t>(*seed) : -1, 0, 0.0, 0, 0};
+  listener_.episode_started(*env_, first, seed, new_model_);
+  new_model_ = false;
+  return first;
+}
+
+TimeStep SimServer::advance(const std::vector<double>& action) {
+  const TimeStep step = env_->step(action);
+  current_.steps = step.step_index;
+  current_.episode_return += step.reward;
+  listener_.stepped(*env_, step, action);
+  if (step.last()) {
+    rltsc_msgs::EpisodeSummary summary;
+    summary.header.stamp = to_ros_time(step.sim_time);
+    summary.task = env_->spec().task;
+    summary.episode_id = current_.episode_id;
+    summary.seed = current_.seed;
+    summary.steps = current_.steps;
+    summary.episode_return = current_.episode_return;
+    summary.commands_received = current_.commands_received;
+    summary.held_steps = current_.held_steps;
+    listener_.episode_ended(summary);
+  }
+  return step;
+}
+
+}  // namespace rltsc_sim
