@@ -52,7 +52,8 @@ if(CATKIN_ENABLE_TESTING)
   find_package(rostest REQUIRED)
   catkin_add_gtest(rltsc_sim_core_test ${RLTSC_SIM_CORE_TEST_SOURCES})
   target_link_libraries(rltsc_sim_core_test rltsc_sim_core ${GTEST_MAIN_LIBRARIES})
-  catkin_add_gtest(rltsc_sim_ros_conversions_test test/test_ros_conversions.cpp)
+  catkin_add_gtest(rltsc_sim_ros_conversions_test test/test_ros_conversions.cpp test/test_bounded_deserialize.cpp
+    test/test_sim_server.cpp)
   target_link_libraries(rltsc_sim_ros_conversions_test rltsc_sim_ros ${GTEST_MAIN_LIBRARIES})
 
   # Node tests: a gtest client against a launched rltsc_sim_node.

@@ -26,6 +26,7 @@
 #include <memory>
 #include <optional>
 
+#include "rltsc_sim/bounded_deserialize.h"
 #include "rltsc_sim/ros_conversions.h"
 #include "rltsc_sim/sim_server.h"
 
@@ -89,14 +90,23 @@ class SimNode : public SimServer::Listener {
     summary_pub_ = node.advertise<rltsc_msgs::EpisodeSummary>("episode_summary", 50);
     if (config_.publish_clock) clock_pub_ = node.advertise<rosgraph_msgs::Clock>("/clock", 2);
     tf_pub_ = node.advertise<tf2_msgs::TFMessage>("/tf", 100);
-    step_srv_ = node.advertiseService("step", &SimServer::step, &server_);
-    reset_srv_ = node.advertiseService("reset", &SimServer::reset, &server_);
-    load_srv_ = node.advertiseService("load_task", &SimServer::load_task, &server_);
-    spec_srv_ = node.advertiseService("get_spec", &SimServer::get_spec, &server_);
-    get_state_srv_ = node.advertiseService("get_state", &SimServer::get_state, &server_);
-    set_state_srv_ = node.advertiseService("set_state", &SimServer::set_state, &server_);
+    // Requests are deserialized with every array length checked first
+    // (bounded_deserialize.h): a malformed one is answered, never allocated.
+    auto serve = [this](auto method) {
+      return [this, method](auto& req, auto& res) { return (server_.*method)(req, res); };
+    };
+    step_srv_ = advertise_bounded_service<rltsc_msgs::Step>(node, "step", serve(&SimServer::step));
+    reset_srv_ = advertise_bounded_service<rltsc_msgs::Reset>(node, "reset", serve(&SimServer::reset));
+    load_srv_ =
+        advertise_bounded_service<rltsc_msgs::LoadTask>(node, "load_task", serve(&SimServer::load_task));
+    spec_srv_ = advertise_bounded_service<rltsc_msgs::GetSpec>(node, "get_spec", serve(&SimServer::get_spec));
+    get_state_srv_ =
+        advertise_bounded_service<rltsc_msgs::GetState>(node, "get_state", serve(&SimServer::get_state));
+    set_state_srv_ =
+        advertise_bounded_service<rltsc_msgs::SetState>(node, "set_state", serve(&SimServer::set_state));
     pause_srv_ = node.advertiseService("pause", &SimNode::on_pause, this);
-    command_sub_ = node.subscribe("command", 1, &SimNode::on_command, this);
+    command_sub_ = subscribe_bounded<std_msgs::Float64MultiArray>(
+        node, "command", 1, [this](const std_msgs::Float64MultiArray& command) { on_command(command); });
     server_.start();
     const SimServerConfig& server = config_.server;
     if (const Environment* env = server_.environment()) {

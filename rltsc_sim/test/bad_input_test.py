@@ -6,10 +6,16 @@ naming the problem), and after each one the node still steps correctly."""
 
 import math
 import random
+import socket
+import struct
 import subprocess
 import unittest
+import xmlrpc.client
 
+import rosgraph
+import rosnode
 import rospy
+import rosservice
 import rostest
 from rltsc_msgs.srv import GetSpec, GetState, LoadTask, Reset, SetState, Step
 
@@ -130,6 +136,44 @@ class BadInputTest(unittest.TestCase):
         self.assertIn("expects 1", call("/sim/step", "{action: [1, 2, 3], steps: 1}"))
         self.assertIn("unknown task 'nope'", call("/sim/load_task", "{task: nope}"))
         self.assertIn("success: True", call("/sim/reset", "{seed: -9223372036854775808}"))
+        self.assert_still_serving()
+
+    def raw_call(self, service, payload):
+        """One TCPROS service call with `payload` as the request's bytes, as a broken or hostile
+        client could send it: returns (ok byte, body)."""
+        host, port = rosservice.get_service_uri(service)[len("rosrpc://"):].split(":")
+        fields = [b"callerid=/bad_input_raw", b"service=" + service.encode(), b"md5sum=*", b"persistent=0"]
+        header = b"".join(struct.pack("<I", len(f)) + f for f in fields)
+        with socket.create_connection((host, int(port)), timeout=30) as connection:
+            connection.sendall(struct.pack("<I", len(header)) + header)
+            stream = connection.makefile("rb")
+            stream.read(struct.unpack("<I", stream.read(4))[0])  # the server's header
+            connection.sendall(struct.pack("<I", len(payload)) + payload)
+            ok = stream.read(1)[0]
+            return ok, stream.read(struct.unpack("<I", stream.read(4))[0])
+
+    def peak_rss_mb(self):
+        pid = xmlrpc.client.ServerProxy(rosnode.get_api_uri(rosgraph.Master("/bad_input_test"), "/sim/sim", skip_cache=True)).getPid("/test")[2]
+        with open("/proc/%d/status" % pid) as status:
+            return next(int(line.split()[1]) for line in status if line.startswith("VmHWM")) / 1024
+
+    def test_requests_claiming_huge_arrays_are_refused_unallocated(self):
+        """roscpp resizes an array to the length a request claims before it finds the bytes missing;
+        the node's bounded deserializer refuses first (found by fuzz_sim_requests)."""
+        before = self.peak_rss_mb()
+        four_billion = struct.pack("<I", 4000000000)
+        ok, body = self.raw_call("/sim/set_state", four_billion + b"\x01\x02\x03\x04")
+        self.assertEqual(ok, 0)
+        self.assertIn(b"malformed rltsc_msgs/SetState request: an array claims 4000000000 elements", body)
+        ok, body = self.raw_call("/sim/step", four_billion + struct.pack("<i", 1))
+        self.assertEqual(ok, 0)
+        self.assertIn(b"an array claims 4000000000 elements (32000000000 bytes or more)", body)
+        ok, body = self.raw_call("/sim/load_task", struct.pack("<I", 3) + b"ab")  # cut short
+        self.assertEqual(ok, 0)
+        self.assertIn(b"malformed rltsc_msgs/LoadTask request", body)
+        self.assertLess(self.peak_rss_mb() - before, 100, "the node allocated what the request claimed")
+        ok, body = self.raw_call("/sim/step", struct.pack("<Id", 1, 0.1) + struct.pack("<i", 1))
+        self.assertEqual(ok, 1, body)  # the same raw client, a well-formed request
         self.assert_still_serving()
 
     def test_an_unknown_camera_is_named(self):
