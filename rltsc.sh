@@ -36,7 +36,7 @@ PACKAGES=(
   libros-rosgraph-msgs-dev
   libmujoco-dev libqhull-dev libosmesa6-dev libpng-dev libyaml-cpp-dev
   libtorch-dev libopenblas0-pthread libopenblas-dev
-  libgtest-dev googletest clang-format
+  libgtest-dev googletest clang-format clang libclang-rt-14-dev
   slurmctld slurmd slurm-client munge
   python3-paramiko openssh-server openssh-client iproute2
 )
@@ -131,6 +131,18 @@ remote_session() {
     --junit "$results/remote_session/remote.xml" >&2 || true
 }
 
+# Each libFuzzer target for 30 s after its seeds and regressions, as JUnit cases.
+fuzz_smoke() {
+  local results="$1" junit="$1/fuzz/fuzz.xml"
+  "$ROOT/tools/fuzz.sh" smoke "${RLTSC_FUZZ_SECONDS:-30}" "$junit" >&2 || true
+  if [ ! -f "$junit" ]; then  # the build itself failed
+    mkdir -p "$results/fuzz"
+    printf '%s\n' '<?xml version="1.0" encoding="UTF-8"?>' '<testsuite name="fuzz" tests="1" failures="1">' \
+      '  <testcase classname="fuzz" name="build"><failure message="tools/fuzz.sh build failed (build/fuzz.build.log)"/></testcase>' \
+      '</testsuite>' >"$junit"
+  fi
+}
+
 run_tests() {
   build
   catkin_make_workspace tests
@@ -142,6 +154,9 @@ run_tests() {
   /usr/bin/python3 "$ROOT/tools/check_dependencies.py" --junit "$results/dependencies/check.xml" >&2 || true
   # train_remote.launch against a second host in a network namespace (root only), as one JUnit case
   remote_session "$results"
+  fuzz_smoke "$results"
+  # make install into a temporary prefix; sim.launch + one Step and train.launch from it, as one JUnit case
+  /usr/bin/python3 "$ROOT/tools/install_check.py" --junit "$results/install/install.xml" >&2 || true
   (cd "$BUILD/catkin" && make -j1 run_tests 2>&1 | tee "$BUILD/test.log" \
       | grep -E '^\[ *(RUN|OK|FAILED|PASSED) *\]|^\[ROSTEST\]|^\[Testcase|FAILURE|ERROR' || true)
   /usr/bin/python3 "$ROOT/.ci/count_results.py" "$results"

@@ -51,6 +51,23 @@ add_executable(rltsc_agent_bench bench/agent_bench.cpp)
 target_link_libraries(rltsc_agent_bench PRIVATE rltsc_agent_ros)
 target_compile_options(rltsc_agent_bench PRIVATE -Wall -Wextra)
 
+# The suite's launch files and config folder live at the repository's
+# root; they are rltsc_agent's share/launch and share/config (roslaunch
+# rltsc_agent train.launch; find_share_dir), linked in the devel space.
+file(MAKE_DIRECTORY ${CATKIN_DEVEL_PREFIX}/${CATKIN_PACKAGE_SHARE_DESTINATION})
+foreach(folder launch config)
+  file(CREATE_LINK ${CMAKE_CURRENT_SOURCE_DIR}/../${folder}
+    ${CATKIN_DEVEL_PREFIX}/${CATKIN_PACKAGE_SHARE_DESTINATION}/${folder} SYMBOLIC)
+endforeach()
+
+install(TARGETS rltsc_agent_core rltsc_agent_ros
+  ARCHIVE DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
+  LIBRARY DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION})
+install(TARGETS rltsc_agent_node rltsc_policy_node rltsc_train rltsc_learner_bench rltsc_deploy_bench
+  rltsc_agent_bench RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
+install(DIRECTORY include/ core/include/ DESTINATION ${CATKIN_GLOBAL_INCLUDE_DESTINATION})
+install(DIRECTORY ../launch ../config DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINATION})
+
 if(CATKIN_ENABLE_TESTING)
   catkin_add_gtest(rltsc_agent_core_test ${RLTSC_AGENT_CORE_TEST_SOURCES})
   target_link_libraries(rltsc_agent_core_test rltsc_agent_core ${GTEST_MAIN_LIBRARIES})

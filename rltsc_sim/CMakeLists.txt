@@ -48,6 +48,20 @@ add_executable(rltsc_sim_bench bench/sim_bench.cpp)
 target_link_libraries(rltsc_sim_bench PRIVATE rltsc_sim_ros)
 target_compile_options(rltsc_sim_bench PRIVATE -Wall -Wextra)
 
+# The models at run time: share/rltsc_sim/mjcf beside the executables
+# (rltsc_sim::find_share_dir), a link to the sources in the devel space.
+file(MAKE_DIRECTORY ${CATKIN_DEVEL_PREFIX}/${CATKIN_PACKAGE_SHARE_DESTINATION})
+file(CREATE_LINK ${CMAKE_CURRENT_SOURCE_DIR}/mjcf ${CATKIN_DEVEL_PREFIX}/${CATKIN_PACKAGE_SHARE_DESTINATION}/mjcf
+  SYMBOLIC)
+
+install(TARGETS rltsc_sim_core rltsc_sim_ros
+  ARCHIVE DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
+  LIBRARY DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION})
+install(TARGETS rltsc_sim_node rltsc_scripted_policy rltsc_rollout rltsc_sim_bench
+  RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
+install(DIRECTORY include/ core/include/ DESTINATION ${CATKIN_GLOBAL_INCLUDE_DESTINATION})
+install(DIRECTORY mjcf DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINATION})
+
 if(CATKIN_ENABLE_TESTING)
   find_package(rostest REQUIRED)
   catkin_add_gtest(rltsc_sim_core_test ${RLTSC_SIM_CORE_TEST_SOURCES})

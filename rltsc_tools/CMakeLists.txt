@@ -40,6 +40,15 @@ target_link_libraries(rltsc_offline_eval PRIVATE rltsc_recording rltsc_agent_cor
 target_compile_options(rltsc_offline_eval PRIVATE -Wall -Wextra)
 
 
+catkin_install_python(PROGRAMS scripts/rltsc_plot scripts/rltsc_sweep DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
+install(TARGETS rltsc_recording LIBRARY DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION})
+install(TARGETS rltsc_recorder rltsc_resim rltsc_offline_eval RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
+install(DIRECTORY include/ DESTINATION ${CATKIN_GLOBAL_INCLUDE_DESTINATION})
+# The published scores rltsc_plot and rltsc_sweep compare against.
+install(FILES ../docs/reference/dmc-published-scores.csv ../docs/reference/dmc-ablation-500k.csv
+  DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINATION}/reference)
+install(DIRECTORY cmake DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINATION})
+
 if(CATKIN_ENABLE_TESTING)
   find_package(rostest REQUIRED)
   add_rostest(test/record.test DEPENDENCIES rltsc_recorder rltsc_resim rltsc_sim_node rltsc_scripted_policy)

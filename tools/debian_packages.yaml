@@ -51,3 +51,5 @@ tooling:
   make: catkin_make's build
   pkg-config: OSMesa and EGL lookup
   clang-format: the format check of ./rltsc.sh test
+  clang: the libFuzzer targets (tools/fuzz.sh, fuzz/)
+  libclang-rt-14-dev: libFuzzer and the sanitizer runtimes for clang

@@ -18,11 +18,11 @@ namespace fs = std::filesystem;
 const char* const kFiles[] = {"trainer.state", "learner.pt", "replay_0.bin"};
 
 ResolvedConfig tiny_run(const fs::path& output_dir) {
-  return resolve_config(default_config_dir(),
-                        {"mode=sac_state", "task=cartpole_swingup", "env_steps=320", "eval_every=320",
-                         "eval_episodes=1", "init_random_steps=100", "batch_size=16", "hidden_dim=32",
-                         "feature_dim=8", "replay_capacity=400", "threads=1", "log_every=320",
-                         "checkpoint_every=0", "output_dir=" + output_dir.string()});
+  return resolve_config(
+      default_config_dir(),
+      {"mode=sac_state", "task=cartpole_swingup", "env_steps=320", "eval_every=320", "eval_episodes=1",
+       "init_random_steps=100", "batch_size=16", "hidden_dim=32", "feature_dim=8", "replay_capacity=400",
+       "threads=1", "log_every=320", "checkpoint_every=0", "output_dir=" + output_dir.string()});
 }
 
 fs::path scratch;
@@ -71,7 +71,8 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     trainer->load_checkpoint(input.string());
   } catch (const std::exception&) {
     // rltsc_train stops with this message; the trainer must be as it was
-    if (trainer->progress().env_steps != env_steps || trainer->learner().update_count() != updates) std::abort();
+    if (trainer->progress().env_steps != env_steps || trainer->learner().update_count() != updates)
+      std::abort();
   }
   return 0;
 }

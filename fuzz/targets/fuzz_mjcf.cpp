@@ -31,7 +31,8 @@ extern "C" int LLVMFuzzerInitialize(int*, char***) {
     std::filesystem::create_directories(dir);
     const std::vector<TaskInfo>& tasks = registered_tasks();
     for (std::size_t t = 0; t < tasks.size(); ++t) {
-      const std::vector<std::uint8_t> model = rltsc_fuzz::read_file(default_mjcf_dir() + "/" + tasks[t].mjcf_file);
+      const std::vector<std::uint8_t> model =
+          rltsc_fuzz::read_file(default_mjcf_dir() + "/" + tasks[t].mjcf_file);
       std::vector<std::uint8_t> seed{static_cast<std::uint8_t>(t | (t == 0 ? 0x80 : 0))};
       seed.insert(seed.end(), model.begin(), model.end());
       rltsc_fuzz::write_file(std::filesystem::path(dir) / tasks[t].name, seed.data(), seed.size());

@@ -160,12 +160,24 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   SimServer& s = *server;
   while (records.next(tag, bytes, length)) {
     switch (tag % 6) {
-      case 0: call<rltsc_msgs::Step>(bytes, length, [&](auto& q, auto& r) { return s.step(q, r); }); break;
-      case 1: call<rltsc_msgs::Reset>(bytes, length, [&](auto& q, auto& r) { return s.reset(q, r); }); break;
-      case 2: call<rltsc_msgs::LoadTask>(bytes, length, [&](auto& q, auto& r) { return s.load_task(q, r); }); break;
-      case 3: call<rltsc_msgs::GetSpec>(bytes, length, [&](auto& q, auto& r) { return s.get_spec(q, r); }); break;
-      case 4: call<rltsc_msgs::GetState>(bytes, length, [&](auto& q, auto& r) { return s.get_state(q, r); }); break;
-      case 5: call<rltsc_msgs::SetState>(bytes, length, [&](auto& q, auto& r) { return s.set_state(q, r); }); break;
+      case 0:
+        call<rltsc_msgs::Step>(bytes, length, [&](auto& q, auto& r) { return s.step(q, r); });
+        break;
+      case 1:
+        call<rltsc_msgs::Reset>(bytes, length, [&](auto& q, auto& r) { return s.reset(q, r); });
+        break;
+      case 2:
+        call<rltsc_msgs::LoadTask>(bytes, length, [&](auto& q, auto& r) { return s.load_task(q, r); });
+        break;
+      case 3:
+        call<rltsc_msgs::GetSpec>(bytes, length, [&](auto& q, auto& r) { return s.get_spec(q, r); });
+        break;
+      case 4:
+        call<rltsc_msgs::GetState>(bytes, length, [&](auto& q, auto& r) { return s.get_state(q, r); });
+        break;
+      case 5:
+        call<rltsc_msgs::SetState>(bytes, length, [&](auto& q, auto& r) { return s.set_state(q, r); });
+        break;
     }
   }
   return 0;

@@ -35,8 +35,9 @@ add_library(rltsc_agent_core STATIC
 set_target_properties(rltsc_agent_core PROPERTIES POSITION_INDEPENDENT_CODE ON)
 target_include_directories(rltsc_agent_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_compile_options(rltsc_agent_core PRIVATE -Wall -Wextra)
-target_compile_definitions(rltsc_agent_core PRIVATE
-  RLTSC_AGENT_CONFIG_DIR="${CMAKE_CURRENT_SOURCE_DIR}/../../config")
+# The config folder is found at run time like the models (find_share_dir).
+file(MAKE_DIRECTORY ${CMAKE_BINARY_DIR}/share/rltsc_agent)
+file(CREATE_LINK ${CMAKE_CURRENT_SOURCE_DIR}/../../config ${CMAKE_BINARY_DIR}/share/rltsc_agent/config SYMBOLIC)
 target_link_libraries(rltsc_agent_core PUBLIC rltsc_sim_core ${TORCH_LIBRARIES} yaml-cpp ${CMAKE_DL_LIBS})
 
 add_executable(rltsc_train tools/train.cpp)

@@ -36,6 +36,7 @@ add_library(rltsc_sim_core STATIC
   src/renderer.cpp
   src/environment.cpp
   src/png_writer.cpp
+  src/share_dir.cpp
   src/tasks/registry.cpp
   src/tasks/cartpole_swingup.cpp
   src/tasks/finger_spin.cpp
@@ -49,8 +50,11 @@ target_include_directories(rltsc_sim_core
   PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include
   PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
 target_compile_options(rltsc_sim_core PRIVATE -Wall -Wextra)
-target_compile_definitions(rltsc_sim_core PRIVATE
-  RLTSC_SIM_MJCF_DIR="${CMAKE_CURRENT_SOURCE_DIR}/../mjcf")
+# The models are found at run time beside the executable (find_share_dir):
+# a plain CMake build links them into <build>/share; catkin's devel space
+# gets its own link (../CMakeLists.txt) and the install space a copy.
+file(MAKE_DIRECTORY ${CMAKE_BINARY_DIR}/share/rltsc_sim)
+file(CREATE_LINK ${CMAKE_CURRENT_SOURCE_DIR}/../mjcf ${CMAKE_BINARY_DIR}/share/rltsc_sim/mjcf SYMBOLIC)
 target_link_libraries(rltsc_sim_core PUBLIC mujoco::mujoco PRIVATE PNG::PNG)
 if(rltsc_sim_render_backend STREQUAL "egl")
   if(NOT EGL_LIBRARY OR NOT EGL_INCLUDE_DIR)

@@ -92,7 +92,8 @@ TEST(BoundedDeserialize, TheCommandTopicsHelperRefusesAndReadsAsRoscpp) {
   ros::SubscriptionCallbackHelperDeserializeParams params;
   params.buffer = bytes.data();
   params.length = static_cast<std::uint32_t>(bytes.size());
-  const auto message = boost::static_pointer_cast<const std_msgs::Float64MultiArray>(helper.deserialize(params));
+  const auto message =
+      boost::static_pointer_cast<const std_msgs::Float64MultiArray>(helper.deserialize(params));
   EXPECT_EQ(message->data, command.data);
   // The data array's length (after the empty layout: 4 + 4 bytes) claiming 2^31 doubles.
   bytes[8] = 0x00, bytes[9] = 0x00, bytes[10] = 0x00, bytes[11] = 0x80;
@@ -100,8 +101,9 @@ TEST(BoundedDeserialize, TheCommandTopicsHelperRefusesAndReadsAsRoscpp) {
     helper.deserialize(params);
     FAIL() << "accepted";
   } catch (const std::length_error& error) {
-    EXPECT_NE(std::string(error.what()).find("malformed std_msgs/Float64MultiArray: an array claims 2147483648"),
-              std::string::npos)
+    EXPECT_NE(
+        std::string(error.what()).find("malformed std_msgs/Float64MultiArray: an array claims 2147483648"),
+        std::string::npos)
         << error.what();
   }
   EXPECT_EQ(calls, 0);

@@ -9,6 +9,8 @@
 #include <sstream>
 #include <stdexcept>
 
+#include "rltsc_sim/quote_input.h"
+#include "rltsc_sim/share_dir.h"
 #include "rltsc_sim/task.h"
 
 namespace rltsc_agent {
@@ -185,9 +187,13 @@ std::string encoder_precision(const AgentConfig& config) {
   return text + " native bf16)";
 }
 
-void AgentConfig::validate() const {
+void AgentConfig::validate_mode() const {
   require(mode == "curl" || mode == "rltsc_no_tsc" || mode == "rltsc" || mode == "sac_state",
-          "mode must be curl, rltsc_no_tsc, rltsc or sac_state, not '" + mode + "'");
+          "mode must be curl, rltsc_no_tsc, rltsc or sac_state, not " + rltsc_sim::quote_input(mode));
+}
+
+void AgentConfig::validate() const {
+  validate_mode();
   require(tsc_target_encoders == "current" || tsc_target_encoders == "ema_copy",
           "tsc.target_encoders must be current or ema_copy");
   require(actor_head == "own" || actor_head == "shared",
@@ -251,10 +257,10 @@ void apply_yaml_file(ResolvedConfig& config, const std::string& path) {
   }
 }
 
-#ifndef RLTSC_AGENT_CONFIG_DIR
-#error "RLTSC_AGENT_CONFIG_DIR must be defined by the build"
-#endif
-std::string default_config_dir() { return RLTSC_AGENT_CONFIG_DIR; }
+std::string default_config_dir() {
+  static const std::string dir = rltsc_sim::find_share_dir("rltsc_agent", "config", "RLTSC_CONFIG_DIR");
+  return dir;
+}
 
 ResolvedConfig resolve_config(const std::string& config_dir, const std::vector<std::string>& overrides) {
   std::vector<std::pair<std::string, std::string>> parsed;
@@ -271,6 +277,10 @@ ResolvedConfig resolve_config(const std::string& config_dir, const std::vector<s
     if (key == "task") config.train.task = value;
     if (key == "mode") config.agent.mode = value;
   }
+  // Both names become file names below: only known ones (a mode of "." or
+  // "../x" read other files; found by fuzz_config).
+  rltsc_sim::find_task(config.train.task);
+  config.agent.validate_mode();
   const std::string mode_file = config_dir + "/modes/" + config.agent.mode + ".yaml";
   if (std::filesystem::exists(mode_file)) apply_yaml_file(config, mode_file);
   const std::string task_file = config_dir + "/tasks/" + config.train.task + ".yaml";

@@ -24,6 +24,24 @@ TEST(Config, DefaultsAndTaskFile) {
   EXPECT_DOUBLE_EQ(cartpole.agent.critic_lr, 1e-3);
 }
 
+// Found by fuzz_config: the mode and task names become file names, so a
+// mode of "." (then "../x", a NUL) read other files before being refused.
+TEST(Config, ModeAndTaskNamesThatAreNotKnownAreRefusedBeforeAnyFileIsRead) {
+  for (const std::string& mode :
+       std::vector<std::string>{".", "../modes/curl", "curl/../curl", std::string("curl\0x", 6)}) {
+    try {
+      resolve_config(default_config_dir(), {"mode=" + mode});
+      FAIL() << "accepted mode " << mode;
+    } catch (const std::invalid_argument& error) {
+      EXPECT_NE(std::string(error.what()).find("mode must be curl, rltsc_no_tsc, rltsc or sac_state"),
+                std::string::npos)
+          << error.what();
+    }
+  }
+  EXPECT_THROW(resolve_config(default_config_dir(), {"task=../tasks/walker_walk"}), std::invalid_argument);
+  EXPECT_THROW(resolve_config(default_config_dir(), {"task=."}), std::invalid_argument);
+}
+
 TEST(Config, OverridesWinAndDottedKeys) {
   const auto c = resolve_config(
       default_config_dir(), {"mode=curl", "tsc.teacher_grad=false", "aug.subpixel=false", "critic_lr=0.5"});

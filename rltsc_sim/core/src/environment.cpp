@@ -9,14 +9,14 @@
 
 #include "rltsc_sim/binary_io.h"
 #include "rltsc_sim/quote_input.h"
+#include "rltsc_sim/share_dir.h"
 
 namespace rltsc_sim {
 
-#ifndef RLTSC_SIM_MJCF_DIR
-#error "RLTSC_SIM_MJCF_DIR must be defined by the build"
-#endif
-
-std::string default_mjcf_dir() { return RLTSC_SIM_MJCF_DIR; }
+std::string default_mjcf_dir() {
+  static const std::string dir = find_share_dir("rltsc_sim", "mjcf", "RLTSC_MJCF_DIR");
+  return dir;
+}
 
 namespace {
 
@@ -71,7 +71,9 @@ Environment::Environment(EnvironmentConfig config)
     : config_(std::move(config)), info_(&find_task(config_.task)) {
   validate_config(config_);
   const std::string path =
-      config_.mjcf_path.empty() ? config_.mjcf_dir + "/" + info_->mjcf_file : config_.mjcf_path;
+      !config_.mjcf_path.empty()
+          ? config_.mjcf_path
+          : (config_.mjcf_dir.empty() ? default_mjcf_dir() : config_.mjcf_dir) + "/" + info_->mjcf_file;
   physics_ = std::make_unique<Physics>(path);
   task_ = info_->make(*physics_);
   const double timestep = physics_->model()->opt.timestep;

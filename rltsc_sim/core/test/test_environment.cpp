@@ -9,6 +9,7 @@
 #include <sstream>
 #include <stdexcept>
 
+#include "rltsc_sim/binary_io.h"
 #include "rltsc_sim/environment.h"
 #include "rltsc_sim/pixel_layout.h"
 #include "rltsc_sim/quote_input.h"
@@ -365,6 +366,31 @@ TEST(EnvironmentState, TruncatedStreamIsAnError) {
   write_environment_state(stream, env.save_state());
   std::stringstream truncated(stream.str().substr(0, stream.str().size() / 2));
   EXPECT_THROW(read_environment_state(truncated), std::runtime_error);
+}
+
+// Found by fuzz_checkpoint: a flag byte of 55 was read as a bool
+// (undefined); a length of 10^9 allocated before the bytes were checked.
+TEST(EnvironmentState, CorruptFlagsAndLengthsAreNamedErrors) {
+  namespace bio = rltsc_sim::binary_io;
+  std::stringstream flag(std::string(1, static_cast<char>(55)));
+  try {
+    bio::take<bool>(flag, "environment state");
+    FAIL() << "accepted";
+  } catch (const std::runtime_error& error) {
+    EXPECT_STREQ(error.what(), "environment state is corrupt: 55 where a flag (0 or 1) belongs");
+  }
+  std::stringstream ok(std::string(1, '\1'));
+  EXPECT_TRUE(bio::take<bool>(ok, "x"));
+  std::stringstream length;
+  bio::put<std::uint64_t>(length, 1000000000);
+  length << "12345678";
+  try {
+    bio::take_vector<double>(length, "environment state", 1ULL << 32);
+    FAIL() << "accepted";
+  } catch (const std::runtime_error& error) {
+    EXPECT_STREQ(error.what(),
+                 "environment state is truncated or corrupt (a length of 1000000000 elements, 8 bytes left)");
+  }
 }
 
 TEST(EnvironmentState, BlobCarriesMagicAndVersionAndRoundTrips) {

@@ -122,7 +122,8 @@ void bounded_deserialize(const std::uint8_t* data, std::size_t size, M& message)
 
 /// roscpp's service helper with the bounded deserializer: a malformed
 /// request never reaches the callback; the client gets the call failed
-/// with an error naming the problem (roscpp sends an exception's text). Install it with AdvertiseServiceOptions::helper.
+/// with an error naming the problem (roscpp sends an exception's text). Install it with
+/// AdvertiseServiceOptions::helper.
 template <typename Service>
 class BoundedServiceHelper : public ros::ServiceCallbackHelper {
  public:
@@ -172,7 +173,8 @@ class BoundedSubscriptionHelper : public ros::SubscriptionCallbackHelperT<const 
     try {
       bounded_deserialize(params.buffer, params.length, *message);
     } catch (const std::length_error& error) {
-      throw std::length_error(std::string("malformed ") + ros::message_traits::datatype<M>() + ": " + error.what());
+      throw std::length_error(std::string("malformed ") + ros::message_traits::datatype<M>() + ": " +
+                              error.what());
     }
     return message;
   }

@@ -66,6 +66,8 @@ struct AgentConfig {
   bool separate_contrastive_step() const { return pixels() && contrastive_step == "separate"; }
 
   /// Throws std::invalid_argument naming the first bad field.
+  /// std::invalid_argument unless mode is one of the four.
+  void validate_mode() const;
   void validate() const;
 };
 
@@ -112,7 +114,9 @@ void apply_yaml_file(ResolvedConfig& config, const std::string& path);
 /// Every settable key ("mode", "tsc.teacher_grad", ...), in table order.
 std::vector<std::string> config_keys();
 
-/// The project's config folder: defaults.yaml, then tasks/<task>.yaml.
+/// The project's config folder (defaults.yaml, modes/, tasks/, protocols/):
+/// share/rltsc_agent/config of this devel or install space, or
+/// $RLTSC_CONFIG_DIR (rltsc_sim::find_share_dir); std::runtime_error if none.
 std::string default_config_dir();
 
 /// defaults.yaml + modes/<mode>.yaml + tasks/<task>.yaml (mode and task

@@ -23,7 +23,8 @@ enum class StepType : std::uint8_t { kFirst = 0, kMid = 1, kLast = 2 };
 /// Control steps in every episode of every task.
 constexpr int kEpisodeControlSteps = 1000;
 
-/// The MJCF folder this build was configured with.
+/// The suite's MJCF folder: share/rltsc_sim/mjcf of this devel or install
+/// space, or $RLTSC_MJCF_DIR (find_share_dir); std::runtime_error if none.
 std::string default_mjcf_dir();
 
 struct EnvironmentConfig {
@@ -36,7 +37,7 @@ struct EnvironmentConfig {
   int image_height = 84;     ///< pixels
   std::string camera = "0";  ///< a camera name, or its index in the model
   RenderBackend render_backend = built_render_backend();
-  std::string mjcf_dir = default_mjcf_dir();
+  std::string mjcf_dir;   ///< "" = default_mjcf_dir()
   std::string mjcf_path;  ///< overrides mjcf_dir/<task file> if set
 };
 

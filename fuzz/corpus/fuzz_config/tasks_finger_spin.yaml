@@ -1,0 +1,3 @@
+# finger_spin: learner defaults of this task (its action repeat is in its definition,
+# rltsc_sim/core/src/tasks/; the action_repeat key overrides it).
+task: finger_spin

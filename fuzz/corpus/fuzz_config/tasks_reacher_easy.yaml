@@ -1,0 +1,3 @@
+# reacher_easy: learner defaults of this task (its action repeat is in its definition,
+# rltsc_sim/core/src/tasks/; the action_repeat key overrides it).
+task: reacher_easy

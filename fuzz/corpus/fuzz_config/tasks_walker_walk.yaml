@@ -1,0 +1,3 @@
+# walker_walk: learner defaults of this task (its action repeat is in its definition,
+# rltsc_sim/core/src/tasks/; the action_repeat key overrides it).
+task: walker_walk
