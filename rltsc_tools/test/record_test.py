@@ -206,6 +206,13 @@ class RecordTest(unittest.TestCase):
         schema = resim(other)
         self.assertEqual(schema.returncode, 1)
         self.assertIn("holds no episodes", schema.stdout)
+        # fuzz_bag's finding: a connection record whose header field runs past its header made
+        # rosbag_storage read beyond its buffer; refused by name before rosbag opens it.
+        overrun = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..", "fuzz", "regressions",
+                               "fuzz_bag", "connection_header_field_overrun")
+        damaged = resim(overrun)
+        self.assertEqual(damaged.returncode, 1, damaged.stdout)
+        self.assertRegex(damaged.stdout, r"is damaged at byte \d+: a header (field )?of \d+ bytes runs past")
 
 
 if __name__ == "__main__":
