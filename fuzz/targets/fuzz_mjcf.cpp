@@ -1,7 +1,8 @@
 // MJCF models from bytes, loaded the way load_task loads them: the first
 // byte picks the task (its low bits) and whether to render (bit 7); the
 // rest is the model file, written beside a link to the suite's common/
-// includes. A model that loads is reset, stepped and observed.
+// includes. A model that loads is reset, stepped and observed; only a
+// crash, hang, leak or sanitizer report counts (an exception is an answer).
 
 #include <cstdlib>
 
@@ -51,16 +52,15 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   config.image_width = config.image_height = 16;
   config.mjcf_path = (model_dir() / "model.xml").string();
   rltsc_fuzz::write_file(config.mjcf_path, data + 1, size - 1);
-  std::unique_ptr<Environment> env;
+  // What load_task does with it; an exception is the error it answers with.
   try {
-    env = std::make_unique<Environment>(config);
+    Environment env(config);
+    TimeStep step = env.reset(0);
+    const std::vector<double> action(env.spec().action_dim, 0.5);
+    for (int i = 0; i < 3 && !step.last(); ++i) step = env.step(action);
+    if (static_cast<int>(env.state_observation().size()) != env.spec().state_dim) std::abort();
+    encode_environment_state(env.save_state());
   } catch (const std::exception&) {
-    return 0;  // refused with a message: what load_task answers
   }
-  TimeStep step = env->reset(0);
-  const std::vector<double> action(env->spec().action_dim, 0.5);
-  for (int i = 0; i < 3 && !step.last(); ++i) step = env->step(action);
-  if (static_cast<int>(env->state_observation().size()) != env->spec().state_dim) std::abort();
-  encode_environment_state(env->save_state());
   return 0;
 }

@@ -20,6 +20,12 @@ void SimServer::start() {
 std::optional<std::string> SimServer::load(const EnvironmentConfig& env_config) {
   try {
     auto env = std::make_unique<Environment>(env_config);
+    // A model whose reset fails (no contact-free start) must not replace
+    // the running one. The trial leaves no trace: episode ids, clock and
+    // random stream are put back as they were.
+    const EnvironmentState fresh = env->save_state();
+    env->reset(static_cast<std::uint64_t>(config_.seed));
+    env->restore_state(fresh);
     env_ = std::move(env);
     config_.env = env_config;
     load_error_.clear();

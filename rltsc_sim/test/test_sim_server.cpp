@@ -4,6 +4,8 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <filesystem>
+#include <fstream>
 
 #include "rltsc_sim/sim_server.h"
 
@@ -141,6 +143,36 @@ TEST(SimServer, LoadTaskStartsANewModelsEpisodeAndStateRoundTrips) {
   reset.seed = -1;
   server.reset(reset, reset_res);
   EXPECT_EQ(heard.events.back(), "start walker_walk seed - episode 1");
+}
+
+TEST(SimServer, AModelWhoseResetFailsDoesNotReplaceTheRunningTask) {
+  // ball_in_cup with a ball too big to ever start free of contact
+  std::ifstream model(default_mjcf_dir() + "/ball_in_cup.xml");
+  std::string xml((std::istreambuf_iterator<char>(model)), {});
+  xml.replace(xml.find("size=\".025\""), 12, "size=\"2\"");
+  const std::filesystem::path dir = std::filesystem::path(::testing::TempDir()) / "server_big_ball";
+  std::filesystem::remove_all(dir);
+  std::filesystem::create_directories(dir);
+  std::filesystem::create_directory_symlink(default_mjcf_dir() + "/common", dir / "common");
+  std::ofstream(dir / "ball_in_cup.xml") << xml;
+
+  Heard heard;
+  SimServer server(state_only("cartpole_swingup"), heard);
+  server.start();
+  rltsc_msgs::LoadTask::Request load;
+  rltsc_msgs::LoadTask::Response loaded;
+  load.task = "ball_in_cup_catch";
+  load.mjcf_path = (dir / "ball_in_cup.xml").string();
+  server.load_task(load, loaded);
+  EXPECT_FALSE(loaded.success);
+  EXPECT_NE(loaded.message.find("no contact-free start found in 1000 tries"), std::string::npos)
+      << loaded.message;
+  EXPECT_NE(loaded.message.find("still serving cartpole_swingup"), std::string::npos) << loaded.message;
+  rltsc_msgs::Step::Request req;
+  rltsc_msgs::Step::Response res;
+  req.action = {0.1};
+  server.step(req, res);
+  EXPECT_TRUE(res.success) << res.message;
 }
 
 TEST(SimServer, WithoutATaskEveryRequestSaysWhy) {

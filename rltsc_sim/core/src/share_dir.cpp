@@ -32,14 +32,15 @@ std::string find_share_dir(const std::string& package, const std::string& folder
   if (const char* prefixes = std::getenv("CMAKE_PREFIX_PATH")) {
     std::istringstream list(prefixes);
     for (std::string prefix; std::getline(list, prefix, ':');) {
-      if (!prefix.empty() && found(fs::path(prefix) / relative)) return (fs::path(prefix) / relative).string();
+      if (!prefix.empty() && found(fs::path(prefix) / relative))
+        return (fs::path(prefix) / relative).string();
     }
   }
   std::string places;
   for (const fs::path& place : searched) places += "\n  " + place.lexically_normal().string();
-  throw std::runtime_error("cannot find " + relative.string() + " (set $" + env_var +
-                           " to the folder, or source the setup.bash of a workspace that has it); searched:" +
-                           places);
+  throw std::runtime_error(
+      "cannot find " + relative.string() + " (set $" + env_var +
+      " to the folder, or source the setup.bash of a workspace that has it); searched:" + places);
 }
 
 }  // namespace rltsc_sim

@@ -235,6 +235,22 @@ TEST(Environment, MissingMjcfNamesThePath) {
   }
 }
 
+// The suite's model `file` with `from` replaced by `to`, written beside a
+// link to its common/ includes; returns its path.
+std::string model_variant(const std::string& file, const std::string& from, const std::string& to) {
+  std::ifstream model(default_mjcf_dir() + "/" + file);
+  std::string xml((std::istreambuf_iterator<char>(model)), {});
+  const std::size_t at = xml.find(from);
+  if (at == std::string::npos) throw std::logic_error(file + " has no " + from);
+  xml.replace(at, from.size(), to);
+  const std::filesystem::path dir = std::filesystem::path(::testing::TempDir()) / ("variant_" + file);
+  std::filesystem::remove_all(dir);
+  std::filesystem::create_directories(dir);
+  std::filesystem::create_directory_symlink(default_mjcf_dir() + "/common", dir / "common");
+  std::ofstream(dir / file) << xml;
+  return (dir / file).string();
+}
+
 // What a corrupt request or bag could ask for: refused before anything
 // runs, each naming the value (found by the fuzzers' review, fuzz/).
 std::string error_of(const EnvironmentConfig& config) {
@@ -270,19 +286,24 @@ TEST(Environment, MjcfPathOfADeviceOrWithATinyTimestepIsRefused) {
   config.mjcf_path = "/";
   EXPECT_NE(error_of(config).find("is not a regular file"), std::string::npos) << error_of(config);
   // The real cartpole with timestep 1e-9 s: 10^7 physics steps per control step.
-  std::ifstream model(default_mjcf_dir() + "/cartpole.xml");
-  std::string xml((std::istreambuf_iterator<char>(model)), {});
-  const std::size_t option = xml.find("timestep=\"");
-  ASSERT_NE(option, std::string::npos);
-  xml.replace(option, xml.find('"', option + 10) - option + 1, "timestep=\"1e-9\"");
-  const std::filesystem::path dir = std::filesystem::path(::testing::TempDir()) / "tiny_timestep";
-  std::filesystem::remove_all(dir);
-  std::filesystem::create_directories(dir);
-  std::filesystem::create_directory_symlink(default_mjcf_dir() + "/common", dir / "common");  // its includes
-  config.mjcf_path = (dir / "cartpole.xml").string();
-  std::ofstream(config.mjcf_path) << xml;
+  config.mjcf_path = model_variant("cartpole.xml", "timestep=\"0.01\"", "timestep=\"1e-9\"");
   EXPECT_NE(error_of(config).find("does not fit the control timestep"), std::string::npos)
       << error_of(config);
+}
+
+// Found by fuzz_mjcf: a ball that touches the cup wherever it is drawn made
+// the reset redraw it forever.
+TEST(Environment, AResetWithNoContactFreeStartGivesUp) {
+  EnvironmentConfig config = state_only("ball_in_cup_catch");
+  config.mjcf_path = model_variant("ball_in_cup.xml", "<geom name=\"ball\" type=\"sphere\" size=\".025\"",
+                                   "<geom name=\"ball\" type=\"sphere\" size=\"2\"");
+  Environment env(config);
+  try {
+    env.reset(0);
+    FAIL() << "reset returned";
+  } catch (const std::runtime_error& error) {
+    EXPECT_STREQ(error.what(), "ball_in_cup_catch: no contact-free start found in 1000 tries");
+  }
 }
 
 TEST(QuoteInput, ShortTextsWholeLongOnesCutControlBytesEscaped) {

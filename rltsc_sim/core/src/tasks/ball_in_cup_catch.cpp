@@ -2,6 +2,8 @@
 // to it by a string into itself.
 
 #include <cmath>
+#include <stdexcept>
+#include <string>
 
 #include "tasks/tasks.h"
 
@@ -18,12 +20,16 @@ class BallInCupCatch : public Task {
         ball_radius_(physics.model()->geom_size[3 * physics.geom_id("ball")]) {}
 
   void initialize_episode(Physics& physics, Random& random) const override {
-    // Redrawn until the ball touches nothing (the suite sets no cap).
-    do {
+    // Redrawn until the ball touches nothing. The suite sets no cap; a
+    // model where it always touches would hang the reset (found by fuzz_mjcf).
+    for (int attempt = 0; attempt < kMaxResetTries; ++attempt) {
       physics.set_joint_position(ball_x_, random.uniform(-0.2, 0.2));
       physics.set_joint_position(ball_z_, random.uniform(0.2, 0.5));
       physics.forward_without_actuation();
-    } while (physics.contact_count() > 0);
+      if (physics.contact_count() == 0) return;
+    }
+    throw std::runtime_error("ball_in_cup_catch: no contact-free start found in " +
+                             std::to_string(kMaxResetTries) + " tries");
   }
 
   double reward(const Physics& physics) const override {

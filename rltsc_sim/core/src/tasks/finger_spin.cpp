@@ -10,7 +10,6 @@ namespace rltsc_sim::tasks {
 namespace {
 
 constexpr double kSpinVelocity = -15.0;  // rad/s the spinner must reach
-constexpr int kMaxResetTries = 1000;
 
 class FingerSpin : public Task {
  public:

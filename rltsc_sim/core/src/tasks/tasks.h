@@ -11,6 +11,10 @@
 
 namespace rltsc_sim::tasks {
 
+/// Redraws of a contact-free start before a reset gives up: a model of the
+/// user's own (load_task) may have none, and a reset must not hang.
+constexpr int kMaxResetTries = 1000;
+
 TaskInfo cartpole_swingup();
 TaskInfo finger_spin();
 TaskInfo reacher_easy();
