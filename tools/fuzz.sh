@@ -42,11 +42,13 @@ build() {
     echo "fuzz: no message headers yet; building the workspace first" >&2
     "$ROOT/rltsc.sh" build
   fi
+  local start=$SECONDS
   CC=clang CXX=clang++ cmake -S "$ROOT/fuzz" -B "$BUILD" -DCMAKE_BUILD_TYPE=RelWithDebInfo \
     -DPYTHON_EXECUTABLE=/usr/bin/python3 >"$BUILD.configure.log" 2>&1 \
     || { tail -20 "$BUILD.configure.log"; exit 1; }
   cmake --build "$BUILD" -j"$(nproc)" --target "${TARGETS[@]}" >"$BUILD.build.log" 2>&1 \
     || { grep -m20 -E "error|Error" "$BUILD.build.log"; exit 1; }
+  echo "fuzz: targets built in $((SECONDS - start)) s" >&2
 }
 
 # Runs libFuzzer on TARGET for SECONDS; exit status: libFuzzer's.
