@@ -105,7 +105,7 @@ class SimNode : public SimServer::Listener {
     set_state_srv_ =
         advertise_bounded_service<rltsc_msgs::SetState>(node, "set_state", serve(&SimServer::set_state));
     pause_srv_ = node.advertiseService("pause", &SimNode::on_pause, this);
-    command_sub_ = subscribe_bounded<std_msgs::Float64MultiArray>(
+    command_sub_ = subscribe_bounded<const std_msgs::Float64MultiArray&>(
         node, "command", 1, [this](const std_msgs::Float64MultiArray& command) { on_command(command); });
     server_.start();
     const SimServerConfig& server = config_.server;

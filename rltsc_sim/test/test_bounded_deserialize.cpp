@@ -84,7 +84,7 @@ TEST(BoundedDeserialize, TruncatedMessagesAreRefused) {
 
 TEST(BoundedDeserialize, TheCommandTopicsHelperRefusesAndReadsAsRoscpp) {
   int calls = 0;
-  rltsc_sim::BoundedSubscriptionHelper<std_msgs::Float64MultiArray> helper(
+  rltsc_sim::BoundedSubscriptionHelper<const std_msgs::Float64MultiArray&> helper(
       [&](const std_msgs::Float64MultiArray&) { ++calls; });
   std_msgs::Float64MultiArray command;
   command.data = {0.5, -0.25};

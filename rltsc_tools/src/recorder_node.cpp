@@ -29,6 +29,8 @@
 #include <memory>
 #include <type_traits>
 
+#include "rltsc_sim/bounded_deserialize.h"
+
 namespace {
 
 rosbag::compression::CompressionType compression_from(const std::string& name) {
@@ -54,17 +56,18 @@ class Recorder {
     session_ = stamp;
 
     ros::NodeHandle node;
-    const uint32_t deep = 1000;  // never drop a record because the disk was slow for a moment
-    subs_.push_back(node.subscribe(sim_ + "/episode_start", deep, &Recorder::on_episode_start, this));
-    subs_.push_back(node.subscribe(sim_ + "/step_record", deep, &Recorder::on_step_record, this));
-    subs_.push_back(
-        node.subscribe(sim_ + "/joint_states", deep, &Recorder::write<sensor_msgs::JointState>, this));
-    subs_.push_back(node.subscribe("/tf", deep, &Recorder::write<tf2_msgs::TFMessage>, this));
+    // Every message is deserialized with its array lengths checked first
+    // (rltsc_sim/bounded_deserialize.h): a malformed one is dropped, logged.
+    subscribe<rltsc_msgs::EpisodeStart>(node, sim_ + "/episode_start",
+                                        [this](const auto& e) { on_episode_start(e); });
+    subscribe<rltsc_msgs::StepRecord>(node, sim_ + "/step_record",
+                                      [this](const auto& e) { on_step_record(e); });
+    subscribe<sensor_msgs::JointState>(node, sim_ + "/joint_states", [this](const auto& e) { write(e); });
+    subscribe<tf2_msgs::TFMessage>(node, "/tf", [this](const auto& e) { write(e); });
     if (params.param("images", true)) {
-      subs_.push_back(
-          node.subscribe(sim_ + "/camera/image_raw", deep, &Recorder::write<sensor_msgs::Image>, this));
-      subs_.push_back(node.subscribe(sim_ + "/camera/camera_info", deep,
-                                     &Recorder::write<sensor_msgs::CameraInfo>, this));
+      subscribe<sensor_msgs::Image>(node, sim_ + "/camera/image_raw", [this](const auto& e) { write(e); });
+      subscribe<sensor_msgs::CameraInfo>(node, sim_ + "/camera/camera_info",
+                                         [this](const auto& e) { write(e); });
     }
     ROS_INFO("rltsc_recorder: recording %s into %s/%s_%s_*.bag", sim_.c_str(), output_dir_.c_str(),
              prefix_.c_str(), session_.c_str());
@@ -93,6 +96,14 @@ class Recorder {
   }
 
  private:
+  // Queues deep enough never to drop a record because the disk was slow for a moment.
+  template <typename M, typename Callback>
+  void subscribe(ros::NodeHandle& node, const std::string& topic, Callback callback) {
+    using Event = const ros::MessageEvent<M const>&;
+    subs_.push_back(
+        rltsc_sim::subscribe_bounded<Event>(node, topic, 1000, [callback](Event e) { callback(e); }));
+  }
+
   void on_episode_start(const ros::MessageEvent<rltsc_msgs::EpisodeStart const>& event) {
     // A new bag begins with an episode, never in the middle of one.
     if (episodes_per_bag_ > 0 && episodes_in_bag_ >= episodes_per_bag_) close();

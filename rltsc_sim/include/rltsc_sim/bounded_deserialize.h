@@ -163,17 +163,19 @@ ros::ServiceServer advertise_bounded_service(ros::NodeHandle& node, const std::s
 }
 
 /// roscpp's subscription helper with the bounded deserializer: roscpp logs
-/// the error (with the publisher) and drops the message.
-template <typename M>
-class BoundedSubscriptionHelper : public ros::SubscriptionCallbackHelperT<const M&> {
+/// the error (with the publisher) and drops the message. P is the
+/// callback's parameter, as roscpp takes it (const M&, a MessageEvent, ...).
+template <typename P>
+class BoundedSubscriptionHelper : public ros::SubscriptionCallbackHelperT<P> {
  public:
-  using ros::SubscriptionCallbackHelperT<const M&>::SubscriptionCallbackHelperT;
+  using Message = typename ros::ParameterAdapter<P>::Message;
+  using ros::SubscriptionCallbackHelperT<P>::SubscriptionCallbackHelperT;
   ros::VoidConstPtr deserialize(const ros::SubscriptionCallbackHelperDeserializeParams& params) override {
-    auto message = boost::make_shared<M>();
+    auto message = boost::make_shared<Message>();
     try {
       bounded_deserialize(params.buffer, params.length, *message);
     } catch (const std::length_error& error) {
-      throw std::length_error(std::string("malformed ") + ros::message_traits::datatype<M>() + ": " +
+      throw std::length_error(std::string("malformed ") + ros::message_traits::datatype<Message>() + ": " +
                               error.what());
     }
     return message;
@@ -181,12 +183,12 @@ class BoundedSubscriptionHelper : public ros::SubscriptionCallbackHelperT<const 
 };
 
 /// node.subscribe with BoundedSubscriptionHelper.
-template <typename M>
+template <typename P>
 ros::Subscriber subscribe_bounded(ros::NodeHandle& node, const std::string& topic, std::uint32_t queue_size,
-                                  boost::function<void(const M&)> callback) {
+                                  boost::function<void(P)> callback) {
   ros::SubscribeOptions options;
-  options.initByFullCallbackType<const M&>(topic, queue_size, callback);
-  options.helper = boost::make_shared<BoundedSubscriptionHelper<M>>(callback);
+  options.initByFullCallbackType<P>(topic, queue_size, callback);
+  options.helper = boost::make_shared<BoundedSubscriptionHelper<P>>(callback);
   return node.subscribe(options);
 }
 
