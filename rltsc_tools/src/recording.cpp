@@ -17,65 +17,76 @@ namespace {
 // rosbag parses them: rosbag_storage reads a header field whose length
 // runs past its header (a heap overread in ros::Header::parse, found by
 // fuzz_bag). Uncompressed chunks are checked record by record inside too.
+// Only the headers are read; data is skipped over.
 class BagStructure {
  public:
-  explicit BagStructure(const std::string& path) : path_(path) {}
+  explicit BagStructure(const std::string& path) : path_(path), in_(path, std::ios::binary) {
+    if (!in_) throw std::runtime_error("cannot read bag '" + path + "': it cannot be opened");
+    in_.seekg(0, std::ios::end);
+    size_ = static_cast<std::uint64_t>(in_.tellg());
+  }
 
-  void check(const std::vector<char>& bytes) {
+  void check() {
     const std::string magic = "#ROSBAG V2.0\n";
-    if (bytes.size() < magic.size() || std::memcmp(bytes.data(), magic.data(), magic.size()) != 0) {
-      fail(0, "not a ROS bag of format 2.0");
-    }
-    records(bytes, magic.size(), bytes.size(), 0);
+    if (size_ < magic.size() || text_at(0, magic.size()) != magic) fail(0, "not a ROS bag of format 2.0");
+    records(magic.size(), size_);
   }
 
  private:
-  std::uint32_t u32(const std::vector<char>& b, std::size_t at) {
+  std::string text_at(std::uint64_t at, std::size_t length) {
+    std::string text(length, '\0');
+    in_.seekg(static_cast<std::streamoff>(at));
+    if (!in_.read(text.data(), static_cast<std::streamsize>(length))) fail(at, "unreadable");
+    return text;
+  }
+  std::uint32_t u32_at(std::uint64_t at) {
     std::uint32_t v;
-    std::memcpy(&v, b.data() + at, 4);
+    std::memcpy(&v, text_at(at, 4).data(), 4);
     return v;
   }
 
-  void records(const std::vector<char>& b, std::size_t at, std::size_t end, std::size_t base) {
+  void records(std::uint64_t at, std::uint64_t end) {
     while (at < end) {
-      const std::size_t record = at;
-      if (end - at < 4) fail(base + record, "a record cut short");
-      const std::uint32_t header_length = u32(b, at);
+      const std::uint64_t record = at;
+      if (end - at < 4) fail(record, "a record cut short");
+      const std::uint32_t header_length = u32_at(at);
       at += 4;
       if (header_length > end - at)
-        fail(base + record, "a header of " + std::to_string(header_length) + " bytes runs past the end");
-      const std::size_t header_end = at + header_length;
+        fail(record, "a header of " + std::to_string(header_length) + " bytes runs past the end");
+      const std::uint64_t header_end = at + header_length;
       bool uncompressed_chunk = false, chunk = false;
       while (at < header_end) {
-        if (header_end - at < 4) fail(base + record, "a header field cut short");
-        const std::uint32_t field_length = u32(b, at);
+        if (header_end - at < 4) fail(record, "a header field cut short");
+        const std::uint32_t field_length = u32_at(at);
         at += 4;
         if (field_length > header_end - at) {
-          fail(base + record, "a header field of " + std::to_string(field_length) + " bytes runs past its " +
-                                  std::to_string(header_length) + "-byte header");
+          fail(record, "a header field of " + std::to_string(field_length) + " bytes runs past its " +
+                           std::to_string(header_length) + "-byte header");
         }
-        const std::string field(b.data() + at, field_length);
-        if (field.find('=') == std::string::npos) fail(base + record, "a header field without '='");
+        const std::string field = text_at(at, field_length);
+        if (field.find('=') == std::string::npos) fail(record, "a header field without '='");
         if (field == std::string("op=\x05", 4)) chunk = true;
         if (field == "compression=none") uncompressed_chunk = true;
         at += field_length;
       }
-      if (end - at < 4) fail(base + record, "a record without its data length");
-      const std::uint32_t data_length = u32(b, at);
+      if (end - at < 4) fail(record, "a record without its data length");
+      const std::uint32_t data_length = u32_at(at);
       at += 4;
       if (data_length > end - at)
-        fail(base + record, "data of " + std::to_string(data_length) + " bytes runs past the end");
-      if (chunk && uncompressed_chunk) records(b, at, at + data_length, base);
+        fail(record, "data of " + std::to_string(data_length) + " bytes runs past the end");
+      if (chunk && uncompressed_chunk) records(at, at + data_length);
       at += data_length;
     }
   }
 
-  [[noreturn]] void fail(std::size_t offset, const std::string& what) {
+  [[noreturn]] void fail(std::uint64_t offset, const std::string& what) {
     throw std::runtime_error("bag '" + path_ + "' is damaged at byte " + std::to_string(offset) + ": " +
                              what + " (a bag cut short by a crash: `rosbag reindex` it first)");
   }
 
   std::string path_;
+  std::ifstream in_;
+  std::uint64_t size_ = 0;
 };
 
 }  // namespace
@@ -86,12 +97,7 @@ bool RecordedEpisode::complete() const {
 }
 
 void read_bag(const std::string& path, Recording& out) {
-  {
-    std::ifstream file(path, std::ios::binary);
-    if (!file) throw std::runtime_error("cannot read bag '" + path + "': it cannot be opened");
-    const std::vector<char> bytes((std::istreambuf_iterator<char>(file)), {});
-    BagStructure(path).check(bytes);
-  }
+  BagStructure(path).check();
   rosbag::Bag bag;
   try {
     bag.open(path, rosbag::bagmode::Read);

@@ -33,7 +33,6 @@ class BoundedIStream {
   void next(T& value) {
     read(value);
   }
-  std::size_t left() const { return left_; }
 
  private:
   template <typename T>
@@ -55,12 +54,11 @@ class BoundedIStream {
   }
   template <typename T, typename A>
   void read(std::vector<T, A>& values) {
-    const std::uint32_t length = read_length(min_size<T>());
+    values.resize(read_length(min_size<T>()));
     if constexpr (std::is_arithmetic_v<T>) {
-      values.resize(length);
-      if (length > 0) std::memcpy(values.data(), take(length * sizeof(T)), length * sizeof(T));
+      const std::size_t bytes = values.size() * sizeof(T);
+      if (bytes > 0) std::memcpy(values.data(), take(bytes), bytes);
     } else {
-      values.resize(length);
       for (T& value : values) read(value);
     }
   }

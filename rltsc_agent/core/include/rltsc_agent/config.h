@@ -65,9 +65,9 @@ struct AgentConfig {
   bool actor_has_own_head() const { return pixels() && actor_head == "own"; }
   bool separate_contrastive_step() const { return pixels() && contrastive_step == "separate"; }
 
-  /// Throws std::invalid_argument naming the first bad field.
   /// std::invalid_argument unless mode is one of the four.
   void validate_mode() const;
+  /// Throws std::invalid_argument naming the first bad field.
   void validate() const;
 };
 
