@@ -8,24 +8,29 @@ if(NOT CMAKE_BUILD_TYPE)
 endif()
 
 set(rltsc_agent_ros_deps roscpp std_msgs std_srvs sensor_msgs cv_bridge diagnostic_updater rltsc_msgs)
-find_package(catkin REQUIRED COMPONENTS ${rltsc_agent_ros_deps})
+find_package(catkin REQUIRED COMPONENTS ${rltsc_agent_ros_deps} rltsc_sim)
 find_package(OpenCV REQUIRED COMPONENTS core imgproc)
 # Here, not only in core/: imported targets are visible to this directory's
 # test targets only if found at this level.
 find_package(Torch REQUIRED)
 find_package(yaml-cpp REQUIRED)
-catkin_package(INCLUDE_DIRS include core/include LIBRARIES rltsc_agent_core rltsc_agent_ros
-  CATKIN_DEPENDS ${rltsc_agent_ros_deps} rltsc_sim)
-
-# rltsc_sim_core comes from the rltsc_sim package's source tree (same build).
+# The ROS-free core first: it resolves libtorch and yaml-cpp, which the
+# package exports with it (DEPENDS; OpenCV comes with cv_bridge). The
+# simulator's targets come from rltsc_sim: of this same build in a merged
+# workspace, imported from its config in an isolated one.
 add_subdirectory(core)
+catkin_package(INCLUDE_DIRS include core/include LIBRARIES rltsc_agent_core rltsc_agent_ros
+  CATKIN_DEPENDS ${rltsc_agent_ros_deps} rltsc_sim
+  DEPENDS ${RLTSC_AGENT_CORE_DEPENDS}
+  CFG_EXTRAS rltsc_agent-extras.cmake)
+
+# The core's outputs go where catkin looks for them.
 set_target_properties(rltsc_agent_core PROPERTIES
   ARCHIVE_OUTPUT_DIRECTORY ${CATKIN_DEVEL_PREFIX}/${CATKIN_PACKAGE_LIB_DESTINATION})
 set_target_properties(rltsc_train rltsc_learner_bench PROPERTIES
   RUNTIME_OUTPUT_DIRECTORY ${CATKIN_DEVEL_PREFIX}/${CATKIN_PACKAGE_BIN_DESTINATION})
 
 # The ROS layer: simulator nodes as environment sources, and the node.
-# rltsc_sim_ros is a target of this same catkin build.
 add_library(rltsc_agent_ros src/ros_environment.cpp src/image_input.cpp)
 target_include_directories(rltsc_agent_ros PUBLIC include ${catkin_INCLUDE_DIRS} ${OpenCV_INCLUDE_DIRS})
 target_link_libraries(rltsc_agent_ros PUBLIC rltsc_agent_core rltsc_sim_ros ${catkin_LIBRARIES} ${OpenCV_LIBRARIES})
@@ -78,15 +83,18 @@ if(CATKIN_ENABLE_TESTING)
   # The node through roslaunch: sessions, resume, ROS path = in-process,
   # recovery from a dead simulator, SIGINT, bad parameters.
   find_package(rostest REQUIRED)
-  add_rostest(test/train_session.test DEPENDENCIES rltsc_agent_node rltsc_train rltsc_sim_node)
-  add_rostest(test/agent_recovery.test DEPENDENCIES rltsc_agent_node rltsc_sim_node)
+  # The simulator node (and the recorder) are targets here in a merged build only.
+  rltsc_targets_here(other_nodes rltsc_sim_node)
+  rltsc_targets_here(chaos_nodes rltsc_sim_node rltsc_recorder)
+  add_rostest(test/train_session.test DEPENDENCIES rltsc_agent_node rltsc_train ${other_nodes})
+  add_rostest(test/agent_recovery.test DEPENDENCIES rltsc_agent_node ${other_nodes})
   add_rostest(test/agent_bad_params.test DEPENDENCIES rltsc_agent_node)
-  add_rostest(test/chaos.test DEPENDENCIES rltsc_agent_node rltsc_sim_node rltsc_recorder)
+  add_rostest(test/chaos.test DEPENDENCIES rltsc_agent_node ${chaos_nodes})
   # Deployment: closed loop through topics with a free-running simulator,
   # the lockstep actions on recorded frames, staleness, image encodings.
   # The command-line tools on every service, topic and message; settings
   # from a rosparam YAML, the resolved config, diagnostics, /tf_static.
-  add_rostest(test/ros_interfaces.test DEPENDENCIES rltsc_agent_node rltsc_sim_node)
-  add_rostest(test/deploy_free_run.test DEPENDENCIES rltsc_policy_node rltsc_sim_node rltsc_train)
-  add_rostest(test/deploy_topics.test DEPENDENCIES rltsc_policy_node rltsc_agent_node rltsc_sim_node rltsc_train)
+  add_rostest(test/ros_interfaces.test DEPENDENCIES rltsc_agent_node ${other_nodes})
+  add_rostest(test/deploy_free_run.test DEPENDENCIES rltsc_policy_node rltsc_train ${other_nodes})
+  add_rostest(test/deploy_topics.test DEPENDENCIES rltsc_policy_node rltsc_agent_node rltsc_train ${other_nodes})
 endif()

@@ -13,14 +13,19 @@ find_package(catkin REQUIRED COMPONENTS ${rltsc_sim_ros_deps})
 # The rltsc_env Python client (python/rltsc_env, setup.py).
 catkin_python_setup()
 
+# The ROS-free core (library, rollout tool) first: it finds MuJoCo, libpng
+# and the GL backend, which the package exports with it (DEPENDS; and the
+# imported targets of cmake/rltsc_sim-extras.cmake.in for isolated builds).
+add_subdirectory(core)
+set(RLTSC_SIM_GL_LIBRARY ${${rltsc_sim_gl}_LIBRARIES})
 catkin_package(
   INCLUDE_DIRS include core/include
   LIBRARIES rltsc_sim_ros rltsc_sim_core
-  CATKIN_DEPENDS ${rltsc_sim_ros_deps})
+  CATKIN_DEPENDS ${rltsc_sim_ros_deps}
+  DEPENDS ${RLTSC_SIM_CORE_DEPENDS}
+  CFG_EXTRAS rltsc_sim-extras.cmake)
 
-# The ROS-free core (library, rollout tool); its outputs go where catkin
-# looks for them.
-add_subdirectory(core)
+# The core's outputs go where catkin looks for them.
 set_target_properties(rltsc_sim_core PROPERTIES
   ARCHIVE_OUTPUT_DIRECTORY ${CATKIN_DEVEL_PREFIX}/${CATKIN_PACKAGE_LIB_DESTINATION})
 set_target_properties(rltsc_rollout PROPERTIES

@@ -10,15 +10,17 @@ endif()
 # rosbag_storage the catkin way; its pluginlib dependency needs the shim
 # first (cmake/pluginlib_shim.cmake says why).
 include(${CMAKE_CURRENT_SOURCE_DIR}/cmake/pluginlib_shim.cmake)
-find_package(catkin REQUIRED COMPONENTS roscpp sensor_msgs tf2_msgs rosbag_storage rltsc_msgs)
+set(rltsc_tools_deps roscpp sensor_msgs tf2_msgs rosbag_storage rltsc_msgs rltsc_sim rltsc_agent)
+find_package(catkin REQUIRED COMPONENTS ${rltsc_tools_deps})
 # rltsc_agent_core's imported dependencies must be found in every directory
 # that links it.
 find_package(Torch REQUIRED)
 find_package(yaml-cpp REQUIRED)
-catkin_package(CATKIN_DEPENDS roscpp sensor_msgs tf2_msgs rosbag_storage rltsc_msgs rltsc_sim)
+catkin_package(INCLUDE_DIRS include LIBRARIES rltsc_recording CATKIN_DEPENDS ${rltsc_tools_deps})
 
-# rltsc_sim_ros (conversions, simulator core) and rltsc_agent_core are
-# targets of this same catkin build.
+# rltsc_sim_ros (conversions, simulator core) and rltsc_agent_core: targets
+# of this same build in a merged workspace, imported from the packages'
+# configs in an isolated one.
 add_library(rltsc_recording src/recording.cpp src/resimulation.cpp)
 target_include_directories(rltsc_recording PUBLIC include ${catkin_INCLUDE_DIRS})
 target_link_libraries(rltsc_recording PUBLIC rltsc_sim_ros ${catkin_LIBRARIES})
@@ -51,9 +53,13 @@ install(DIRECTORY cmake DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINATION})
 
 if(CATKIN_ENABLE_TESTING)
   find_package(rostest REQUIRED)
-  add_rostest(test/record.test DEPENDENCIES rltsc_recorder rltsc_resim rltsc_sim_node rltsc_scripted_policy)
+  # The other packages' nodes are targets here in a merged build only.
+  rltsc_targets_here(sim_nodes rltsc_sim_node rltsc_scripted_policy)
+  rltsc_targets_here(trainer rltsc_train)
+  rltsc_targets_here(session_nodes rltsc_sim_node rltsc_agent_node rltsc_train)
+  add_rostest(test/record.test DEPENDENCIES rltsc_recorder rltsc_resim ${sim_nodes})
   add_rostest(test/plot.test)
-  add_rostest(test/sweep.test DEPENDENCIES rltsc_train)
-  add_rostest(test/sweep_slurm.test DEPENDENCIES rltsc_train)
-  add_rostest(test/offline_eval.test DEPENDENCIES rltsc_offline_eval rltsc_recorder rltsc_sim_node rltsc_agent_node rltsc_train)
+  add_rostest(test/sweep.test DEPENDENCIES ${trainer})
+  add_rostest(test/sweep_slurm.test DEPENDENCIES ${trainer})
+  add_rostest(test/offline_eval.test DEPENDENCIES rltsc_offline_eval rltsc_recorder ${session_nodes})
 endif()

@@ -4,7 +4,8 @@ catkin build into a temporary prefix, then, in an environment with nothing
 but that prefix's setup.bash sourced and from a folder outside the source
 tree: `roslaunch rltsc_agent sim.launch` plus one `rosservice call` of its
 Step, and `roslaunch rltsc_agent train.launch` with a tiny step count (one episode, 75 updates), which
-must end by itself with its logs and checkpoint written.
+must end by itself with its logs and checkpoint written; then a downstream CMake package built against
+the prefix links the learner core by target name and through ${catkin_LIBRARIES}.
 
     tools/install_check.py [--keep] [--junit FILE]
 
@@ -123,6 +124,56 @@ def check_training(prefix, home, cwd):
         raise CheckFailed("train.csv shows no updates: %r" % progress)
 
 
+DOWNSTREAM_CMAKE = """cmake_minimum_required(VERSION 3.16)
+project(rltsc_downstream)
+set(CMAKE_CXX_STANDARD 17)
+find_package(catkin REQUIRED COMPONENTS rltsc_agent rltsc_tools)
+# the exported CMake targets by name, as in a merged workspace
+add_executable(by_target main.cpp)
+target_link_libraries(by_target rltsc_agent_core)
+# the plain catkin way: include dirs and libraries (with the DEPENDS) only
+add_executable(by_catkin_variables main.cpp)
+target_include_directories(by_catkin_variables PRIVATE ${catkin_INCLUDE_DIRS})
+target_link_libraries(by_catkin_variables ${catkin_LIBRARIES})
+"""
+
+DOWNSTREAM_MAIN = """#include <iostream>
+#include "rltsc_agent/config.h"
+#include "rltsc_sim/environment.h"
+int main() {
+  auto config = rltsc_agent::resolve_config(rltsc_agent::default_config_dir(), {"task=reacher_easy"});
+  rltsc_sim::EnvironmentConfig env_config;
+  env_config.task = config.train.task;
+  env_config.render = false;
+  rltsc_sim::Environment env(env_config);
+  env.reset(1);
+  std::cout << "downstream " << env.spec().task << " action_dim " << env.spec().action_dim
+            << " repeat " << config.train.action_repeat << std::endl;
+}
+"""
+
+
+def check_downstream(prefix, home, cwd):
+    """A package of a user's, outside the tree, built against the prefix alone (find_package(catkin
+    COMPONENTS rltsc_agent rltsc_tools)): it links the learner core by target name and through
+    ${catkin_LIBRARIES}, and both programs find the installed configs and models."""
+    source = os.path.join(cwd, "downstream")
+    build = os.path.join(source, "build")
+    os.makedirs(build)
+    for name, text in (("CMakeLists.txt", DOWNSTREAM_CMAKE), ("main.cpp", DOWNSTREAM_MAIN)):
+        with open(os.path.join(source, name), "w") as f:
+            f.write(text)
+    built = in_prefix("cmake -DPYTHON_EXECUTABLE=/usr/bin/python3 .. && make -j%d" % os.cpu_count(),
+                      prefix, home, build, timeout=900)
+    if built.returncode != 0:
+        raise CheckFailed("a downstream package did not build against the install space:\n%s"
+                          % built.stdout[-3000:])
+    for program in ("by_target", "by_catkin_variables"):
+        ran = in_prefix("./" + program, prefix, home, build, timeout=60)
+        if ran.returncode != 0 or "downstream reacher_easy action_dim 2 repeat 4" not in ran.stdout:
+            raise CheckFailed("downstream %s (exit %d): %s" % (program, ran.returncode, ran.stdout[-1500:]))
+
+
 def main():
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--keep", action="store_true", help="leave the prefix and the run folder")
@@ -138,6 +189,7 @@ def main():
         check_paths(prefix, home, cwd)
         check_simulator(prefix, home, cwd)
         check_training(prefix, home, cwd)
+        check_downstream(prefix, home, cwd)
     except (CheckFailed, subprocess.TimeoutExpired) as error:
         failure = str(error)
     elapsed = time.time() - start

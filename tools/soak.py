@@ -126,7 +126,8 @@ class Soak:
                 minute = (time.time() - start) / 60.0
                 with self.lock:
                     progress = self.progress
-                replay = progress.agent_steps if progress else 0
+                # one transition stored per agent step until the buffer is full
+                replay = min(progress.agent_steps, a.replay) if progress else 0
                 if full_at is None and replay >= a.replay:
                     full_at = minute
                 for name in sorted(rosnode.get_node_names()):

@@ -40,6 +40,26 @@ file(MAKE_DIRECTORY ${CMAKE_BINARY_DIR}/share/rltsc_agent)
 file(CREATE_LINK ${CMAKE_CURRENT_SOURCE_DIR}/../../config ${CMAKE_BINARY_DIR}/share/rltsc_agent/config SYMBOLIC)
 target_link_libraries(rltsc_agent_core PUBLIC rltsc_sim_core ${TORCH_LIBRARIES} yaml-cpp ${CMAKE_DL_LIBS})
 
+# What a package linking the built core needs besides rltsc_sim_core, as
+# files, in the form catkin_package(DEPENDS) exports.
+set(Torch_INCLUDE_DIRS ${TORCH_INCLUDE_DIRS})
+set(Torch_LIBRARIES "")
+foreach(lib torch torch_cpu c10)
+  find_library(rltsc_${lib}_library ${lib} PATHS ${TORCH_INSTALL_PREFIX}/lib REQUIRED)
+  list(APPEND Torch_LIBRARIES ${rltsc_${lib}_library})
+endforeach()
+get_target_property(yaml-cpp_LIBRARIES yaml-cpp LOCATION)
+set(yaml-cpp_INCLUDE_DIRS ${YAML_CPP_INCLUDE_DIR})
+set(RLTSC_AGENT_CORE_DEPENDS Torch yaml-cpp)
+get_directory_property(rltsc_agent_core_has_parent PARENT_DIRECTORY)
+if(rltsc_agent_core_has_parent)
+  set(RLTSC_AGENT_CORE_DEPENDS ${RLTSC_AGENT_CORE_DEPENDS} PARENT_SCOPE)
+  foreach(dep ${RLTSC_AGENT_CORE_DEPENDS})
+    set(${dep}_INCLUDE_DIRS "${${dep}_INCLUDE_DIRS}" PARENT_SCOPE)
+    set(${dep}_LIBRARIES "${${dep}_LIBRARIES}" PARENT_SCOPE)
+  endforeach()
+endif()
+
 add_executable(rltsc_train tools/train.cpp)
 target_link_libraries(rltsc_train PRIVATE rltsc_agent_core)
 
@@ -58,7 +78,6 @@ set(RLTSC_AGENT_CORE_TEST_SOURCES
   ${CMAKE_CURRENT_SOURCE_DIR}/test/test_deployment.cpp)
 # Checked-in files the tests read (a checkpoint of an earlier version).
 set(RLTSC_AGENT_CORE_TEST_DEFINITIONS RLTSC_AGENT_TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/test/data")
-get_directory_property(rltsc_agent_core_has_parent PARENT_DIRECTORY)
 if(rltsc_agent_core_has_parent)
   set(RLTSC_AGENT_CORE_TEST_SOURCES ${RLTSC_AGENT_CORE_TEST_SOURCES} PARENT_SCOPE)
   set(RLTSC_AGENT_CORE_TEST_DEFINITIONS ${RLTSC_AGENT_CORE_TEST_DEFINITIONS} PARENT_SCOPE)

@@ -70,6 +70,30 @@ else()
   message(FATAL_ERROR "RLTSC_SIM_RENDER must be osmesa, egl or auto, not '${RLTSC_SIM_RENDER}'")
 endif()
 
+# What a package linking the built core needs besides it, as files, in the
+# form catkin_package(DEPENDS) exports: <name>_INCLUDE_DIRS, <name>_LIBRARIES.
+get_target_property(mujoco_LIBRARIES mujoco::mujoco LOCATION)
+get_target_property(mujoco_INCLUDE_DIRS mujoco::mujoco INTERFACE_INCLUDE_DIRECTORIES)
+if(rltsc_sim_render_backend STREQUAL "egl")
+  set(rltsc_sim_gl EGL)
+  set(EGL_INCLUDE_DIRS ${EGL_INCLUDE_DIR})
+  set(EGL_LIBRARIES ${EGL_LIBRARY})
+else()
+  set(rltsc_sim_gl OSMesa)
+  set(OSMesa_INCLUDE_DIRS "")
+  set(OSMesa_LIBRARIES ${OSMESA_LIBRARY})
+endif()
+set(RLTSC_SIM_CORE_DEPENDS mujoco PNG ${rltsc_sim_gl})
+get_directory_property(rltsc_sim_core_has_parent PARENT_DIRECTORY)
+if(rltsc_sim_core_has_parent)
+  set(RLTSC_SIM_CORE_DEPENDS ${RLTSC_SIM_CORE_DEPENDS} PARENT_SCOPE)
+  set(rltsc_sim_gl ${rltsc_sim_gl} PARENT_SCOPE)
+  foreach(dep ${RLTSC_SIM_CORE_DEPENDS})
+    set(${dep}_INCLUDE_DIRS "${${dep}_INCLUDE_DIRS}" PARENT_SCOPE)
+    set(${dep}_LIBRARIES "${${dep}_LIBRARIES}" PARENT_SCOPE)
+  endforeach()
+endif()
+
 add_executable(rltsc_rollout tools/rollout.cpp)
 target_link_libraries(rltsc_rollout PRIVATE rltsc_sim_core)
 target_compile_options(rltsc_rollout PRIVATE -Wall -Wextra)
@@ -81,7 +105,6 @@ set(RLTSC_SIM_CORE_TEST_SOURCES
   ${CMAKE_CURRENT_SOURCE_DIR}/test/test_tasks.cpp
   ${CMAKE_CURRENT_SOURCE_DIR}/test/test_environment.cpp
   ${CMAKE_CURRENT_SOURCE_DIR}/test/test_rendering.cpp)
-get_directory_property(rltsc_sim_core_has_parent PARENT_DIRECTORY)
 if(rltsc_sim_core_has_parent)
   set(RLTSC_SIM_CORE_TEST_SOURCES ${RLTSC_SIM_CORE_TEST_SOURCES} PARENT_SCOPE)
 endif()
