@@ -5,6 +5,7 @@
 #
 #   tools/isolated_build.sh cmi [DIR] [--no-tests]           catkin_make_isolated
 #   tools/isolated_build.sh catkin-build [DIR] [--no-tests]  catkin build (catkin-tools)
+#   tools/isolated_build.sh WAY [DIR] --tests-only           the tests of an earlier build in DIR
 #
 # DIR (default /tmp/rltsc_isolated_<way>) gets a copy of the sources (what
 # git tracks plus untracked files it does not ignore) under src/, and the
@@ -20,13 +21,14 @@ PACKAGES=(rltsc_msgs rltsc_sim rltsc_agent rltsc_tools)  # in dependency order
 way="${1:-}"
 case "$way" in
   cmi | catkin-build) shift ;;
-  *) sed -n '2,14p' "$0"; exit 2 ;;
+  *) sed -n '2,15p' "$0"; exit 2 ;;
 esac
 dir="/tmp/rltsc_isolated_$way"
-tests=1
+tests=1 build=1
 for arg in "$@"; do
   case "$arg" in
     --no-tests) tests=0 ;;
+    --tests-only) build=0 ;;
     -*) echo "unknown option $arg" >&2; exit 2 ;;
     *) dir="$arg" ;;
   esac
@@ -96,14 +98,16 @@ run_tests() {
 }
 
 mkdir -p "$dir"
-log "sources into $dir/src"
-copy_sources
-log "building with $way (log: $dir/build.log)"
-start=$SECONDS
-if [ "$way" = cmi ]; then build_cmi || { tail -n 40 "$dir/build.log"; log "build failed"; exit 1; }
-else build_catkin_tools || { tail -n 40 "$dir/build.log"; log "build failed"; exit 1; }
+if [ "$build" -eq 1 ]; then
+  log "sources into $dir/src"
+  copy_sources
+  log "building with $way (log: $dir/build.log)"
+  start=$SECONDS
+  if [ "$way" = cmi ]; then build_cmi || { tail -n 40 "$dir/build.log"; log "build failed"; exit 1; }
+  else build_catkin_tools || { tail -n 40 "$dir/build.log"; log "build failed"; exit 1; }
+  fi
+  log "built in $((SECONDS - start)) s"
 fi
-log "built in $((SECONDS - start)) s"
 [ "$tests" -eq 1 ] || exit 0
 start=$SECONDS
 run_tests
