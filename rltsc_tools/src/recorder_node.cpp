@@ -100,8 +100,7 @@ class Recorder {
   template <typename M, typename Callback>
   void subscribe(ros::NodeHandle& node, const std::string& topic, Callback callback) {
     using Event = const ros::MessageEvent<M const>&;
-    subs_.push_back(
-        rltsc_sim::subscribe_bounded<Event>(node, topic, 1000, [callback](Event e) { callback(e); }));
+    subs_.push_back(rltsc_sim::subscribe_bounded<Event>(node, topic, 1000, callback));
   }
 
   void on_episode_start(const ros::MessageEvent<rltsc_msgs::EpisodeStart const>& event) {
