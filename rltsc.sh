@@ -26,7 +26,7 @@ BUILD="$ROOT/build"
 # Debian 12 packages the project builds and runs with.
 PACKAGES=(
   g++ cmake make pkg-config
-  catkin ros-core-dev ros-core rosbash rosout ros-message-generation ros-message-runtime python3-setuptools
+  catkin catkin-tools ros-core-dev ros-core rosbash rosout ros-message-generation ros-message-runtime python3-setuptools
   python3-rostest python3-roslaunch python3-rosbag python3-rostopic python3-rosservice
   python3-rosnode python3-rosparam python3-matplotlib python3-yaml
   python3-rospy libroscpp-dev librosbag-dev librosbag-storage-dev libtf2-ros-dev libtf2-dev libtf2-msgs-dev

@@ -49,6 +49,7 @@ tooling:
   g++: the C++ compiler
   cmake: catkin's build
   make: catkin_make's build
+  catkin-tools: catkin build, one of the isolated builds of tools/isolated_build.sh
   pkg-config: OSMesa and EGL lookup
   clang-format: the format check of ./rltsc.sh test
   clang: the libFuzzer targets (tools/fuzz.sh, fuzz/)

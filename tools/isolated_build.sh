@@ -11,8 +11,9 @@
 # git tracks plus untracked files it does not ignore) under src/, and the
 # build, devel and log folders. The last line is "N passed, N failed" over
 # the packages' JUnit results, as in ./rltsc.sh test; exit status 0 when the
-# build succeeded and nothing failed. Installs catkin-tools if it is missing
-# (the README's commands build with catkin_make, the fastest way here).
+# build succeeded and nothing failed. catkin-tools is among the packages
+# ./rltsc.sh installs (its commands build with catkin_make, the fastest
+# way here).
 set -euo pipefail
 
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
@@ -21,7 +22,7 @@ PACKAGES=(rltsc_msgs rltsc_sim rltsc_agent rltsc_tools)  # in dependency order
 way="${1:-}"
 case "$way" in
   cmi | catkin-build) shift ;;
-  *) sed -n '2,15p' "$0"; exit 2 ;;
+  *) sed -n '2,16p' "$0"; exit 2 ;;
 esac
 dir="/tmp/rltsc_isolated_$way"
 tests=1 build=1
@@ -58,10 +59,8 @@ build_cmi() {
 }
 
 build_catkin_tools() {
-  if ! command -v catkin >/dev/null; then
-    log "installing catkin-tools"
-    DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends catkin-tools >/dev/null
-  fi
+  command -v catkin >/dev/null \
+    || { log "catkin (catkin-tools) is not installed: ./rltsc.sh build installs it"; exit 1; }
   rm -rf "$dir/build" "$dir/devel" "$dir/logs" "$dir/.catkin_tools"
   {
     catkin init --workspace "$dir"
