@@ -45,6 +45,12 @@ blas_threads: 1
 # off elsewhere (emulated bf16 is slower than fp32) and on CUDA.
 bf16: auto
 channels_last: auto     # auto: with bf16
+# bf16 autocast for the hidden layers of the critic, actor and contrastive
+# MLPs (auto | true | false; auto: with bf16 in the pixel modes, sac_state
+# stays fp32); their output layers (Q, the
+# policy's mean and log-std) stay fp32. In fp32 the MLPs run on one BLAS
+# thread, about a sixth of an rltsc update at batch 128 on 2 cores.
+bf16_mlp: auto
 encoder_chunk: 0        # >0: encode batches in chunks of this size (memory)
 
 task: cartpole_swingup

@@ -106,6 +106,7 @@ const std::vector<std::pair<std::string, Field>>& fields() {
       {"encoder_chunk", field(a, &A::encoder_chunk, "encoder_chunk")},
       {"bf16", field(a, &A::bf16, "bf16")},
       {"channels_last", field(a, &A::channels_last, "channels_last")},
+      {"bf16_mlp", field(a, &A::bf16_mlp, "bf16_mlp")},
       {"device", field(a, &A::device, "device")},
       {"threads", field(a, &A::threads, "threads")},
       {"blas_threads", field(a, &A::blas_threads, "blas_threads")},
@@ -179,10 +180,17 @@ bool AgentConfig::use_bf16() const { return resolve_switch(bf16, device == "cpu"
 
 bool AgentConfig::use_channels_last() const { return resolve_switch(channels_last, use_bf16()); }
 
+// auto leaves sac_state, the fp32 reference, in fp32.
+bool AgentConfig::use_bf16_mlp() const {
+  return device == "cpu" && resolve_switch(bf16_mlp, pixels() && use_bf16());
+}
+
 std::string encoder_precision(const AgentConfig& config) {
   std::string text = config.use_bf16() ? "bf16 autocast" : "fp32";
   text += config.use_channels_last() ? ", channels-last" : ", NCHW";
-  text += " (bf16=" + config.bf16 + ", channels_last=" + config.channels_last + "; this CPU ";
+  text += config.use_bf16_mlp() ? "; MLP hidden layers bf16" : "; MLPs fp32";
+  text += " (bf16=" + config.bf16 + ", channels_last=" + config.channels_last +
+          ", bf16_mlp=" + config.bf16_mlp + "; this CPU ";
   text += cpu_has_native_bf16() ? "has" : "has no";
   return text + " native bf16)";
 }
@@ -214,6 +222,7 @@ void AgentConfig::validate() const {
   require(threads >= 1 && blas_threads >= 1, "threads and blas_threads must be >= 1");
   require(is_switch(bf16), "bf16 must be auto, true or false, not '" + bf16 + "'");
   require(is_switch(channels_last), "channels_last must be auto, true or false, not '" + channels_last + "'");
+  require(is_switch(bf16_mlp), "bf16_mlp must be auto, true or false, not '" + bf16_mlp + "'");
   require(log_std_min < log_std_max, "log_std_min must be below log_std_max");
   require(init_temperature > 0, "init_temperature must be positive");
 }
@@ -271,6 +280,9 @@ ResolvedConfig resolve_config(const std::string& config_dir, const std::vector<s
     }
     parsed.emplace_back(text.substr(0, eq), text.substr(eq + 1));
   }
+  for (const auto& [key, value] : parsed) {
+    if (key == "resume" && !value.empty()) return checkpoint_run(value, overrides).config;
+  }
   ResolvedConfig config;
   apply_yaml_file(config, config_dir + "/defaults.yaml");
   for (const auto& [key, value] : parsed) {
@@ -297,7 +309,7 @@ ResolvedConfig resolve_config(const std::string& config_dir, const std::vector<s
 }
 
 std::vector<std::pair<std::string, std::string>> legacy_defaults() {
-  return {{"actor_head", "shared"}, {"contrastive_step", "joint"}};
+  return {{"actor_head", "shared"}, {"contrastive_step", "joint"}, {"bf16_mlp", "false"}};
 }
 
 std::string to_yaml(const ResolvedConfig& config) {

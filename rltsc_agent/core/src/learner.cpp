@@ -126,6 +126,7 @@ Learner::Learner(const AgentConfig& config, const ObservationSpec& spec, std::ui
   actor = m.register_module("actor", Actor(feature_dim, spec.action_dim, config.hidden_dim,
                                            config.log_std_min, config.log_std_max));
   initialize_weights(*actor);
+  critic->bf16 = target_critic->bf16 = actor->bf16 = config.use_bf16_mlp();
   if (config.actor_has_own_head()) {
     actor_head = m.register_module("actor_head",
                                    FeatureHead(student_encoder->flat_dim, feature_dim, config.use_bf16()));
@@ -268,12 +269,13 @@ torch::Tensor Learner::critic_loss(const Encodings& h, const AugmentedBatch& vie
 }
 
 torch::Tensor Learner::contrastive_loss(const Encodings& h, UpdateMetrics& m) {
+  const bool low = config_.use_bf16_mlp();
   torch::Tensor query = h.student, key;
   {
     torch::NoGradGuard no_grad;  // the teacher side gets no gradient from this loss
-    key = projection ? teacher_projection->forward(h.teacher) : h.teacher.detach();
+    key = projection ? mlp_forward(teacher_projection, h.teacher, low) : h.teacher.detach();
   }
-  if (projection) query = prediction->forward(projection->forward(query));
+  if (projection) query = mlp_forward(prediction, mlp_forward(projection, query, low), low);
   torch::Tensor logits = query.mm(bilinear_w.mm(key.t()));
   logits = logits - std::get<0>(logits.max(1, true));
   const torch::Tensor labels =

@@ -130,6 +130,18 @@ torch::nn::Sequential make_mlp(int64_t in, int64_t hidden, int64_t out) {
                         nn::Linear(hidden, out));
 }
 
+torch::Tensor mlp_forward(torch::nn::Sequential& mlp, const torch::Tensor& input, bool bf16) {
+  if (!bf16 || !input.device().is_cpu()) return mlp->forward(input);
+  auto layer = mlp->begin();
+  const auto output_layer = mlp->end() - 1;
+  torch::Tensor x = input;
+  {
+    AutocastScope autocast(true);
+    for (; layer != output_layer; ++layer) x = layer->forward(x);
+  }
+  return output_layer->forward(x.to(torch::kFloat));
+}
+
 CriticImpl::CriticImpl(int64_t feature_dim, int64_t action_dim, int64_t hidden) {
   q1 = register_module("q1", make_mlp(feature_dim + action_dim, hidden, 1));
   q2 = register_module("q2", make_mlp(feature_dim + action_dim, hidden, 1));
@@ -138,7 +150,7 @@ CriticImpl::CriticImpl(int64_t feature_dim, int64_t action_dim, int64_t hidden) 
 std::pair<torch::Tensor, torch::Tensor> CriticImpl::forward(const torch::Tensor& feature,
                                                             const torch::Tensor& action) {
   const torch::Tensor input = torch::cat({feature, action}, 1);
-  return {q1->forward(input), q2->forward(input)};
+  return {mlp_forward(q1, input, bf16), mlp_forward(q2, input, bf16)};
 }
 
 ActorImpl::ActorImpl(int64_t feature_dim, int64_t action_dim, int64_t hidden, double min, double max)
@@ -155,7 +167,7 @@ torch::Tensor squashed_gaussian_log_prob(const torch::Tensor& u, const torch::Te
 }
 
 PolicyOutput ActorImpl::forward(const torch::Tensor& feature, const torch::Tensor& noise) {
-  const auto chunks = trunk->forward(feature).chunk(2, 1);
+  const auto chunks = mlp_forward(trunk, feature, bf16).chunk(2, 1);
   const torch::Tensor mu = chunks[0];
   const torch::Tensor log_std =
       log_std_min + 0.5 * (log_std_max - log_std_min) * (torch::tanh(chunks[1]) + 1.0);

@@ -128,6 +128,46 @@ TEST(Config, Bf16AutoFollowsTheCpuAndChannelsLastFollowsBf16) {
   EXPECT_FALSE(off.agent.use_channels_last());
 }
 
+TEST(Config, Bf16MlpFollowsBf16InThePixelModesOnly) {
+  EXPECT_EQ(resolve_config(default_config_dir(), {}).agent.bf16_mlp, "auto");
+  for (const std::string mode : {"rltsc", "rltsc_no_tsc", "curl"}) {
+    EXPECT_TRUE(resolve_config(default_config_dir(), {"mode=" + mode, "bf16=true"}).agent.use_bf16_mlp());
+    EXPECT_FALSE(resolve_config(default_config_dir(), {"mode=" + mode, "bf16=false"}).agent.use_bf16_mlp());
+  }
+  EXPECT_FALSE(resolve_config(default_config_dir(), {"mode=sac_state", "bf16=true"}).agent.use_bf16_mlp());
+  EXPECT_TRUE(resolve_config(default_config_dir(), {"mode=sac_state", "bf16_mlp=true"}).agent.use_bf16_mlp());
+  EXPECT_FALSE(resolve_config(default_config_dir(), {"bf16=true", "bf16_mlp=false"}).agent.use_bf16_mlp());
+  EXPECT_FALSE(resolve_config(default_config_dir(), {"bf16_mlp=true", "device=cuda"}).agent.use_bf16_mlp());
+  EXPECT_THROW(resolve_config(default_config_dir(), {"bf16_mlp=half"}), std::invalid_argument);
+}
+
+// A run started before a default changed goes on as it started: the
+// resumed config is the run's config.yaml (keys it lacks at their legacy
+// values), with only the settings given on top.
+TEST(Config, ResumeGoesOnWithTheRunsOwnConfig) {
+  namespace fs = std::filesystem;
+  const fs::path run = fs::path(::testing::TempDir()) / "resumed_run";
+  fs::create_directories(run / "checkpoint");
+  std::ofstream(run / "checkpoint" / "learner.pt") << "only its presence is checked here";
+  auto started = resolve_config(default_config_dir(), {"critic_lr=0.002", "task=walker_walk", "seed=3"});
+  std::string yaml = to_yaml(started);
+  const auto line = yaml.find("bf16_mlp:");
+  ASSERT_NE(line, std::string::npos);
+  yaml.erase(line, yaml.find('\n', line) + 1 - line);  // written before bf16_mlp existed
+  std::ofstream(run / "config.yaml") << yaml;
+
+  const std::string resume = "resume=" + (run / "checkpoint").string();
+  const auto resumed = resolve_config(default_config_dir(), {resume, "threads=1"});
+  EXPECT_DOUBLE_EQ(resumed.agent.critic_lr, 0.002);
+  EXPECT_EQ(resumed.train.task, "walker_walk");
+  EXPECT_EQ(resumed.train.seed, 3);
+  EXPECT_EQ(resumed.agent.bf16_mlp, "false");  // what the run had
+  EXPECT_EQ(resumed.agent.threads, 1);         // given now
+  EXPECT_EQ(resumed.train.resume, (run / "checkpoint").string());
+  EXPECT_THROW(resolve_config(default_config_dir(), {"resume=" + (run / "nothing").string()}),
+               std::runtime_error);
+}
+
 TEST(Config, MalformedYamlNamesTheFile) {
   const std::string path = ::testing::TempDir() + "/bad.yaml";
   std::ofstream(path) << "gamma: [1, 2\n";

@@ -72,6 +72,40 @@ TEST(Networks, ChannelsLastChangesLayoutNotValues) {
   EXPECT_GT(torch::cosine_similarity(low.flatten(), nchw.flatten(), 0).item<float>(), 0.999f);
 }
 
+// bf16 hidden layers: outputs fp32 and within bf16's ~3 digits of the fp32
+// pass, but not equal to it (the low precision is really in use); every
+// parameter still gets an fp32 gradient.
+TEST(Networks, Bf16MlpHiddenLayersKeepAnFp32Output) {
+  torch::manual_seed(4);
+  Critic critic(50, 2, 256);
+  initialize_weights(*critic);
+  const auto feature = torch::randn({16, 50}), action = torch::rand({16, 2}) * 2 - 1;
+  const auto [exact, exact2] = critic->forward(feature, action);
+  critic->bf16 = true;
+  const auto [low, low2] = critic->forward(feature, action);
+  EXPECT_EQ(low.scalar_type(), torch::kFloat);
+  EXPECT_FALSE(torch::equal(low, exact));
+  EXPECT_LT((low - exact).abs().max().item<float>(), 0.02f * exact.abs().max().item<float>() + 1e-3f);
+  EXPECT_LT((low2 - exact2).abs().max().item<float>(), 0.02f * exact2.abs().max().item<float>() + 1e-3f);
+  (low + low2).sum().backward();
+  for (const auto& p : critic->parameters()) {
+    ASSERT_TRUE(p.grad().defined());
+    EXPECT_EQ(p.grad().scalar_type(), torch::kFloat);
+    EXPECT_GT(p.grad().abs().sum().item<float>(), 0.0f);
+  }
+  // The actor's mean and log-std come out of its fp32 output layer.
+  Actor actor(50, 2, 256, -10, 2);
+  initialize_weights(*actor);
+  const auto noise = torch::randn({16, 2});
+  const PolicyOutput reference = actor->forward(feature, noise);
+  actor->bf16 = true;
+  const PolicyOutput policy = actor->forward(feature, noise);
+  EXPECT_EQ(policy.log_prob.scalar_type(), torch::kFloat);
+  EXPECT_LT((policy.mean_action - reference.mean_action).abs().max().item<float>(), 0.02f);
+  EXPECT_LT((policy.log_prob - reference.log_prob).abs().max().item<float>(),
+            0.02f * reference.log_prob.abs().max().item<float>());
+}
+
 TEST(Networks, Initialisation) {
   Encoder encoder(false, 9, 16, 16, 8, 1);
   initialize_weights(*encoder);

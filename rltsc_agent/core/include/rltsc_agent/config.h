@@ -52,12 +52,18 @@ struct AgentConfig {
   /// NHWC convolutions, what makes bf16 fast (alone, in fp32, they are
   /// slower): auto | true | false; auto: with bf16.
   std::string channels_last = "auto";
+  /// bf16 autocast for the hidden layers of the critic, actor and
+  /// contrastive MLPs (their output layers stay fp32): auto | true | false;
+  /// auto: with bf16 in the pixel modes (sac_state stays fp32). In fp32
+  /// they run on one BLAS thread (blas_threads).
+  std::string bf16_mlp = "auto";
   std::string device = "cpu";  ///< cpu | cuda
   int threads = 2;             ///< intra-op threads on CPU
   int blas_threads = 1;        ///< OpenBLAS's own thread pool (see set_blas_threads)
 
   bool use_bf16() const;
   bool use_channels_last() const;
+  bool use_bf16_mlp() const;
   bool pixels() const { return mode != "sac_state"; }
   bool tsc() const { return mode == "rltsc"; }
   /// curl mode: CURL's plain encoder and W on features; others: residual + heads.
@@ -123,6 +129,10 @@ std::string default_config_dir();
 /// from overrides if given) + "key=value" overrides, then validation; an
 /// action repeat of 0 becomes the task's own. An unknown task throws
 /// std::invalid_argument naming the known ones.
+/// With resume=CHECKPOINT among the overrides, the run goes on with the
+/// settings it was trained with: its config.yaml (checkpoint_run) replaces
+/// the files, and only the overrides given change it (a default changed
+/// since does not reach a run half done).
 ResolvedConfig resolve_config(const std::string& config_dir, const std::vector<std::string>& overrides);
 
 /// The config a checkpoint was trained with and its learner file: for
@@ -138,7 +148,7 @@ struct CheckpointRun {
 CheckpointRun checkpoint_run(const std::string& checkpoint, const std::vector<std::string>& settings = {});
 
 /// The values of keys added later that reproduce what runs without them did
-/// (actor_head=shared, contrastive_step=joint).
+/// (actor_head=shared, contrastive_step=joint, bf16_mlp=false).
 std::vector<std::pair<std::string, std::string>> legacy_defaults();
 
 /// Every key and its value, one "key: value" per line (logged and saved

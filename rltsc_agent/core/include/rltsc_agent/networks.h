@@ -63,11 +63,17 @@ TORCH_MODULE(Encoder);
 /// Linear-ReLU-Linear-ReLU-Linear.
 torch::nn::Sequential make_mlp(int64_t in, int64_t hidden, int64_t out);
 
+/// `mlp` on `input`; with `bf16` (CPU) every layer but the last runs under
+/// bf16 autocast and the last in fp32 on the fp32 cast of its input, so the
+/// output (a Q value, the policy's mean and log-std) keeps fp32 precision.
+torch::Tensor mlp_forward(torch::nn::Sequential& mlp, const torch::Tensor& input, bool bf16);
+
 /// Twin Q heads on [feature, action].
 struct CriticImpl : torch::nn::Module {
   CriticImpl(int64_t feature_dim, int64_t action_dim, int64_t hidden);
   std::pair<torch::Tensor, torch::Tensor> forward(const torch::Tensor& feature, const torch::Tensor& action);
   torch::nn::Sequential q1{nullptr}, q2{nullptr};
+  bool bf16 = false;  ///< hidden layers under bf16 autocast (mlp_forward)
 };
 TORCH_MODULE(Critic);
 
@@ -85,6 +91,7 @@ struct ActorImpl : torch::nn::Module {
   PolicyOutput forward(const torch::Tensor& feature, const torch::Tensor& noise);
   torch::nn::Sequential trunk{nullptr};
   double log_std_min, log_std_max;
+  bool bf16 = false;  ///< hidden layers under bf16 autocast (mlp_forward)
 };
 TORCH_MODULE(Actor);
 
