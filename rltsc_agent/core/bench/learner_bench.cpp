@@ -4,11 +4,8 @@
 // the ratio to a large matrix product's GFLOP/s measured in the same run.
 //   rltsc_learner_bench [updates=N] [modes=rltsc,curl,...] [batches=128,512] [key=value ...]
 
-#include <torch/csrc/autograd/profiler_legacy.h>
-
 #include <chrono>
 #include <cstdio>
-#include <memory>
 #include <sstream>
 
 #include "rltsc_agent/learner.h"
@@ -113,7 +110,6 @@ int main(int argc, char** argv) {
   int updates = 6;
   std::vector<std::string> modes{"rltsc", "rltsc_no_tsc", "curl", "sac_state"};
   std::vector<int> batches{128, 512};
-  std::string profile;  // a Chrome trace of the timed updates of the last mode/batch
   ResolvedConfig base;
   try {
     for (int i = 1; i < argc; ++i) {
@@ -127,9 +123,7 @@ int main(int argc, char** argv) {
       else if (key == "batches") {
         batches.clear();
         for (auto& b : split(value)) batches.push_back(std::stoi(b));
-      } else if (key == "profile")
-        profile = value;
-      else
+      } else
         apply_setting(base, key, value);
     }
     prepare_training_process(base.agent);
@@ -155,12 +149,9 @@ int main(int argc, char** argv) {
         const Batch batch = random_batch(spec, batch_size, config.pixels());
         learner.update(batch);  // warm up
         learner.update(batch);
-        std::unique_ptr<torch::autograd::profiler::RecordProfile> trace;
-        if (!profile.empty()) trace = std::make_unique<torch::autograd::profiler::RecordProfile>(profile);
         const auto start = Clock::now();
         for (int i = 0; i < updates; ++i) learner.update(batch);
         const double rate = updates / seconds_since(start);
-        trace.reset();
         const double gflop = update_flops(learner, config, spec) * batch_size / 1e9;
         std::printf("%-13s %6d %11.2f %12.1f %9.1f %9.3f %9.3f\n", mode.c_str(), batch_size, rate, gflop,
                     gflop * rate, gflop * rate / reference, gflop * rate / bf16_reference);
