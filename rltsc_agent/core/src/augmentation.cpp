@@ -28,12 +28,14 @@ torch::Tensor shift_along(const torch::Tensor& image, int64_t dim, double offset
 }
 
 // One sample [C, H, W] resampled at (y + dy, x + dx), positions clamped to the
-// image (= replicate padding): rows blended first, then columns. Written as
-// plain loops because on a CPU the equivalent tensor ops (a gather and a lerp
-// per axis, per sample) cost 4-7x more (20-45 ms vs 6 ms per 128-sample view).
-template <typename Pixel>
-void shift_one_sample(const Pixel* image, float* out, int64_t channels, int64_t height, int64_t width,
-                      double dx, double dy) {
+// image (= replicate padding): rows blended first, then columns, each value
+// times `scale` stored as Out at out + c * channel_step + (y * width + x) *
+// pixel_step (NCHW: pixel_step 1; NHWC: channel_step 1). Written as plain
+// loops because on a CPU the equivalent tensor ops (a gather and a lerp per
+// axis, per sample) cost 4-7x more (20-45 ms vs 6 ms per 128-sample view).
+template <typename Pixel, typename Out>
+void shift_one_sample(const Pixel* image, Out* out, int64_t channels, int64_t height, int64_t width,
+                      double dx, double dy, float scale, int64_t channel_step, int64_t pixel_step) {
   const double row_start = std::floor(dy), col_start = std::floor(dx);
   const float row_weight = static_cast<float>(dy - row_start);
   const float col_weight = static_cast<float>(dx - col_start);
@@ -55,28 +57,48 @@ void shift_one_sample(const Pixel* image, float* out, int64_t channels, int64_t 
         const float a = static_cast<float>(top[x]), b = static_cast<float>(bottom[x]);
         blended_row[x] = a + row_weight * (b - a);
       }
-      float* out_row = out + (c * height + y) * width;
+      Out* out_row = out + c * channel_step + y * width * pixel_step;
       for (int64_t x = 0; x < width; ++x) {
         const float a = blended_row[left[x]], b = blended_row[right[x]];
-        out_row[x] = a + col_weight * (b - a);
+        const float value = a + col_weight * (b - a);
+        out_row[x * pixel_step] = static_cast<Out>(scale == 1.0f ? value : value * scale);
       }
     }
   }
 }
 
-template <typename Pixel>
-void shift_batch_on_cpu(const torch::Tensor& images, const torch::Tensor& shifts, torch::Tensor& out) {
+template <typename Pixel, typename Out>
+void shift_batch_on_cpu(const torch::Tensor& images, const torch::Tensor& shifts, float scale, bool nhwc,
+                        torch::Tensor& out) {
   const int64_t channels = images.size(1), height = images.size(2), width = images.size(3);
   const int64_t sample_size = channels * height * width;
+  const int64_t channel_step = nhwc ? 1 : height * width, pixel_step = nhwc ? channels : 1;
   const Pixel* in = images.data_ptr<Pixel>();
-  float* result = out.data_ptr<float>();
+  Out* result = out.data_ptr<Out>();
   const auto shift = shifts.accessor<double, 2>();
   at::parallel_for(0, images.size(0), 1, [&](int64_t begin, int64_t end) {
     for (int64_t i = begin; i < end; ++i) {
       shift_one_sample(in + i * sample_size, result + i * sample_size, channels, height, width, shift[i][0],
-                       shift[i][1]);
+                       shift[i][1], scale, channel_step, pixel_step);
     }
   });
+}
+
+template <typename Pixel>
+void shift_batch_on_cpu(const torch::Tensor& images, const torch::Tensor& shifts, const InputFormat& format,
+                        torch::Tensor& out) {
+  const float scale = static_cast<float>(format.scale);
+  if (format.dtype == torch::kBFloat16) {
+    shift_batch_on_cpu<Pixel, c10::BFloat16>(images, shifts, scale, format.channels_last, out);
+  } else {
+    shift_batch_on_cpu<Pixel, float>(images, shifts, scale, format.channels_last, out);
+  }
+}
+
+torch::Tensor in_format(const torch::Tensor& values, const InputFormat& format) {
+  torch::Tensor x = format.scale == 1.0 ? values : values.mul(format.scale);
+  x = x.to(format.dtype);
+  return format.channels_last ? x.contiguous(torch::MemoryFormat::ChannelsLast) : x;
 }
 
 }  // namespace
@@ -93,23 +115,34 @@ torch::Tensor shift_images_with_tensor_ops(const torch::Tensor& images, const to
 }
 
 torch::Tensor shift_images(const torch::Tensor& images, const torch::Tensor& shifts, int pad) {
+  return shift_images_as(images, shifts, pad, InputFormat{});
+}
+
+torch::Tensor shift_images_as(const torch::Tensor& images, const torch::Tensor& shifts, int pad,
+                              const InputFormat& format) {
+  TORCH_CHECK(format.dtype == torch::kFloat || format.dtype == torch::kBFloat16,
+              "shift_images: the output must be float or bfloat16");
   TORCH_CHECK(images.dim() == 4, "shift_images: images must be [B, C, H, W]");
   TORCH_CHECK(shifts.sizes() == torch::IntArrayRef({images.size(0), 2}),
               "shift_images: shifts must be [B, 2]");
-  if (pad == 0) return images.to(torch::kFloat);
+  if (pad == 0) return in_format(images.to(torch::kFloat), format);
   TORCH_CHECK(shifts.abs().max().item<double>() <= pad, "shift_images: shifts outside [-pad, pad]");
   // One shift per sample moves every pixel by the same amount, so bilinear
   // resampling of the padded image is a blend of two rows, then of two
   // columns; clamping the indices is the padding (no padded copy is made).
-  if (!images.is_cpu()) return shift_images_with_tensor_ops(images, shifts);
+  if (!images.is_cpu()) return in_format(shift_images_with_tensor_ops(images, shifts), format);
   const torch::Tensor input =
       images.scalar_type() == torch::kByte ? images.contiguous() : images.to(torch::kFloat).contiguous();
   const torch::Tensor s = shifts.to(torch::kCPU, torch::kDouble).contiguous();
-  torch::Tensor out = torch::empty(images.sizes(), images.options().dtype(torch::kFloat));
+  torch::Tensor out = torch::empty(
+      images.sizes(), images.options()
+                          .dtype(format.dtype)
+                          .memory_format(format.channels_last ? torch::MemoryFormat::ChannelsLast
+                                                              : torch::MemoryFormat::Contiguous));
   if (input.scalar_type() == torch::kByte) {
-    shift_batch_on_cpu<std::uint8_t>(input, s, out);
+    shift_batch_on_cpu<std::uint8_t>(input, s, format, out);
   } else {
-    shift_batch_on_cpu<float>(input, s, out);
+    shift_batch_on_cpu<float>(input, s, format, out);
   }
   return out;
 }
@@ -119,8 +152,9 @@ torch::Tensor draw_shifts(int64_t batch, int pad, bool subpixel, at::Generator& 
   return torch::randint(-pad, pad + 1, {batch, 2}, generator).to(torch::kFloat);
 }
 
-torch::Tensor random_shift(const torch::Tensor& images, int pad, bool subpixel, at::Generator& generator) {
-  return shift_images(images, draw_shifts(images.size(0), pad, subpixel, generator), pad);
+torch::Tensor random_shift(const torch::Tensor& images, int pad, bool subpixel, at::Generator& generator,
+                           const InputFormat& format) {
+  return shift_images_as(images, draw_shifts(images.size(0), pad, subpixel, generator), pad, format);
 }
 
 }  // namespace rltsc_agent

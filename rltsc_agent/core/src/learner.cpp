@@ -184,6 +184,11 @@ EncoderOutput Learner::encode_student(const torch::Tensor& obs) {
   return student_encoder->encode(obs);
 }
 
+EncoderOutput Learner::encode_student_view(const torch::Tensor& view) {
+  if (!config_.pixels()) return {torch::Tensor(), view};
+  return student_encoder->encode_input(view);
+}
+
 torch::Tensor Learner::policy_input(const EncoderOutput& student) {
   if (actor_head) return actor_head->forward(student.conv.detach());
   return student.feature.detach();
@@ -206,24 +211,26 @@ AugmentedBatch Learner::augment(const Batch& batch) {
   const torch::Tensor obs = batch.obs.to(device_), next = batch.next_obs.to(device_);
   const int pad = config_.aug_pad;
   const bool subpixel = config_.aug_subpixel;
-  views.obs_student = random_shift(obs, pad, subpixel, generator_);
-  views.obs_teacher = random_shift(obs, pad, subpixel, generator_);
-  views.next_obs_student = random_shift(next, pad, subpixel, generator_);
-  if (config_.tsc()) views.next_obs_teacher = random_shift(next, pad, subpixel, generator_);
+  // Every encoder reads the same format: the views are written in it.
+  const InputFormat format = student_encoder->input_format();
+  views.obs_student = random_shift(obs, pad, subpixel, generator_, format);
+  views.obs_teacher = random_shift(obs, pad, subpixel, generator_, format);
+  views.next_obs_student = random_shift(next, pad, subpixel, generator_, format);
+  if (config_.tsc()) views.next_obs_teacher = random_shift(next, pad, subpixel, generator_, format);
   return views;
 }
 
 Learner::Encodings Learner::encode(const AugmentedBatch& views) {
   Encodings h;
-  const EncoderOutput student = encode_student(views.obs_student);
+  const EncoderOutput student = encode_student_view(views.obs_student);
   h.student = student.feature;
   h.student_conv = student.conv;
   if (!config_.pixels()) return h;
   if (config_.tsc() && config_.tsc_teacher_grad) {
-    h.teacher = teacher_encoder->forward(views.obs_teacher);
+    h.teacher = teacher_encoder->forward_input(views.obs_teacher);
   } else {
     torch::NoGradGuard no_grad;  // the contrastive key only
-    h.teacher = teacher_encoder->forward(views.obs_teacher);
+    h.teacher = teacher_encoder->forward_input(views.obs_teacher);
   }
   return h;
 }
@@ -231,7 +238,7 @@ Learner::Encodings Learner::encode(const AugmentedBatch& views) {
 torch::Tensor Learner::td_target(const AugmentedBatch& views) {
   torch::NoGradGuard no_grad;
   // a' ~ pi(. | o'_s): the actor reads the current student.
-  const EncoderOutput next_student = encode_student(views.next_obs_student);
+  const EncoderOutput next_student = encode_student_view(views.next_obs_student);
   const PolicyOutput next =
       actor->forward(policy_input(next_student), normal_noise(next_student.feature.size(0)));
   // The target critic reads o'_s through the current student, its EMA copy,
@@ -239,14 +246,14 @@ torch::Tensor Learner::td_target(const AugmentedBatch& views) {
   const bool ema = config_.tsc_target_encoders == "ema_copy";
   torch::Tensor next_feature = next_student.feature;
   if (config_.curl_encoder()) {
-    next_feature = teacher_encoder->forward(views.next_obs_student);
+    next_feature = teacher_encoder->forward_input(views.next_obs_student);
   } else if (ema && config_.pixels()) {
-    next_feature = student_target_encoder->forward(views.next_obs_student);
+    next_feature = student_target_encoder->forward_input(views.next_obs_student);
   }
   TwinQ next_value = target_critic->forward(next_feature, next.action);
   if (config_.tsc()) {
     Encoder& teacher = ema ? teacher_target_encoder : teacher_encoder;
-    const torch::Tensor next_teacher = teacher->forward(views.next_obs_teacher);
+    const torch::Tensor next_teacher = teacher->forward_input(views.next_obs_teacher);
     next_value = teacher_student_average(next_value, target_critic->forward(next_teacher, next.action));
   }
   const torch::Tensor soft_value = torch::min(next_value.first, next_value.second) - alpha() * next.log_prob;

@@ -45,7 +45,7 @@ EncoderImpl::EncoderImpl(bool curl, int64_t channels, int64_t height, int64_t wi
   register_module("convs", convs);
   {
     torch::NoGradGuard no_grad;
-    flat_dim = conv_features(torch::zeros({1, channels, height, width})).size(1);
+    flat_dim = conv_features(input(torch::zeros({1, channels, height, width}))).size(1);
   }
   fc = register_module("fc", nn::Linear(flat_dim, feature_dim));
   norm = register_module("norm", nn::LayerNorm(nn::LayerNormOptions({feature_dim})));
@@ -64,12 +64,20 @@ void EncoderImpl::use_channels_last() {
   }
 }
 
-torch::Tensor EncoderImpl::conv_features(const torch::Tensor& pixels) {
-  torch::Tensor input = pixels.to(torch::kFloat).mul(1.0 / 255.0);
-  // The cast autocast would make at the first convolution, made before the
-  // NHWC copy so that the copy moves half the bytes (~3x faster input here).
-  if (bf16 && input.is_cpu()) input = input.to(torch::kBFloat16);
-  if (channels_last) input = input.contiguous(torch::MemoryFormat::ChannelsLast);
+InputFormat EncoderImpl::input_format() const {
+  // bf16: the cast autocast would make at the first convolution, made
+  // before the NHWC copy so that the copy moves half the bytes.
+  const bool low = bf16 && stem->weight.device().is_cpu();
+  return {1.0 / 255.0, low ? torch::kBFloat16 : torch::kFloat, channels_last};
+}
+
+torch::Tensor EncoderImpl::input(const torch::Tensor& pixels) const {
+  const InputFormat format = input_format();
+  torch::Tensor x = pixels.to(torch::kFloat).mul(format.scale).to(format.dtype);
+  return format.channels_last ? x.contiguous(torch::MemoryFormat::ChannelsLast) : x;
+}
+
+torch::Tensor EncoderImpl::conv_features(const torch::Tensor& input) {
   torch::Tensor x = stem(input);
   if (curl_layout) {
     x = torch::relu(x);
@@ -84,7 +92,9 @@ torch::Tensor EncoderImpl::conv_features(const torch::Tensor& pixels) {
   return x.flatten(1);
 }
 
-EncoderOutput EncoderImpl::encode(const torch::Tensor& pixels) {
+EncoderOutput EncoderImpl::encode(const torch::Tensor& pixels) { return encode_input(input(pixels)); }
+
+EncoderOutput EncoderImpl::encode_input(const torch::Tensor& input) {
   auto encode_part = [this](const torch::Tensor& part) {
     EncoderOutput out;
     {
@@ -94,9 +104,9 @@ EncoderOutput EncoderImpl::encode(const torch::Tensor& pixels) {
     out.feature = project_and_normalize(fc, norm, out.conv, bf16);
     return out;
   };
-  if (chunk <= 0 || pixels.size(0) <= chunk) return encode_part(pixels);
+  if (chunk <= 0 || input.size(0) <= chunk) return encode_part(input);
   std::vector<torch::Tensor> convs, features;
-  for (const torch::Tensor& part : pixels.split(chunk)) {
+  for (const torch::Tensor& part : input.split(chunk)) {
     EncoderOutput out = encode_part(part);
     convs.push_back(out.conv);
     features.push_back(out.feature);
@@ -105,6 +115,8 @@ EncoderOutput EncoderImpl::encode(const torch::Tensor& pixels) {
 }
 
 torch::Tensor EncoderImpl::forward(const torch::Tensor& pixels) { return encode(pixels).feature; }
+
+torch::Tensor EncoderImpl::forward_input(const torch::Tensor& input) { return encode_input(input).feature; }
 
 torch::Tensor project_and_normalize(torch::nn::Linear& fc, torch::nn::LayerNorm& norm,
                                     const torch::Tensor& conv, bool bf16) {

@@ -75,6 +75,32 @@ TEST(Augmentation, PixelLoopsMatchTensorOpsForBytesAndFloats) {
                               1e-5, 1e-3));
 }
 
+// The one-pass shift into an encoder's format is the shift, then the scale,
+// the cast and the layout copy, to the bit, for every combination.
+TEST(Augmentation, ShiftInAnInputFormatEqualsShiftThenConvert) {
+  auto generator = at::detail::createCPUGenerator(8);
+  const torch::Tensor bytes = torch::randint(0, 256, {4, 9, 84, 84}, generator, torch::kByte);
+  const torch::Tensor shifts = draw_shifts(4, 4, true, generator);
+  const torch::Tensor plain = shift_images(bytes, shifts, 4);
+  for (const auto dtype : {torch::kFloat, torch::kBFloat16}) {
+    for (const bool nhwc : {false, true}) {
+      const InputFormat format{1.0 / 255.0, dtype, nhwc};
+      const torch::Tensor direct = shift_images_as(bytes, shifts, 4, format);
+      EXPECT_EQ(direct.scalar_type(), dtype);
+      EXPECT_EQ(direct.is_contiguous(torch::MemoryFormat::ChannelsLast), nhwc);
+      EXPECT_EQ(direct.sizes(), bytes.sizes());
+      const torch::Tensor expected = plain.mul(1.0 / 255.0).to(dtype);
+      EXPECT_TRUE(torch::equal(direct, expected)) << "dtype " << dtype << " nhwc " << nhwc;
+    }
+  }
+  // Without padding there is no shift: only the conversion.
+  const InputFormat nhwc_bf16{1.0 / 255.0, torch::kBFloat16, true};
+  const torch::Tensor unshifted = shift_images_as(bytes, shifts, 0, nhwc_bf16);
+  EXPECT_TRUE(torch::equal(unshifted, bytes.to(torch::kFloat).mul(1.0 / 255.0).to(torch::kBFloat16)));
+  EXPECT_TRUE(unshifted.is_contiguous(torch::MemoryFormat::ChannelsLast));
+  EXPECT_THROW(shift_images_as(bytes, shifts, 4, InputFormat{1.0, torch::kHalf, false}), c10::Error);
+}
+
 TEST(Augmentation, TensorOpsMatchGeneralBilinearSampler) {
   const torch::Tensor x = ramp_images(3);
   const torch::Tensor shifts = torch::tensor({{0.3f, -1.7f}, {-4.0f, 4.0f}, {2.5f, 0.0f}});

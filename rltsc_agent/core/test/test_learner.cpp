@@ -72,10 +72,10 @@ TEST(Learner, TscTargetMatchesTheSpecInDoublePrecision) {
   learner.generator().set_state(state);
   torch::NoGradGuard no_grad;
   const auto noise = torch::randn({kBatch, 2}, learner.generator());
-  const auto fs = learner.student_encoder->forward(views.next_obs_student);
-  const auto ft = learner.teacher_encoder->forward(views.next_obs_teacher);
+  const auto fs = learner.student_encoder->forward_input(views.next_obs_student);
+  const auto ft = learner.teacher_encoder->forward_input(views.next_obs_teacher);
   const auto policy = learner.actor->forward(
-      learner.actor_head->forward(learner.student_encoder->encode(views.next_obs_student).conv), noise);
+      learner.actor_head->forward(learner.student_encoder->encode_input(views.next_obs_student).conv), noise);
   auto [s1, s2] = learner.target_critic->forward(fs, policy.action);
   auto [t1, t2] = learner.target_critic->forward(ft, policy.action);
   const auto v1 = 0.5 * (d(s1) + d(t1)), v2 = 0.5 * (d(s2) + d(t2));
@@ -102,8 +102,8 @@ TEST(Learner, TscEstimateAveragesStudentAndTeacherForBothTwins) {
   const auto h = learner.encode(views);
   const auto [q1, q2] = learner.critic_estimates(h, views.action);
   // From the encoders themselves: the student on o_s, the teacher on o_t.
-  const auto fs = learner.student_encoder->forward(views.obs_student);
-  const auto ft = learner.teacher_encoder->forward(views.obs_teacher);
+  const auto fs = learner.student_encoder->forward_input(views.obs_student);
+  const auto ft = learner.teacher_encoder->forward_input(views.obs_teacher);
   const auto [s1, s2] = learner.critic->forward(fs, views.action);
   const auto [t1, t2] = learner.critic->forward(ft, views.action);
   EXPECT_FALSE(torch::allclose(s1, t1, 1e-3, 1e-4));  // the teacher really differs
@@ -111,9 +111,9 @@ TEST(Learner, TscEstimateAveragesStudentAndTeacherForBothTwins) {
   EXPECT_TRUE(torch::allclose(q2, 0.5 * (s2 + t2)));
   // Student and teacher swapped (each on the other's view) is another value.
   const auto [w1, w2] =
-      learner.critic->forward(learner.teacher_encoder->forward(views.obs_student), views.action);
+      learner.critic->forward(learner.teacher_encoder->forward_input(views.obs_student), views.action);
   const auto [v1, v2] =
-      learner.critic->forward(learner.student_encoder->forward(views.obs_teacher), views.action);
+      learner.critic->forward(learner.student_encoder->forward_input(views.obs_teacher), views.action);
   EXPECT_FALSE(torch::allclose(q1, 0.5 * (w1 + v1), 1e-4, 1e-5));
 }
 
@@ -321,14 +321,14 @@ TEST(Learner, CurlTargetReadsTheEmaKeyEncoder) {
   torch::NoGradGuard no_grad;
   const auto noise = torch::randn({kBatch, 2}, learner.generator());
   const auto policy = learner.actor->forward(
-      learner.actor_head->forward(learner.student_encoder->encode(views.next_obs_student).conv), noise);
-  const auto key = learner.teacher_encoder->forward(views.next_obs_student);
+      learner.actor_head->forward(learner.student_encoder->encode_input(views.next_obs_student).conv), noise);
+  const auto key = learner.teacher_encoder->forward_input(views.next_obs_student);
   auto [k1, k2] = learner.target_critic->forward(key, policy.action);
   const double alpha = learner.alpha().item<double>();
   const auto expected =
       d(views.reward) + 0.99 * d(views.discount) * (torch::min(d(k1), d(k2)) - alpha * d(policy.log_prob));
   EXPECT_TRUE(torch::allclose(d(y), expected, 1e-5, 1e-6));
-  const auto student = learner.student_encoder->forward(views.next_obs_student);
+  const auto student = learner.student_encoder->forward_input(views.next_obs_student);
   auto [s1, s2] = learner.target_critic->forward(student, policy.action);
   const auto with_student =
       d(views.reward) + 0.99 * d(views.discount) * (torch::min(d(s1), d(s2)) - alpha * d(policy.log_prob));

@@ -67,6 +67,11 @@ TEST(Networks, ChannelsLastChangesLayoutNotValues) {
   // bf16 autocast: close to fp32 (bf16 keeps ~3 significant digits), output still fp32.
   encoder->bf16 = true;
   const auto low = encoder->forward(x);
+  // An input made in its format by the augmentation encodes the same.
+  EXPECT_EQ(encoder->input_format().dtype, torch::kBFloat16);
+  EXPECT_TRUE(encoder->input_format().channels_last);
+  EXPECT_TRUE(torch::equal(
+      encoder->forward_input(shift_images_as(x, torch::zeros({4, 2}), 0, encoder->input_format())), low));
   EXPECT_EQ(low.scalar_type(), torch::kFloat);
   EXPECT_LT((low - nchw).abs().max().item<float>(), 0.1f);
   EXPECT_GT(torch::cosine_similarity(low.flatten(), nchw.flatten(), 0).item<float>(), 0.999f);

@@ -12,6 +12,21 @@ namespace rltsc_agent {
 /// float (dx, dy) in [-pad, pad]. Returns float [B, C, H, W] on images' device.
 torch::Tensor shift_images(const torch::Tensor& images, const torch::Tensor& shifts, int pad);
 
+/// How an encoder wants its input: pixel values times `scale`, as `dtype`,
+/// NCHW or NHWC (`channels_last`) in memory.
+struct InputFormat {
+  double scale = 1.0;
+  torch::ScalarType dtype = torch::kFloat;
+  bool channels_last = false;
+};
+
+/// shift_images written straight in `format`: on a CPU the resampling, the
+/// scale, the cast and the layout are one pass over the batch instead of
+/// four. Equal, value for value, to shift_images followed by
+/// `.mul(scale).to(dtype)` and the layout copy.
+torch::Tensor shift_images_as(const torch::Tensor& images, const torch::Tensor& shifts, int pad,
+                              const InputFormat& format);
+
 /// The same resampling as shift_images for shifts within the padding, built
 /// from tensor ops (a gather and a lerp per axis, per sample): what runs on a
 /// GPU; on a CPU shift_images uses plain loops instead, tested against this.
@@ -22,7 +37,8 @@ torch::Tensor shift_images_with_tensor_ops(const torch::Tensor& images, const to
 /// so that results do not depend on the device. Returns [B, 2].
 torch::Tensor draw_shifts(int64_t batch, int pad, bool subpixel, at::Generator& generator);
 
-/// draw_shifts + shift_images.
-torch::Tensor random_shift(const torch::Tensor& images, int pad, bool subpixel, at::Generator& generator);
+/// draw_shifts + shift_images (shift_images_as with a format).
+torch::Tensor random_shift(const torch::Tensor& images, int pad, bool subpixel, at::Generator& generator,
+                           const InputFormat& format = {});
 
 }  // namespace rltsc_agent

@@ -47,7 +47,9 @@ struct UpdateMetrics {
   bool actor_updated = false;
 };
 
-/// The augmented views of one batch, on the learner's device.
+/// The augmented views of one batch, on the learner's device; pixel views
+/// in the encoders' input format (EncoderImpl::input_format: scaled, cast,
+/// laid out), for encode_input / forward_input.
 struct AugmentedBatch {
   torch::Tensor obs_student, obs_teacher;            ///< o_s, o_t (pixels) or the state
   torch::Tensor next_obs_student, next_obs_teacher;  ///< o'_s, o'_t
@@ -156,6 +158,8 @@ class Learner {
  private:
   /// Student conv output and feature of observations (states: feature only).
   EncoderOutput encode_student(const torch::Tensor& obs);
+  /// The same for an augmented view, already in the encoder's input format.
+  EncoderOutput encode_student_view(const torch::Tensor& view);
   torch::Tensor policy_input(const EncoderOutput& student);
   torch::Tensor normal_noise(int64_t rows);
   void build_optimizers();

@@ -4,6 +4,8 @@
 
 #include <utility>
 
+#include "rltsc_agent/augmentation.h"
+
 namespace rltsc_agent {
 
 /// An encoder's two outputs: the flattened conv activations (bf16 under
@@ -42,7 +44,16 @@ struct EncoderImpl : torch::nn::Module {
   torch::Tensor forward(const torch::Tensor& pixels);
   /// The conv activations and the feature, in one pass.
   EncoderOutput encode(const torch::Tensor& pixels);
-  torch::Tensor conv_features(const torch::Tensor& pixels);
+
+  /// What the convolutions read: pixels / 255, bf16 under bf16 on a CPU,
+  /// NHWC under channels_last. Augmented views are written in it directly
+  /// (shift_images_as), and encode_input / forward_input take them as they are.
+  InputFormat input_format() const;
+  torch::Tensor input(const torch::Tensor& pixels) const;
+  EncoderOutput encode_input(const torch::Tensor& input);
+  torch::Tensor forward_input(const torch::Tensor& input);
+  /// The convolutions on an input, flattened [B, flat_dim].
+  torch::Tensor conv_features(const torch::Tensor& input);
 
   bool curl_layout;
   torch::nn::Conv2d stem{nullptr};
