@@ -29,39 +29,58 @@ torch::Tensor shift_along(const torch::Tensor& image, int64_t dim, double offset
 
 // One sample [C, H, W] resampled at (y + dy, x + dx), positions clamped to the
 // image (= replicate padding): rows blended first, then columns, each value
-// times `scale` stored as Out at out + c * channel_step + (y * width + x) *
-// pixel_step (NCHW: pixel_step 1; NHWC: channel_step 1). Written as plain
-// loops because on a CPU the equivalent tensor ops (a gather and a lerp per
-// axis, per sample) cost 4-7x more (20-45 ms vs 6 ms per 128-sample view).
+// times `scale`, stored as Out in NCHW or NHWC order. Row by row, all
+// channels at once, so that an NHWC row is written in order. One shift per
+// sample makes every access a contiguous run plus clamped edges, which the
+// compiler vectorises (a gather per pixel cost ~3x more; tensor ops 4-7x).
 template <typename Pixel, typename Out>
 void shift_one_sample(const Pixel* image, Out* out, int64_t channels, int64_t height, int64_t width,
-                      double dx, double dy, float scale, int64_t channel_step, int64_t pixel_step) {
+                      double dx, double dy, float scale, bool nhwc) {
   const double row_start = std::floor(dy), col_start = std::floor(dx);
   const float row_weight = static_cast<float>(dy - row_start);
   const float col_weight = static_cast<float>(dx - col_start);
   const int64_t row_offset = static_cast<int64_t>(row_start);
   const int64_t col_offset = static_cast<int64_t>(col_start);
   auto clamp = [](int64_t i, int64_t size) { return std::min(std::max(i, int64_t{0}), size - 1); };
-  std::vector<int64_t> left(width), right(width);
-  for (int64_t x = 0; x < width; ++x) {
-    left[x] = clamp(x + col_offset, width);
-    right[x] = clamp(x + col_offset + 1, width);
-  }
-  std::vector<float> blended_row(width);
-  for (int64_t c = 0; c < channels; ++c) {
-    const Pixel* plane = image + c * height * width;
-    for (int64_t y = 0; y < height; ++y) {
-      const Pixel* top = plane + clamp(y + row_offset, height) * width;
-      const Pixel* bottom = plane + clamp(y + row_offset + 1, height) * width;
-      for (int64_t x = 0; x < width; ++x) {
-        const float a = static_cast<float>(top[x]), b = static_cast<float>(bottom[x]);
-        blended_row[x] = a + row_weight * (b - a);
+  // ext[k] = the row blend at column clamp(k + col_offset), k = 0..width: the
+  // columns the output's two taps read. Interior k read column k + offset.
+  const int64_t first = std::min(std::max(-col_offset, int64_t{0}), width + 1);
+  const int64_t last = std::max(std::min(width - col_offset, width + 1), first);  // [first, last) interior
+  std::vector<float> ext(width + 1), row(channels * width);  // row: [C][W] of output row y
+  for (int64_t y = 0; y < height; ++y) {
+    const int64_t top_row = clamp(y + row_offset, height) * width;
+    const int64_t bottom_row = clamp(y + row_offset + 1, height) * width;
+    for (int64_t c = 0; c < channels; ++c) {
+      const Pixel* top = image + c * height * width + top_row;
+      const Pixel* bottom = image + c * height * width + bottom_row;
+      const Pixel* top_at = top + col_offset;
+      const Pixel* bottom_at = bottom + col_offset;
+      for (int64_t k = first; k < last; ++k) {
+        const float a = static_cast<float>(top_at[k]), b = static_cast<float>(bottom_at[k]);
+        ext[k] = a + row_weight * (b - a);
       }
-      Out* out_row = out + c * channel_step + y * width * pixel_step;
+      const float left_edge = static_cast<float>(top[0]) +
+                              row_weight * (static_cast<float>(bottom[0]) - static_cast<float>(top[0]));
+      const float right_edge =
+          static_cast<float>(top[width - 1]) +
+          row_weight * (static_cast<float>(bottom[width - 1]) - static_cast<float>(top[width - 1]));
+      for (int64_t k = 0; k < first; ++k) ext[k] = left_edge;
+      for (int64_t k = last; k <= width; ++k) ext[k] = right_edge;
+      float* out_row = row.data() + c * width;
       for (int64_t x = 0; x < width; ++x) {
-        const float a = blended_row[left[x]], b = blended_row[right[x]];
-        const float value = a + col_weight * (b - a);
-        out_row[x * pixel_step] = static_cast<Out>(scale == 1.0f ? value : value * scale);
+        const float value = ext[x] + col_weight * (ext[x + 1] - ext[x]);
+        out_row[x] = value * scale;
+      }
+    }
+    if (nhwc) {
+      Out* pixel = out + y * width * channels;
+      for (int64_t x = 0; x < width; ++x) {
+        for (int64_t c = 0; c < channels; ++c) *pixel++ = static_cast<Out>(row[c * width + x]);
+      }
+    } else {
+      for (int64_t c = 0; c < channels; ++c) {
+        Out* plane_row = out + (c * height + y) * width;
+        for (int64_t x = 0; x < width; ++x) plane_row[x] = static_cast<Out>(row[c * width + x]);
       }
     }
   }
@@ -72,14 +91,13 @@ void shift_batch_on_cpu(const torch::Tensor& images, const torch::Tensor& shifts
                         torch::Tensor& out) {
   const int64_t channels = images.size(1), height = images.size(2), width = images.size(3);
   const int64_t sample_size = channels * height * width;
-  const int64_t channel_step = nhwc ? 1 : height * width, pixel_step = nhwc ? channels : 1;
   const Pixel* in = images.data_ptr<Pixel>();
   Out* result = out.data_ptr<Out>();
   const auto shift = shifts.accessor<double, 2>();
   at::parallel_for(0, images.size(0), 1, [&](int64_t begin, int64_t end) {
     for (int64_t i = begin; i < end; ++i) {
       shift_one_sample(in + i * sample_size, result + i * sample_size, channels, height, width, shift[i][0],
-                       shift[i][1], scale, channel_step, pixel_step);
+                       shift[i][1], scale, nhwc);
     }
   });
 }
