@@ -4,6 +4,8 @@
 // the ratio to a large matrix product's GFLOP/s measured in the same run.
 //   rltsc_learner_bench [updates=N] [modes=rltsc,curl,...] [batches=128,512] [key=value ...]
 
+#include <torch/cuda.h>
+
 #include <chrono>
 #include <cstdio>
 #include <sstream>
@@ -79,14 +81,27 @@ double update_flops(Learner& learner, const AgentConfig& c, const ObservationSpe
   return flops;
 }
 
-// A 2048^3 matrix product's rate: fp32 (BLAS's sgemm) or bf16 (oneDNN on
-// CPUs with bf16 in hardware), the two ceilings an update is held against.
-double matmul_gflops(torch::ScalarType dtype) {
-  const torch::Tensor a = torch::randn({2048, 2048}).to(dtype), b = torch::randn({2048, 2048}).to(dtype);
+// Waits for the device's queued work (a no-op on the CPU).
+void synchronize(const torch::Device& device) {
+  if (device.is_cuda()) torch::cuda::synchronize();
+}
+
+// A matrix product's rate on the learner's device: fp32 (BLAS's sgemm on a
+// CPU) or bf16 (oneDNN on CPUs with bf16 in hardware; tensor cores on a
+// GPU), the two ceilings an update is held against. 2048^3 on a CPU; a GPU
+// needs 8192^3 (and more repetitions) to reach its rate.
+double matmul_gflops(torch::ScalarType dtype, const torch::Device& device) {
+  const int64_t n = device.is_cuda() ? 8192 : 2048;
+  const int repeats = device.is_cuda() ? 20 : 5;
+  const auto options = torch::TensorOptions().device(device);
+  const torch::Tensor a = torch::randn({n, n}, options).to(dtype),
+                      b = torch::randn({n, n}, options).to(dtype);
   torch::Tensor c = a.mm(b);
+  synchronize(device);
   const auto start = Clock::now();
-  for (int i = 0; i < 5; ++i) c = a.mm(b);
-  return 5 * 2.0 * 2048 * 2048 * 2048 / seconds_since(start) / 1e9;
+  for (int i = 0; i < repeats; ++i) c = a.mm(b);
+  synchronize(device);
+  return repeats * 2.0 * n * n * n / seconds_since(start) / 1e9;
 }
 
 Batch random_batch(const ObservationSpec& spec, int size, bool pixels) {
@@ -130,13 +145,19 @@ int main(int argc, char** argv) {
     // The reference product uses every thread (BLAS included), whatever the
     // updates are given.
     set_blas_threads(base.agent.threads);
-    const double reference = matmul_gflops(torch::kFloat);
-    const double bf16_reference = matmul_gflops(torch::kBFloat16);
+    const torch::Device device(base.agent.device);
+    const double reference = matmul_gflops(torch::kFloat, device);
+    const double bf16_reference = matmul_gflops(torch::kBFloat16, device);
     set_blas_threads(base.agent.blas_threads);
-    std::printf(
-        "threads %d (BLAS %d in updates), 2048^3 products on %d threads: sgemm %.1f GFLOP/s, bf16 %.1f "
-        "GFLOP/s\n",
-        torch::get_num_threads(), base.agent.blas_threads, base.agent.threads, reference, bf16_reference);
+    if (device.is_cuda()) {
+      std::printf("device %s, 8192^3 products: fp32 %.1f GFLOP/s, bf16 %.1f GFLOP/s\n",
+                  base.agent.device.c_str(), reference, bf16_reference);
+    } else {
+      std::printf(
+          "threads %d (BLAS %d in updates), 2048^3 products on %d threads: sgemm %.1f GFLOP/s, bf16 %.1f "
+          "GFLOP/s\n",
+          torch::get_num_threads(), base.agent.blas_threads, base.agent.threads, reference, bf16_reference);
+    }
     std::printf("%-13s %6s %11s %12s %9s %9s %9s\n", "mode", "batch", "updates/s", "GFLOP/update", "GFLOP/s",
                 "vs sgemm", "vs bf16");
     for (const std::string& mode : modes) {
@@ -149,8 +170,10 @@ int main(int argc, char** argv) {
         const Batch batch = random_batch(spec, batch_size, config.pixels());
         learner.update(batch);  // warm up
         learner.update(batch);
+        synchronize(device);
         const auto start = Clock::now();
         for (int i = 0; i < updates; ++i) learner.update(batch);
+        synchronize(device);
         const double rate = updates / seconds_since(start);
         const double gflop = update_flops(learner, config, spec) * batch_size / 1e9;
         std::printf("%-13s %6d %11.2f %12.1f %9.1f %9.3f %9.3f\n", mode.c_str(), batch_size, rate, gflop,

@@ -11,22 +11,6 @@ namespace rltsc_agent {
 
 namespace {
 
-// Resamples `image` along `dim` at positions offset + 0, 1, ..., size - 1
-// (in pixels; positions outside the image take the edge value, as
-// replicate padding would): the 1-D half of a separable bilinear shift.
-torch::Tensor shift_along(const torch::Tensor& image, int64_t dim, double offset) {
-  const int64_t size = image.size(dim);
-  const double start = std::floor(offset), weight = offset - start;
-  const int64_t taps = weight == 0.0 ? size : size + 1;
-  const torch::Tensor index =
-      (torch::arange(taps, torch::TensorOptions().dtype(torch::kLong).device(image.device())) +
-       static_cast<int64_t>(start))
-          .clamp(0, size - 1);
-  const torch::Tensor window = image.index_select(dim, index).to(torch::kFloat);
-  if (weight == 0.0) return window;
-  return window.narrow(dim, 0, size).lerp(window.narrow(dim, 1, size), weight);
-}
-
 // One sample [C, H, W] resampled at (y + dy, x + dx), positions clamped to the
 // image (= replicate padding): rows blended first, then columns, each value
 // times `scale`, stored as Out in NCHW or NHWC order. Row by row, all
@@ -122,14 +106,23 @@ torch::Tensor in_format(const torch::Tensor& values, const InputFormat& format) 
 }  // namespace
 
 torch::Tensor shift_images_with_tensor_ops(const torch::Tensor& images, const torch::Tensor& shifts) {
-  const torch::Tensor s = shifts.to(torch::kCPU, torch::kDouble).contiguous();
-  const auto shift = s.accessor<double, 2>();
-  torch::Tensor out = torch::empty(images.sizes(), images.options().dtype(torch::kFloat));
-  for (int64_t i = 0; i < images.size(0); ++i) {
-    const torch::Tensor rows = shift_along(images[i], 1, shift[i][1]);
-    out[i].copy_(shift_along(rows, 2, shift[i][0]));
-  }
-  return out;
+  // Bilinear sampling at (x + dx, y + dy) with positions clamped to the
+  // image ("border"), which is what clamping each tap's index gives: one
+  // grid_sampler call for the batch, so a GPU runs it in a few kernels.
+  const int64_t batch = images.size(0), height = images.size(2), width = images.size(3);
+  const auto options = torch::TensorOptions().dtype(torch::kFloat).device(images.device());
+  const torch::Tensor s = shifts.to(options);
+  const torch::Tensor cols =
+      torch::arange(width, options).view({1, 1, width}) + s.select(1, 0).view({batch, 1, 1});
+  const torch::Tensor rows =
+      torch::arange(height, options).view({1, height, 1}) + s.select(1, 1).view({batch, 1, 1});
+  // align_corners: pixel 0 -> -1, pixel size - 1 -> +1.
+  const torch::Tensor grid =
+      torch::stack({cols.mul(2.0 / std::max<int64_t>(width - 1, 1)).sub(1.0).expand({batch, height, width}),
+                    rows.mul(2.0 / std::max<int64_t>(height - 1, 1)).sub(1.0).expand({batch, height, width})},
+                   3);
+  return torch::grid_sampler(images.to(torch::kFloat), grid, /*bilinear*/ 0, /*border*/ 1,
+                             /*align_corners=*/true);
 }
 
 torch::Tensor shift_images(const torch::Tensor& images, const torch::Tensor& shifts, int pad) {

@@ -1,6 +1,7 @@
 #include "rltsc_agent/networks.h"
 
 #include <ATen/autocast_mode.h>
+#include <torch/version.h>
 
 #include <cmath>
 
@@ -15,15 +16,26 @@ nn::Conv2d conv3x3(int64_t in, int64_t out, int64_t stride, int64_t padding) {
 
 // Casts to bf16 only inside this scope; LayerNorm in 1.13 refuses bf16 input
 // with fp32 weights, so callers cast back before normalising.
+// (libtorch 2.4 replaced the CPU-only calls with per-device ones: a GPU
+// machine's PyTorch builds this too.)
 struct AutocastScope {
   explicit AutocastScope(bool on) : on(on) {
     if (!on) return;
+#if TORCH_VERSION_MAJOR > 2 || (TORCH_VERSION_MAJOR == 2 && TORCH_VERSION_MINOR >= 4)
+    at::autocast::set_autocast_enabled(at::kCPU, true);
+    at::autocast::set_autocast_dtype(at::kCPU, at::kBFloat16);
+#else
     at::autocast::set_cpu_enabled(true);
     at::autocast::set_autocast_cpu_dtype(at::kBFloat16);
+#endif
   }
   ~AutocastScope() {
     if (!on) return;
+#if TORCH_VERSION_MAJOR > 2 || (TORCH_VERSION_MAJOR == 2 && TORCH_VERSION_MINOR >= 4)
+    at::autocast::set_autocast_enabled(at::kCPU, false);
+#else
     at::autocast::set_cpu_enabled(false);
+#endif
     at::autocast::clear_cache();
   }
   bool on;

@@ -66,13 +66,17 @@ TEST(Augmentation, PixelLoopsMatchTensorOpsForBytesAndFloats) {
   const torch::Tensor shifts = draw_shifts(5, 4, true, generator);
   const torch::Tensor from_bytes = shift_images(bytes, shifts, 4);
   EXPECT_EQ(from_bytes.scalar_type(), torch::kFloat);
-  EXPECT_TRUE(torch::allclose(from_bytes, shift_images_with_tensor_ops(bytes, shifts), 1e-5, 1e-3));
+  // The grid sampler rounds its positions in float: within 0.02 of a grey level.
+  EXPECT_LT((from_bytes - shift_images_with_tensor_ops(bytes, shifts)).abs().max().item<float>(), 0.02f);
   EXPECT_TRUE(torch::allclose(from_bytes, shift_images(bytes.to(torch::kFloat), shifts, 4), 1e-5, 1e-4));
   // A non-contiguous view reads the same pixels as its contiguous copy.
   const torch::Tensor strided = bytes.transpose(2, 3);
   EXPECT_TRUE(torch::equal(shift_images(strided, shifts, 4), shift_images(strided.contiguous(), shifts, 4)));
-  EXPECT_TRUE(torch::allclose(shift_images_with_tensor_ops(strided, shifts), shift_images(strided, shifts, 4),
-                              1e-5, 1e-3));
+  EXPECT_LT((shift_images_with_tensor_ops(strided, shifts) - shift_images(strided, shifts, 4))
+                .abs()
+                .max()
+                .item<float>(),
+            0.02f);
 }
 
 // The one-pass shift into an encoder's format is the shift, then the scale,

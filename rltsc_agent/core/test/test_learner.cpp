@@ -1,6 +1,7 @@
 #include <dlfcn.h>
 #include <gtest/gtest.h>
 
+#include <cstdlib>
 #include <fstream>
 
 #include "rltsc_agent/learner.h"
@@ -10,9 +11,21 @@ namespace {
 
 constexpr int kBatch = 6;
 
+// RLTSC_TEST_DEVICE=cuda runs these on a GPU (tools/gpu_check.sh); cpu otherwise.
+std::string test_device() {
+  const char* device = std::getenv("RLTSC_TEST_DEVICE");
+  return device != nullptr && *device != '\0' ? device : "cpu";
+}
+
+// A draw from the learner's (CPU) generator, on the learner's device.
+torch::Tensor noise_like_policy(Learner& learner) {
+  return torch::randn({kBatch, 2}, learner.generator()).to(torch::Device(learner.config().device));
+}
+
 AgentConfig tiny(const std::string& mode) {
   AgentConfig c;
   c.mode = mode;
+  c.device = test_device();
   c.feature_dim = 8;
   c.hidden_dim = 16;
   c.projection_dim = 6;
@@ -71,7 +84,7 @@ TEST(Learner, TscTargetMatchesTheSpecInDoublePrecision) {
   // Replay the same policy noise and recompute y = r + g d (min_j V'_j - a log pi).
   learner.generator().set_state(state);
   torch::NoGradGuard no_grad;
-  const auto noise = torch::randn({kBatch, 2}, learner.generator());
+  const auto noise = noise_like_policy(learner);
   const auto fs = learner.student_encoder->forward_input(views.next_obs_student);
   const auto ft = learner.teacher_encoder->forward_input(views.next_obs_teacher);
   const auto policy = learner.actor->forward(
@@ -158,7 +171,7 @@ TEST(Learner, ActorAndTemperatureLossesMatchTheirFormulas) {
     {
       torch::NoGradGuard no_grad;
       learner.generator().set_state(state);
-      const auto noise = torch::randn({kBatch, 2}, learner.generator());
+      const auto noise = noise_like_policy(learner);
       const auto policy = learner.actor->forward(learner.policy_input(h), noise);
       const auto [q1, q2] = learner.critic->forward(h.student, policy.action);
       log_pi = d(policy.log_prob);
@@ -319,7 +332,7 @@ TEST(Learner, CurlTargetReadsTheEmaKeyEncoder) {
   const torch::Tensor y = learner.td_target(views);
   learner.generator().set_state(state);
   torch::NoGradGuard no_grad;
-  const auto noise = torch::randn({kBatch, 2}, learner.generator());
+  const auto noise = noise_like_policy(learner);
   const auto policy = learner.actor->forward(
       learner.actor_head->forward(learner.student_encoder->encode_input(views.next_obs_student).conv), noise);
   const auto key = learner.teacher_encoder->forward_input(views.next_obs_student);

@@ -189,6 +189,17 @@ Image Renderer::render(mjData* data, int camera_id, int width, int height) {
   camera_.type = camera_id >= 0 ? mjCAMERA_FIXED : mjCAMERA_FREE;
   camera_.fixedcamid = camera_id;
   mjv_updateScene(model_, data, &option_, nullptr, &camera_, mjCAT_ALL, &scene_);
+  if (tendons_as_boxes_) {
+    for (int i = 0; i < scene_.ngeom; ++i) {
+      mjvGeom& geom = scene_.geoms[i];
+      if (geom.objtype != mjOBJ_TENDON || geom.type != mjGEOM_CAPSULE) continue;
+      // A square section of half-side w shows 2w..2.8w across as it turns,
+      // the capsule 2r: w = 0.9 r draws the string on ~91% of the capsule's
+      // pixels and adds ~14% (test_rendering), where w = r adds ~20%.
+      geom.type = mjGEOM_BOX;
+      geom.size[0] = geom.size[1] = 0.9f * geom.size[0];
+    }
+  }
   const mjrRect viewport = {0, 0, width, height};
   mjr_render(viewport, &scene_, &context_);
 

@@ -2,7 +2,9 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
+#include <random>
 #include <thread>
 
 #include "rltsc_sim/environment.h"
@@ -103,6 +105,62 @@ TEST(Rendering, AnyCameraAndSize) {
   const Image free_camera = env.render(-1, 32, 32);
   EXPECT_EQ(free_camera.rgb.size(), 32u * 32u * 3u);
   EXPECT_THROW(env.render(7, 32, 32), std::invalid_argument);
+}
+
+// ball_in_cup's string drawn as boxes (the fast default) against MuJoCo's
+// own capsules, over frames of episodes with the string slack and taut:
+// the same picture but for a few grey levels on a few pixels, and a string
+// that is really drawn (hiding it differs more).
+TEST(Rendering, TendonBoxesLookLikeMujocosCapsules) {
+  Environment env(pixels("ball_in_cup_catch"));
+  Physics scene(env.physics().path());  // the episode's states, rendered three ways
+  auto show = [&] {
+    const mjModel* m = env.physics().model();
+    std::copy_n(env.physics().data()->qpos, m->nq, scene.data()->qpos);
+    std::copy_n(env.physics().data()->qvel, m->nv, scene.data()->qvel);
+    mj_forward(scene.model(), scene.data());
+  };
+  Renderer boxes(scene.model(), 84, 84, built_render_backend());
+  Renderer capsules(scene.model(), 84, 84, built_render_backend());
+  capsules.set_tendons_as_boxes(false);
+  // Per pixel: where each drawing of the string differs from no string.
+  auto differs = [](const Image& a, const Image& b, size_t pixel) {
+    for (size_t c = 0; c < 3; ++c) {
+      if (std::abs(int{a.rgb[3 * pixel + c]} - int{b.rgb[3 * pixel + c]}) > 32) return true;
+    }
+    return false;
+  };
+  double difference = 0, values = 0, capsule_string = 0, both = 0, box_only = 0;
+  std::mt19937 random(5);
+  std::uniform_real_distribution<double> action(-1.0, 1.0);
+  for (int episode = 0; episode < 2; ++episode) {
+    env.reset(episode);
+    for (int step = 0; step < 60; ++step) {
+      env.step({action(random), action(random)});
+      if (step % 6 != 0) continue;
+      show();
+      const Image fast = boxes.render(scene.data(), 0, 84, 84);
+      const Image exact = capsules.render(scene.data(), 0, 84, 84);
+      scene.model()->tendon_width[0] = 0;  // no string at all
+      const Image without = capsules.render(scene.data(), 0, 84, 84);
+      scene.model()->tendon_width[0] = env.physics().model()->tendon_width[0];
+      for (size_t i = 0; i < fast.rgb.size(); ++i)
+        difference += std::abs(int{fast.rgb[i]} - int{exact.rgb[i]});
+      values += static_cast<double>(fast.rgb.size());
+      for (size_t p = 0; p < fast.rgb.size() / 3; ++p) {
+        const bool by_capsules = differs(exact, without, p), by_boxes = differs(fast, without, p);
+        capsule_string += by_capsules;
+        both += by_capsules && by_boxes;
+        box_only += by_boxes && !by_capsules;
+      }
+    }
+  }
+  EXPECT_LT(difference / values, 0.5) << "mean grey-level difference per value";
+  ASSERT_GT(capsule_string, 100) << "the string is in the frames";
+  EXPECT_GT(both / capsule_string, 0.8) << "the boxes draw the string where the capsules do";
+  EXPECT_LT(box_only / capsule_string, 0.25) << "and hardly anywhere else";
+  std::printf("string pixels %.0f, drawn by both %.0f, by the boxes only %.0f\n", capsule_string, both,
+              box_only);
 }
 
 TEST(Rendering, UnknownCameraIsAnError) {

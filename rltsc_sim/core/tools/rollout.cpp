@@ -1,6 +1,8 @@
 // rltsc_rollout: roll out a task with random, zero or constant actions and
-// print each episode's return; optionally save frames as PNG. No ROS.
+// print each episode's return and the agent steps per second; optionally
+// render (and save) frames. No ROS.
 
+#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -24,6 +26,7 @@ struct Options {
   std::uint64_t seed = 0;
   std::string frames_dir;  // empty: no PNGs
   int frame_every = 1;
+  bool render = false;  // frames rendered (and timed) even when none is saved
 };
 
 void print_usage() {
@@ -36,6 +39,7 @@ void print_usage() {
                "  --action-repeat K     control steps per action (default: the task's)\n"
                "  --save-frames DIR     write the camera frame of every agent step as PNG\n"
                "  --frame-every N       only every Nth frame (default 1)\n"
+               "  --render              render every agent step's frame without saving it (for frames/s)\n"
                "  --width W --height H  image size (default 84 x 84)\n"
                "  --camera C            camera name or index (default 0)\n"
                "  --backend B           osmesa | egl (default: the one this build has)\n";
@@ -72,6 +76,8 @@ Options parse(int argc, char** argv) {
       options.frames_dir = value();
     else if (flag == "--frame-every")
       options.frame_every = std::stoi(value());
+    else if (flag == "--render")
+      options.render = true;
     else if (flag == "--width")
       options.env.image_width = std::stoi(value());
     else if (flag == "--height")
@@ -89,7 +95,7 @@ Options parse(int argc, char** argv) {
   if (options.episodes < 1 || options.frame_every < 1) {
     throw std::invalid_argument("--episodes and --frame-every must be >= 1");
   }
-  options.env.render = !options.frames_dir.empty();
+  options.env.render = options.render || !options.frames_dir.empty();
   return options;
 }
 
@@ -112,6 +118,8 @@ int main(int argc, char** argv) {
     std::mt19937_64 action_rng(options.seed ^ 0x9e3779b97f4a7c15ULL);
     std::uniform_real_distribution<double> uniform(-1.0, 1.0);
     std::vector<double> returns;
+    long agent_steps = 0;
+    const auto start = std::chrono::steady_clock::now();
     for (int episode = 0; episode < options.episodes; ++episode) {
       rltsc_sim::TimeStep step =
           env.reset(episode == 0 ? std::optional<std::uint64_t>(options.seed) : std::nullopt);
@@ -122,6 +130,7 @@ int main(int argc, char** argv) {
         if (options.policy == "random")
           for (double& a : action) a = uniform(action_rng);
         step = env.step(action);
+        ++agent_steps;
         episode_return += step.reward;
         save_frame(options, step);
       }
@@ -130,6 +139,11 @@ int main(int argc, char** argv) {
     }
     const rltsc_sim::MeanStd stats = rltsc_sim::mean_and_std(returns);
     std::printf("mean return over %d episodes: %.3f (std %.3f)\n", options.episodes, stats.mean, stats.std);
+    const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    // With frames, an agent step is the task's action repeat of physics and one render.
+    std::printf("%ld agent steps (action repeat %d) in %.2f s: %.1f %s\n", agent_steps,
+                env.spec().action_repeat, seconds, agent_steps / seconds,
+                options.env.render ? "frames/s" : "agent steps/s (no rendering)");
   } catch (const std::exception& error) {
     std::fprintf(stderr, "rltsc_rollout: %s\n", error.what());
     return 1;

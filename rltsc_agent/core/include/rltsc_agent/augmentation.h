@@ -28,8 +28,9 @@ torch::Tensor shift_images_as(const torch::Tensor& images, const torch::Tensor& 
                               const InputFormat& format);
 
 /// The same resampling as shift_images for shifts within the padding, built
-/// from tensor ops (a gather and a lerp per axis, per sample): what runs on a
-/// GPU; on a CPU shift_images uses plain loops instead, tested against this.
+/// from tensor ops (one bilinear grid sample over the batch, positions
+/// clamped to the image): what runs on a GPU; on a CPU shift_images uses
+/// plain loops instead, tested against this.
 torch::Tensor shift_images_with_tensor_ops(const torch::Tensor& images, const torch::Tensor& shifts);
 
 /// Draws one shift per sample, uniform in [-pad, pad] (continuous if

@@ -45,6 +45,14 @@ class Renderer {
 
   RenderBackend backend() const { return backend_; }
 
+  /// Whether tendon segments are drawn as thin boxes (the default) rather
+  /// than MuJoCo's capsules. MuJoCo 2.2 draws a slack limited tendon
+  /// (ball_in_cup's string) as a hanging curve of many capsules, each a
+  /// tessellated mesh: on llvmpipe ~3/4 of that task's frame. At the tasks'
+  /// sizes the string is under a pixel wide, and thin boxes draw it on the
+  /// same pixels but a few (test_rendering), at a quarter of the cost.
+  void set_tendons_as_boxes(bool boxes) { tendons_as_boxes_ = boxes; }
+
   /// A backend's GL context (defined in renderer.cpp).
   class GlContext;
 
@@ -59,6 +67,7 @@ class Renderer {
   mjvCamera camera_;
   mjrContext context_;
   bool context_made_ = false;
+  bool tendons_as_boxes_ = true;
 };
 
 }  // namespace rltsc_sim

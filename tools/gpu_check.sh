@@ -1,0 +1,136 @@
+#!/usr/bin/env bash
+# The GPU check: the ROS-free cores on a machine with an NVIDIA GPU, CUDA and
+# PyTorch (its libtorch) but no ROS and no Debian packages of ours.
+#
+#   tools/gpu_check.sh prepare          here (Debian 12, network to Debian's
+#                                       mirror): download the .debs the cores
+#                                       need into .gpu_deps/ (git-ignored)
+#   tools/gpu_check.sh run [OUT] [MIN]  there, from the repository root, with
+#                                       .gpu_deps carried: build, test, bench,
+#                                       render, train; figures to OUT
+#                                       (default runs/gpu_check); MIN caps the
+#                                       training's minutes (default 4)
+#
+# What run does, each step logged to OUT/<step>.log and summarised in
+# OUT/summary.txt (a step that fails is recorded and the next one runs):
+#  1. unpacks the .debs: the GL loaders (libglvnd, EGL, OpenGL) into / as
+#     the device notes require, MuJoCo, yaml-cpp, libpng, GoogleTest and the
+#     GL headers into a private prefix;
+#  2. builds rltsc_agent/core (with rltsc_sim/core) against PyTorch's
+#     libtorch (torch.utils.cmake_prefix_path), rendering with EGL, with both
+#     cores' unit tests;
+#  3. runs the simulator tests (EGL rendering) and the learner tests with
+#     RLTSC_TEST_DEVICE=cuda;
+#  4. runs the learner bench on the GPU at batch 128 and 512 (rltsc, curl),
+#     beside the GPU's own fp32/bf16 8192^3 product rates;
+#  5. renders every task with EGL through rltsc_rollout and prints frames/s;
+#  6. trains rltsc on cartpole_swingup with device=cuda for 20k environment
+#     steps (or MIN minutes, whichever ends first) and prints updates/s.
+set -uo pipefail
+ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+DEBS="$ROOT/.gpu_deps"
+
+# Runtime GL pieces (into / on the GPU machine) and build-time packages (into
+# a private prefix). Debian 12's names; MuJoCo's own shared-library needs
+# follow libmujoco2.2.2's Depends.
+GL_PACKAGES=(libglvnd0 libegl1 libopengl0 libgl1 libglx0 libgles2)
+BUILD_PACKAGES=(libmujoco2.2.2 libmujoco-dev libccd2 liblodepng0 libqhull-r8.0 libtinyxml2-9
+  libyaml-cpp0.7 libyaml-cpp-dev libpng16-16 libpng-dev zlib1g-dev libgtest-dev libegl-dev libgl-dev
+  libglvnd-dev libglx-dev libopengl-dev)
+
+prepare() {
+  command -v apt-get >/dev/null || { echo "gpu_check: prepare needs apt-get (Debian 12)" >&2; exit 1; }
+  rm -rf "$DEBS"
+  mkdir -p "$DEBS/gl" "$DEBS/build"
+  (cd "$DEBS/gl" && apt-get download "${GL_PACKAGES[@]}") || exit 1
+  (cd "$DEBS/build" && apt-get download "${BUILD_PACKAGES[@]}") || exit 1
+  du -sh "$DEBS"
+  echo "gpu_check: carry .gpu_deps (and nothing built here); on the GPU machine: tools/gpu_check.sh run \$OUT"
+}
+
+run() {
+  local out="${1:-$ROOT/runs/gpu_check}" minutes="${2:-4}"
+  mkdir -p "$out"
+  local summary="$out/summary.txt" prefix=/tmp/rltsc_gpu_deps build=/tmp/rltsc_gpu_build
+  : >"$summary"
+  note() { echo "$*" | tee -a "$summary"; }
+  step() {  # step NAME COMMAND...: runs, logs, records the exit status
+    local name="$1"
+    shift
+    local start=$SECONDS
+    "$@" >"$out/$name.log" 2>&1
+    local status=$?
+    note "step $name: exit $status in $((SECONDS - start)) s (log $name.log)"
+    return $status
+  }
+  [ -d "$DEBS/gl" ] && [ -d "$DEBS/build" ] || { note "no .gpu_deps: run 'tools/gpu_check.sh prepare' here and carry it"; exit 1; }
+  note "gpu_check $(date -Is) on $(hostname)"
+  nvidia-smi --query-gpu=name,memory.total,driver_version --format=csv,noheader 2>&1 | sed 's/^/gpu: /' | tee -a "$summary"
+  python3 -c 'import torch; print("torch", torch.__version__, "cuda", torch.version.cuda, "available", torch.cuda.is_available())' 2>&1 | tee -a "$summary"
+
+  # 1. packages
+  for deb in "$DEBS"/gl/*.deb; do dpkg -x "$deb" /; done
+  ldconfig
+  rm -rf "$prefix"
+  for deb in "$DEBS"/gl/*.deb "$DEBS"/build/*.deb; do dpkg -x "$deb" "$prefix"; done
+  local libdir="$prefix/usr/lib/x86_64-linux-gnu"
+  export LD_LIBRARY_PATH="$libdir${LD_LIBRARY_PATH:+:$LD_LIBRARY_PATH}"
+  # NVIDIA's EGL vendor file where the driver is mounted (device notes).
+  local vendor=/usr/local/nvidia/share/glvnd/egl_vendor.d/10_nvidia.json
+  [ -f "$vendor" ] && export __EGL_VENDOR_LIBRARY_FILENAMES="$vendor"
+  local torch_cmake
+  torch_cmake="$(python3 -c 'import torch; print(torch.utils.cmake_prefix_path)')" || { note "no PyTorch"; exit 1; }
+
+  # 2. build (Ninja where there is one; every target that can build does)
+  local generator=() keep_going=(-k)
+  command -v ninja >/dev/null && generator=(-G Ninja) && keep_going=(-k 0)
+  # The models and configs from the source tree, whatever the build layout.
+  export RLTSC_MJCF_DIR="$ROOT/rltsc_sim/mjcf" RLTSC_CONFIG_DIR="$ROOT/config"
+  rm -rf "$build"
+  step configure cmake -S "$ROOT/rltsc_agent/core" -B "$build" "${generator[@]}" -DCMAKE_BUILD_TYPE=Release \
+    -DCMAKE_PREFIX_PATH="$torch_cmake;$prefix/usr;$libdir/cmake" \
+    -DCMAKE_LIBRARY_PATH="$libdir" -DCMAKE_INCLUDE_PATH="$prefix/usr/include" \
+    -DGTEST_ROOT="$prefix/usr" -DRLTSC_SIM_RENDER=egl \
+    -DRLTSC_SIM_CORE_TESTS=ON -DRLTSC_AGENT_CORE_TESTS=ON || { note "configure failed: see configure.log"; exit 1; }
+  step build cmake --build "$build" -j "$(nproc)" -- "${keep_going[@]}"
+  local sim_test="$build/rltsc_sim_core/rltsc_sim_core_test" agent_test="$build/rltsc_agent_core_test"
+
+  # 3. unit tests (gtest's own summary lines go to the summary)
+  if [ -x "$sim_test" ]; then
+    step sim_tests "$sim_test"
+    grep -E '^\[  (PASSED|FAILED) ' "$out/sim_tests.log" | sed 's/^/sim tests: /' | tee -a "$summary"
+  fi
+  if [ -x "$agent_test" ]; then
+    RLTSC_TEST_DEVICE=cuda step agent_tests_cuda "$agent_test"
+    grep -E '^\[  (PASSED|FAILED) ' "$out/agent_tests_cuda.log" | sed 's/^/learner tests (cuda): /' | tee -a "$summary"
+  fi
+
+  # 4. learner bench on the GPU
+  if [ -x "$build/rltsc_learner_bench" ]; then
+    step bench "$build/rltsc_learner_bench" device=cuda updates=30 batches=128,512 modes=rltsc,curl
+    cat "$out/bench.log" >>"$summary"
+  fi
+
+  # 5. EGL rendering, frames/s per task (random actions, 84x84)
+  if [ -x "$build/rltsc_sim_core/rltsc_rollout" ]; then
+    for task in cartpole_swingup finger_spin reacher_easy cheetah_run walker_walk ball_in_cup_catch; do
+      step "render_$task" "$build/rltsc_sim_core/rltsc_rollout" --task "$task" --episodes 2 --render --backend egl
+      grep -E 'frames/s' "$out/render_$task.log" | sed "s/^/render $task: /" | tee -a "$summary"
+    done
+  fi
+
+  # 6. a short rltsc training on the GPU
+  if [ -x "$build/rltsc_train" ]; then
+    step train timeout "$((minutes * 60))" "$build/rltsc_train" task=cartpole_swingup mode=rltsc device=cuda \
+      batch_size=128 env_steps=20000 eval_every=10000 eval_episodes=5 checkpoint_every=0 log_every=1000 \
+      output_dir="$out/train"
+    grep -E 'updates/s' "$out/train.log" | tail -n 3 | sed 's/^/train: /' | tee -a "$summary"
+  fi
+  note "gpu_check done $(date -Is)"
+}
+
+case "${1:-}" in
+  prepare) prepare ;;
+  run) shift; run "$@" ;;
+  *) sed -n '2,27p' "$0"; exit 2 ;;
+esac
