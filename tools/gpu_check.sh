@@ -74,12 +74,18 @@ run() {
   rm -rf "$prefix"
   for deb in "$DEBS"/gl/*.deb "$DEBS"/build/*.deb; do dpkg -x "$deb" "$prefix"; done
   local libdir="$prefix/usr/lib/x86_64-linux-gnu"
+  # Debian's MuJoCo target names qhull's system header folder, which CMake
+  # requires to exist: point it into the prefix.
+  mkdir -p "$prefix/usr/include/libqhull_r"
+  sed -i "s#/usr/include/libqhull_r/#$prefix/usr/include/libqhull_r/#" "$libdir"/cmake/mujoco/*.cmake
   export LD_LIBRARY_PATH="$libdir${LD_LIBRARY_PATH:+:$LD_LIBRARY_PATH}"
   # NVIDIA's EGL vendor file where the driver is mounted (device notes).
   local vendor=/usr/local/nvidia/share/glvnd/egl_vendor.d/10_nvidia.json
   [ -f "$vendor" ] && export __EGL_VENDOR_LIBRARY_FILENAMES="$vendor"
   local torch_cmake
-  torch_cmake="$(python3 -c 'import torch; print(torch.utils.cmake_prefix_path)')" || { note "no PyTorch"; exit 1; }
+  # RLTSC_TORCH_CMAKE: another libtorch's CMake folder (to try the script on a CPU machine).
+  torch_cmake="${RLTSC_TORCH_CMAKE:-$(python3 -c 'import torch; print(torch.utils.cmake_prefix_path)')}" ||
+    { note "no PyTorch"; exit 1; }
 
   # 2. build (Ninja where there is one; every target that can build does)
   local generator=() keep_going=(-k)
