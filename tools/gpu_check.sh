@@ -6,26 +6,29 @@
 #                                       mirror): download the .debs the cores
 #                                       need into .gpu_deps/ (git-ignored)
 #   tools/gpu_check.sh run [OUT] [MIN]  there, from the repository root, with
-#                                       .gpu_deps carried: build, test, bench,
-#                                       render, train; figures to OUT
+#                                       .gpu_deps carried: build, bench,
+#                                       render, train, test; figures to OUT
 #                                       (default runs/gpu_check); MIN caps the
-#                                       training's minutes (default 4)
+#                                       training's minutes (default 3)
 #
-# What run does, each step logged to OUT/<step>.log and summarised in
-# OUT/summary.txt (a step that fails is recorded and the next one runs):
+# What run does, in this order (the device tool's calls last at most 10
+# minutes: the figures first, the tests last), each step logged to one of
+# seven files in OUT (summary.txt, configure, build, bench, render, train,
+# tests .log; the device tool returns at most 8) and summarised in
+# OUT/summary.txt as it goes (a step that fails is recorded, the next runs):
 #  1. unpacks the .debs: the GL loaders (libglvnd, EGL, OpenGL) into / as
 #     the device notes require, MuJoCo, yaml-cpp, libpng, GoogleTest and the
 #     GL headers into a private prefix;
 #  2. builds rltsc_agent/core (with rltsc_sim/core) against PyTorch's
 #     libtorch (torch.utils.cmake_prefix_path), rendering with EGL, with both
 #     cores' unit tests;
-#  3. runs the simulator tests (EGL rendering) and the learner tests with
-#     RLTSC_TEST_DEVICE=cuda;
-#  4. runs the learner bench on the GPU at batch 128 and 512 (rltsc, curl),
+#  3. runs the learner bench on the GPU at batch 128 and 512 (rltsc, curl),
 #     beside the GPU's own fp32/bf16 8192^3 product rates;
-#  5. renders every task with EGL through rltsc_rollout and prints frames/s;
-#  6. trains rltsc on cartpole_swingup with device=cuda for 20k environment
-#     steps (or MIN minutes, whichever ends first) and prints updates/s.
+#  4. renders every task with EGL through rltsc_rollout and prints frames/s;
+#  5. trains rltsc on cartpole_swingup with device=cuda for 20k environment
+#     steps (or MIN minutes, whichever ends first) and prints updates/s;
+#  6. runs the simulator tests (EGL rendering) and the learner tests with
+#     RLTSC_TEST_DEVICE=cuda.
 set -uo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 DEBS="$ROOT/.gpu_deps"
@@ -49,20 +52,22 @@ prepare() {
 }
 
 run() {
-  local out="${1:-$ROOT/runs/gpu_check}" minutes="${2:-4}"
+  local out="${1:-$ROOT/runs/gpu_check}" minutes="${2:-3}"
   mkdir -p "$out"
   local summary="$out/summary.txt" prefix=/tmp/rltsc_gpu_deps build=/tmp/rltsc_gpu_build
   : >"$summary"
   note() { echo "$*" | tee -a "$summary"; }
-  step() {  # step NAME COMMAND...: runs, logs, records the exit status
-    local name="$1"
-    shift
+  step() {  # step LOG NAME COMMAND...: runs, appends to OUT/LOG.log, records the exit status
+    local log="$out/$1.log" name="$2"
+    shift 2
     local start=$SECONDS
-    "$@" >"$out/$name.log" 2>&1
+    echo "== $name: $*" >>"$log"
+    "$@" >>"$log" 2>&1
     local status=$?
-    note "step $name: exit $status in $((SECONDS - start)) s (log $name.log)"
+    note "step $name: exit $status in $((SECONDS - start)) s ($(basename "$log"))"
     return $status
   }
+  rm -f "$out"/{configure,build,bench,render,train,tests}.log
   [ -d "$DEBS/gl" ] && [ -d "$DEBS/build" ] || { note "no .gpu_deps: run 'tools/gpu_check.sh prepare' here and carry it"; exit 1; }
   note "gpu_check $(date -Is) on $(hostname)"
   nvidia-smi --query-gpu=name,memory.total,driver_version --format=csv,noheader 2>&1 | sed 's/^/gpu: /' | tee -a "$summary"
@@ -93,44 +98,46 @@ run() {
   # The models and configs from the source tree, whatever the build layout.
   export RLTSC_MJCF_DIR="$ROOT/rltsc_sim/mjcf" RLTSC_CONFIG_DIR="$ROOT/config"
   rm -rf "$build"
-  step configure cmake -S "$ROOT/rltsc_agent/core" -B "$build" "${generator[@]}" -DCMAKE_BUILD_TYPE=Release \
+  step configure configure cmake -S "$ROOT/rltsc_agent/core" -B "$build" "${generator[@]}" -DCMAKE_BUILD_TYPE=Release \
     -DCMAKE_PREFIX_PATH="$torch_cmake;$prefix/usr;$libdir/cmake" \
     -DCMAKE_LIBRARY_PATH="$libdir" -DCMAKE_INCLUDE_PATH="$prefix/usr/include" \
     -DGTEST_ROOT="$prefix/usr" -DRLTSC_SIM_RENDER=egl \
     -DRLTSC_SIM_CORE_TESTS=ON -DRLTSC_AGENT_CORE_TESTS=ON || { note "configure failed: see configure.log"; exit 1; }
-  step build cmake --build "$build" -j "$(nproc)" -- "${keep_going[@]}"
-  local sim_test="$build/rltsc_sim_core/rltsc_sim_core_test" agent_test="$build/rltsc_agent_core_test"
+  step build build cmake --build "$build" -j "$(nproc)" -- "${keep_going[@]}"
 
-  # 3. unit tests (gtest's own summary lines go to the summary)
-  if [ -x "$sim_test" ]; then
-    step sim_tests "$sim_test"
-    grep -E '^\[  (PASSED|FAILED) ' "$out/sim_tests.log" | sed 's/^/sim tests: /' | tee -a "$summary"
-  fi
-  if [ -x "$agent_test" ]; then
-    RLTSC_TEST_DEVICE=cuda step agent_tests_cuda "$agent_test"
-    grep -E '^\[  (PASSED|FAILED) ' "$out/agent_tests_cuda.log" | sed 's/^/learner tests (cuda): /' | tee -a "$summary"
-  fi
-
-  # 4. learner bench on the GPU
+  # 3. learner bench on the GPU
   if [ -x "$build/rltsc_learner_bench" ]; then
-    step bench "$build/rltsc_learner_bench" device=cuda updates=30 batches=128,512 modes=rltsc,curl
-    cat "$out/bench.log" >>"$summary"
+    step bench bench "$build/rltsc_learner_bench" device=cuda updates=30 batches=128,512 modes=rltsc,curl
+    grep -vE '^== ' "$out/bench.log" | tee -a "$summary"
   fi
 
-  # 5. EGL rendering, frames/s per task (random actions, 84x84)
+  # 4. EGL rendering, frames/s per task (random actions, 84x84)
   if [ -x "$build/rltsc_sim_core/rltsc_rollout" ]; then
     for task in cartpole_swingup finger_spin reacher_easy cheetah_run walker_walk ball_in_cup_catch; do
-      step "render_$task" "$build/rltsc_sim_core/rltsc_rollout" --task "$task" --episodes 2 --render --backend egl
-      grep -E 'frames/s' "$out/render_$task.log" | sed "s/^/render $task: /" | tee -a "$summary"
+      step render "render $task" "$build/rltsc_sim_core/rltsc_rollout" --task "$task" --episodes 2 --render --backend egl
+      grep -E 'frames/s' "$out/render.log" | tail -n 1 | sed "s/^/render $task: /" | tee -a "$summary"
     done
   fi
 
-  # 6. a short rltsc training on the GPU
+  # 5. a short rltsc training on the GPU (its run folder, with a 2 GB
+  # checkpoint at the end, stays out of OUT)
   if [ -x "$build/rltsc_train" ]; then
-    step train timeout "$((minutes * 60))" "$build/rltsc_train" task=cartpole_swingup mode=rltsc device=cuda \
+    rm -rf /tmp/rltsc_gpu_train
+    step train train timeout "$((minutes * 60))" "$build/rltsc_train" task=cartpole_swingup mode=rltsc device=cuda \
       batch_size=128 env_steps=20000 eval_every=10000 eval_episodes=5 checkpoint_every=0 log_every=1000 \
-      output_dir="$out/train"
+      output_dir=/tmp/rltsc_gpu_train
     grep -E 'updates/s' "$out/train.log" | tail -n 3 | sed 's/^/train: /' | tee -a "$summary"
+  fi
+
+  # 6. unit tests (gtest's own summary lines go to the summary)
+  local sim_test="$build/rltsc_sim_core/rltsc_sim_core_test" agent_test="$build/rltsc_agent_core_test"
+  if [ -x "$sim_test" ]; then
+    step tests "simulator tests (EGL)" "$sim_test"
+    grep -E '^\[  (PASSED|FAILED) ' "$out/tests.log" | sed 's/^/simulator tests: /' | tee -a "$summary"
+  fi
+  if [ -x "$agent_test" ]; then
+    step tests "learner tests (cuda)" env RLTSC_TEST_DEVICE=cuda "$agent_test"
+    grep -E '^\[  (PASSED|FAILED) ' "$out/tests.log" | tail -n 2 | sed 's/^/learner tests (cuda): /' | tee -a "$summary"
   fi
   note "gpu_check done $(date -Is)"
 }
@@ -138,5 +145,5 @@ run() {
 case "${1:-}" in
   prepare) prepare ;;
   run) shift; run "$@" ;;
-  *) sed -n '2,27p' "$0"; exit 2 ;;
+  *) sed -n '2,31p' "$0"; exit 2 ;;
 esac
