@@ -97,13 +97,13 @@ void shift_batch_on_cpu(const torch::Tensor& images, const torch::Tensor& shifts
   }
 }
 
-torch::Tensor in_format(const torch::Tensor& values, const InputFormat& format) {
+}  // namespace
+
+torch::Tensor to_input_format(const torch::Tensor& values, const InputFormat& format) {
   torch::Tensor x = format.scale == 1.0 ? values : values.mul(format.scale);
   x = x.to(format.dtype);
   return format.channels_last ? x.contiguous(torch::MemoryFormat::ChannelsLast) : x;
 }
-
-}  // namespace
 
 torch::Tensor shift_images_with_tensor_ops(const torch::Tensor& images, const torch::Tensor& shifts) {
   // Bilinear sampling at (x + dx, y + dy) with positions clamped to the
@@ -136,12 +136,12 @@ torch::Tensor shift_images_as(const torch::Tensor& images, const torch::Tensor& 
   TORCH_CHECK(images.dim() == 4, "shift_images: images must be [B, C, H, W]");
   TORCH_CHECK(shifts.sizes() == torch::IntArrayRef({images.size(0), 2}),
               "shift_images: shifts must be [B, 2]");
-  if (pad == 0) return in_format(images.to(torch::kFloat), format);
+  if (pad == 0) return to_input_format(images.to(torch::kFloat), format);
   TORCH_CHECK(shifts.abs().max().item<double>() <= pad, "shift_images: shifts outside [-pad, pad]");
   // One shift per sample moves every pixel by the same amount, so bilinear
   // resampling of the padded image is a blend of two rows, then of two
   // columns; clamping the indices is the padding (no padded copy is made).
-  if (!images.is_cpu()) return in_format(shift_images_with_tensor_ops(images, shifts), format);
+  if (!images.is_cpu()) return to_input_format(shift_images_with_tensor_ops(images, shifts), format);
   const torch::Tensor input =
       images.scalar_type() == torch::kByte ? images.contiguous() : images.to(torch::kFloat).contiguous();
   const torch::Tensor s = shifts.to(torch::kCPU, torch::kDouble).contiguous();

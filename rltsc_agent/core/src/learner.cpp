@@ -180,8 +180,7 @@ torch::Tensor Learner::normal_noise(int64_t rows) {
 }
 
 EncoderOutput Learner::encode_student(const torch::Tensor& obs) {
-  if (!config_.pixels()) return {torch::Tensor(), obs};
-  return student_encoder->encode(obs);
+  return encode_student_view(config_.pixels() ? student_encoder->input(obs) : obs);
 }
 
 EncoderOutput Learner::encode_student_view(const torch::Tensor& view) {

@@ -84,9 +84,7 @@ InputFormat EncoderImpl::input_format() const {
 }
 
 torch::Tensor EncoderImpl::input(const torch::Tensor& pixels) const {
-  const InputFormat format = input_format();
-  torch::Tensor x = pixels.to(torch::kFloat).mul(format.scale).to(format.dtype);
-  return format.channels_last ? x.contiguous(torch::MemoryFormat::ChannelsLast) : x;
+  return to_input_format(pixels.to(torch::kFloat), input_format());
 }
 
 torch::Tensor EncoderImpl::conv_features(const torch::Tensor& input) {

@@ -20,6 +20,9 @@ struct InputFormat {
   bool channels_last = false;
 };
 
+/// `values` (float) in `format`: times the scale, cast, laid out.
+torch::Tensor to_input_format(const torch::Tensor& values, const InputFormat& format);
+
 /// shift_images written straight in `format`: on a CPU the resampling, the
 /// scale, the cast and the layout are one pass over the batch instead of
 /// four. Equal, value for value, to shift_images followed by
