@@ -57,7 +57,7 @@ EncoderImpl::EncoderImpl(bool curl, int64_t channels, int64_t height, int64_t wi
   register_module("convs", convs);
   {
     torch::NoGradGuard no_grad;
-    flat_dim = conv_features(input(torch::zeros({1, channels, height, width}))).size(1);
+    flat_dim = conv_features(input(torch::zeros({1, channels, height, width}))).numel();
   }
   fc = register_module("fc", nn::Linear(flat_dim, feature_dim));
   norm = register_module("norm", nn::LayerNorm(nn::LayerNormOptions({feature_dim})));
@@ -99,7 +99,7 @@ torch::Tensor EncoderImpl::conv_features(const torch::Tensor& input) {
     }
     x = torch::relu(x);
   }
-  return x.flatten(1);
+  return x;
 }
 
 EncoderOutput EncoderImpl::encode(const torch::Tensor& pixels) { return encode_input(input(pixels)); }
@@ -128,12 +128,26 @@ torch::Tensor EncoderImpl::forward(const torch::Tensor& pixels) { return encode(
 
 torch::Tensor EncoderImpl::forward_input(const torch::Tensor& input) { return encode_input(input).feature; }
 
+torch::Tensor linear_on_map(torch::nn::Linear& fc, const torch::Tensor& map, torch::ScalarType weight_dtype) {
+  if (map.is_contiguous() || !map.is_contiguous(torch::MemoryFormat::ChannelsLast)) {
+    return fc(map.flatten(1));
+  }
+  const int64_t out = fc->weight.size(0);
+  // One pass: permute the columns to (h, w, c) and cast.
+  const torch::Tensor weight = fc->weight.view({out, map.size(1), map.size(2), map.size(3)})
+                                   .permute({0, 2, 3, 1})
+                                   .to(weight_dtype, false, /*copy=*/true, torch::MemoryFormat::Contiguous)
+                                   .view({out, -1});
+  return torch::linear(map.permute({0, 2, 3, 1}).flatten(1), weight, fc->bias);
+}
+
 torch::Tensor project_and_normalize(torch::nn::Linear& fc, torch::nn::LayerNorm& norm,
                                     const torch::Tensor& conv, bool bf16) {
   torch::Tensor hidden;
   {
-    AutocastScope autocast(bf16 && conv.device().is_cpu());
-    hidden = fc(conv);
+    const bool low = bf16 && conv.device().is_cpu();
+    AutocastScope autocast(low);
+    hidden = linear_on_map(fc, conv, low ? torch::kBFloat16 : fc->weight.scalar_type());
   }
   return norm(hidden.to(torch::kFloat));
 }

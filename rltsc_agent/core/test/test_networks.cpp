@@ -77,6 +77,35 @@ TEST(Networks, ChannelsLastChangesLayoutNotValues) {
   EXPECT_GT(torch::cosine_similarity(low.flatten(), nchw.flatten(), 0).item<float>(), 0.999f);
 }
 
+// The fc reads an NHWC map in (h, w, c) order with its columns permuted:
+// the same values and the same gradients, in the weight's own NCHW order.
+TEST(Networks, ChannelsLastFlattenKeepsTheFcsValuesAndGradients) {
+  torch::manual_seed(5);
+  Encoder nchw(false, 6, 12, 12, 8, 1);
+  initialize_weights(*nchw);
+  Encoder nhwc(false, 6, 12, 12, 8, 1);
+  soft_update(*nhwc, *nchw, 1.0);
+  nhwc->use_channels_last();
+  const auto x = torch::randint(0, 256, {3, 6, 12, 12}, torch::kUInt8);
+  const auto weights = torch::randn({3, 8});
+  const EncoderOutput plain = nchw->encode(x), permuted = nhwc->encode(x);
+  EXPECT_TRUE(plain.conv.is_contiguous());
+  EXPECT_TRUE(permuted.conv.is_contiguous(torch::MemoryFormat::ChannelsLast));
+  EXPECT_FALSE(permuted.conv.is_contiguous());
+  EXPECT_TRUE(torch::allclose(permuted.feature, plain.feature, 1e-4, 1e-5));
+  (plain.feature * weights).sum().backward();
+  (permuted.feature * weights).sum().backward();
+  EXPECT_GT(nchw->fc->weight.grad().abs().max().item<float>(), 1e-3f);
+  EXPECT_TRUE(torch::allclose(nhwc->fc->weight.grad(), nchw->fc->weight.grad(), 1e-4, 1e-5));
+  EXPECT_TRUE(torch::allclose(nhwc->stem->weight.grad(), nchw->stem->weight.grad(), 1e-3, 1e-5));
+  // A head on the map reads both layouts alike (the actor's own head).
+  FeatureHead head(nchw->flat_dim, 5, false);
+  initialize_weights(*head);
+  const auto map = torch::randn({2, 32, 6, 6});
+  EXPECT_TRUE(torch::allclose(head->forward(map.contiguous(torch::MemoryFormat::ChannelsLast)),
+                              head->forward(map), 1e-4, 1e-5));
+}
+
 // bf16 hidden layers: outputs fp32 and within bf16's ~3 digits of the fp32
 // pass, but not equal to it (the low precision is really in use); every
 // parameter still gets an fp32 gradient.

@@ -8,17 +8,26 @@
 
 namespace rltsc_agent {
 
-/// An encoder's two outputs: the flattened conv activations (bf16 under
-/// bf16 autocast) and the normalised feature computed from them.
+/// An encoder's two outputs: the conv activations (bf16 under bf16
+/// autocast, NHWC in memory under channels_last) and the normalised feature
+/// computed from them.
 struct EncoderOutput {
-  torch::Tensor conv;     ///< [B, flat_dim]
+  torch::Tensor conv;     ///< [B, 32, H', W'] (flat_dim values per sample)
   torch::Tensor feature;  ///< [B, feature_dim], fp32
 };
 
-/// Linear then LayerNorm on flattened conv activations: the top of every
-/// encoder and, under actor_head=own, the actor's own head (CURL's actor
-/// encoder fc + ln). The Linear runs under bf16 autocast when `bf16` (CPU),
-/// LayerNorm in fp32.
+/// `fc` on conv activations [B, C, H, W], flattened in their memory order:
+/// an NHWC map is read as it lies, (h, w, c), with the weight's columns
+/// (kept in NCHW order, so checkpoints are unchanged) permuted to match.
+/// Flattening NHWC to NCHW would copy the activations, and its gradient
+/// arrives NCHW at an NHWC ReLU, whose mixed-layout backward is ~25x slower.
+/// `weight_dtype`: the dtype the weight is cast to (bf16 under autocast).
+torch::Tensor linear_on_map(torch::nn::Linear& fc, const torch::Tensor& map, torch::ScalarType weight_dtype);
+
+/// Linear (linear_on_map) then LayerNorm on conv activations: the top of
+/// every encoder and, under actor_head=own, the actor's own head (CURL's
+/// actor encoder fc + ln). The Linear runs under bf16 autocast when `bf16`
+/// (CPU), LayerNorm in fp32.
 torch::Tensor project_and_normalize(torch::nn::Linear& fc, torch::nn::LayerNorm& norm,
                                     const torch::Tensor& conv, bool bf16);
 
@@ -34,8 +43,9 @@ TORCH_MODULE(FeatureHead);
 
 /// Pixel encoder: uint8-range input [B, C, H, W] -> feature [B, feature_dim].
 /// `residual`: conv3x3/2 (C -> 32), `blocks` x (conv3x3-ReLU-conv3x3 + x),
-/// ReLU, flatten, Linear, LayerNorm. `curl`: 4 x conv3x3 (32, strides
-/// 2,1,1,1, no padding, ReLU), flatten, Linear, LayerNorm. The flattened size
+/// ReLU, Linear, LayerNorm. `curl`: 4 x conv3x3 (32, strides
+/// 2,1,1,1, no padding, ReLU), Linear, LayerNorm (the Linear on all the
+/// conv values: linear_on_map). The flattened size
 /// comes from a dummy forward, never from the image size by hand.
 struct EncoderImpl : torch::nn::Module {
   EncoderImpl(bool curl_layout, int64_t channels, int64_t height, int64_t width, int64_t feature_dim,
@@ -52,7 +62,7 @@ struct EncoderImpl : torch::nn::Module {
   torch::Tensor input(const torch::Tensor& pixels) const;
   EncoderOutput encode_input(const torch::Tensor& input);
   torch::Tensor forward_input(const torch::Tensor& input);
-  /// The convolutions on an input, flattened [B, flat_dim].
+  /// The convolutions on an input, [B, 32, H', W'] in the input's layout.
   torch::Tensor conv_features(const torch::Tensor& input);
 
   bool curl_layout;
