@@ -5,11 +5,29 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
+#include <cstring>
+#include <type_traits>
 #include <vector>
 
 namespace rltsc_agent {
 
 namespace {
+
+// fp32 -> bf16, rounding to nearest even on the bits: the compiler
+// vectorises it, c10::BFloat16's conversion it does not (a view 8.6 -> 5.2
+// ms). Equal to it for every finite value, and a uint8 pixel times a scale
+// always is one; float pixels (possibly NaN) keep c10's conversion.
+template <typename Pixel, typename Out>
+inline Out to_output(float value) {
+  if constexpr (std::is_same_v<Pixel, std::uint8_t> && std::is_same_v<Out, c10::BFloat16>) {
+    std::uint32_t bits;
+    std::memcpy(&bits, &value, sizeof bits);
+    bits += 0x7FFFu + ((bits >> 16) & 1u);
+    return c10::BFloat16(static_cast<std::uint16_t>(bits >> 16), c10::BFloat16::from_bits());
+  } else {
+    return static_cast<Out>(value);
+  }
+}
 
 // One sample [C, H, W] resampled at (y + dy, x + dx), positions clamped to the
 // image (= replicate padding): rows blended first, then columns, each value
@@ -59,12 +77,12 @@ void shift_one_sample(const Pixel* image, Out* out, int64_t channels, int64_t he
     if (nhwc) {
       Out* pixel = out + y * width * channels;
       for (int64_t x = 0; x < width; ++x) {
-        for (int64_t c = 0; c < channels; ++c) *pixel++ = static_cast<Out>(row[c * width + x]);
+        for (int64_t c = 0; c < channels; ++c) *pixel++ = to_output<Pixel, Out>(row[c * width + x]);
       }
     } else {
       for (int64_t c = 0; c < channels; ++c) {
         Out* plane_row = out + (c * height + y) * width;
-        for (int64_t x = 0; x < width; ++x) plane_row[x] = static_cast<Out>(row[c * width + x]);
+        for (int64_t x = 0; x < width; ++x) plane_row[x] = to_output<Pixel, Out>(row[c * width + x]);
       }
     }
   }
