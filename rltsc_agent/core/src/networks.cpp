@@ -88,16 +88,19 @@ torch::Tensor EncoderImpl::input(const torch::Tensor& pixels) const {
 }
 
 torch::Tensor EncoderImpl::conv_features(const torch::Tensor& input) {
+  // ReLU and the residual sum write into the convolution's fresh output (a
+  // convolution's backward needs its input, not its output): no extra
+  // 128x32x42x42 buffers, with or without a graph.
   torch::Tensor x = stem(input);
   if (curl_layout) {
-    x = torch::relu(x);
-    for (auto& module : *convs) x = torch::relu(module->as<nn::Conv2d>()->forward(x));
+    x.relu_();
+    for (auto& module : *convs) x = module->as<nn::Conv2d>()->forward(x).relu_();
   } else {
     for (size_t i = 0; i + 1 < convs->size(); i += 2) {
-      torch::Tensor inner = torch::relu(convs[i]->as<nn::Conv2d>()->forward(x));
-      x = x + convs[i + 1]->as<nn::Conv2d>()->forward(inner);
+      const torch::Tensor inner = convs[i]->as<nn::Conv2d>()->forward(x).relu_();
+      x = convs[i + 1]->as<nn::Conv2d>()->forward(inner).add_(x);
     }
-    x = torch::relu(x);
+    x.relu_();
   }
   return x;
 }
