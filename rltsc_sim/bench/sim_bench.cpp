@@ -1,8 +1,9 @@
 // rltsc_sim_bench: frames per second of (a) the core loop (step with action
 // repeat + render) and (b) the same through a running rltsc_sim_node's Step
 // service, for every task, with the ratio b/a. Both in one run, alternating
-// a and b for several rounds and reporting medians, so machine noise hits
-// both alike.
+// a and b for several rounds: the ratio is the median of each round's b/a
+// (a pair a few seconds apart, so the machine's drift over minutes cancels),
+// with the quartiles of those ratios beside it.
 
 #include <ros/ros.h>
 
@@ -73,7 +74,8 @@ int main(int argc, char** argv) {
   // Persistent connections, as a learner would hold them.
   auto step_client = node.serviceClient<rltsc_msgs::Step>(sim + "/step", true);
   auto reset_client = node.serviceClient<rltsc_msgs::Reset>(sim + "/reset", true);
-  std::printf("%-18s %6s %12s %12s %8s\n", "task", "repeat", "core fps", "ros fps", "ros/core");
+  std::printf("%-18s %6s %12s %12s %8s %15s\n", "task", "repeat", "core fps", "ros fps", "ros/core",
+              "quartiles");
   double ratio_sum = 0;
   int tasks = 0;
   for (const auto& info : rltsc_sim::registered_tasks()) {
@@ -86,15 +88,17 @@ int main(int argc, char** argv) {
     }
     const int dim = load.response.spec.action_dim;
     service_fps(step_client, reset_client, dim, 20);  // warm up
-    std::vector<double> core, ros_path;
+    std::vector<double> core, ros_path, ratios;
     for (int round = 0; round < rounds; ++round) {
       core.push_back(core_fps(info.name, steps));
       ros_path.push_back(service_fps(step_client, reset_client, dim, steps));
+      ratios.push_back(ros_path.back() / core.back());
     }
-    const double a = median(core), b = median(ros_path);
-    std::printf("%-18s %6d %12.1f %12.1f %8.3f\n", info.name.c_str(), info.default_action_repeat, a, b,
-                b / a);
-    ratio_sum += b / a;
+    const double ratio = median(ratios);
+    std::printf("%-18s %6d %12.1f %12.1f %8.3f %7.3f-%.3f\n", info.name.c_str(), info.default_action_repeat,
+                median(core), median(ros_path), ratio, rltsc_sim::percentile(ratios, 0.25),
+                rltsc_sim::percentile(ratios, 0.75));
+    ratio_sum += ratio;
     ++tasks;
   }
   std::printf("mean ros/core ratio: %.3f (target >= 0.9)\n", ratio_sum / tasks);
