@@ -31,6 +31,7 @@ contrastive_step: separate
 encoder_chunk: 0
 bf16: auto
 channels_last: auto
+bf16_mlp: false
 device: cpu
 threads: 1
 blas_threads: 1
