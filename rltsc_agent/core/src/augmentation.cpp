@@ -14,9 +14,10 @@ namespace rltsc_agent {
 namespace {
 
 // fp32 -> bf16, rounding to nearest even on the bits: the compiler
-// vectorises it, c10::BFloat16's conversion it does not (a view 8.6 -> 5.2
-// ms). Equal to it for every finite value, and a uint8 pixel times a scale
-// always is one; float pixels (possibly NaN) keep c10's conversion.
+// vectorises it, c10::BFloat16's conversion it does not (a 128x9x84x84
+// NHWC view ~7 -> ~6.4 ms). Equal to it for every finite value, and a uint8
+// pixel times a scale always is one; float pixels (possibly NaN) keep c10's
+// conversion.
 template <typename Pixel, typename Out>
 inline Out to_output(float value) {
   if constexpr (std::is_same_v<Pixel, std::uint8_t> && std::is_same_v<Out, c10::BFloat16>) {
