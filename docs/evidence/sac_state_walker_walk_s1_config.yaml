@@ -44,4 +44,4 @@ checkpoint_every: 10000
 seed: 1
 output_dir: /work/main/runs/sac_state_walker_walk_s1
 log_every: 1000
-resume: ""
+resume: /work/main/runs/sac_state_walker_walk_s1/checkpoint
