@@ -376,6 +376,35 @@ TEST(Learner, Bf16ChannelsLastUpdateStaysCloseToFp32) {
   }
 }
 
+// The State-SAC control runs of the evidence set bf16_mlp=true explicitly.
+TEST(Learner, StateSacBf16MlpUpdateStaysCloseToFp32) {
+  AgentConfig fast = tiny("sac_state");
+  fast.bf16_mlp = "true";
+  if (fast.device != "cpu") GTEST_SKIP() << "bf16_mlp is a CPU switch";
+  ASSERT_TRUE(fast.use_bf16_mlp());
+  Learner reference(tiny("sac_state"), tiny_spec(), 23), low(fast, tiny_spec(), 23);
+  {
+    // The same initial weights, another computation: bf16 rounding shows in
+    // the critic's output, within bf16's precision.
+    torch::NoGradGuard no_grad;
+    const torch::Tensor state = torch::randn({4, 5}), action = torch::zeros({4, 2});
+    const torch::Tensor q_fp32 = reference.critic->forward(state, action).first;
+    const torch::Tensor q_bf16 = low.critic->forward(state, action).first;
+    EXPECT_FALSE(torch::equal(q_fp32, q_bf16));
+    EXPECT_TRUE(torch::allclose(q_fp32, q_bf16, 0.05, 0.02));
+  }
+  for (int i = 0; i < 4; ++i) {
+    const Batch batch = tiny_batch(40 + i);
+    const UpdateMetrics a = reference.update(batch), b = low.update(batch);
+    EXPECT_NEAR(b.critic_loss, a.critic_loss, 0.05 * std::abs(a.critic_loss) + 1e-3) << "update " << i;
+    EXPECT_NEAR(b.q_mean, a.q_mean, 0.05 * std::abs(a.q_mean) + 1e-2) << "update " << i;
+    ASSERT_EQ(b.actor_updated, a.actor_updated);
+    if (a.actor_updated) {
+      EXPECT_NEAR(b.actor_loss, a.actor_loss, 0.05 * std::abs(a.actor_loss) + 1e-2) << "update " << i;
+    }
+  }
+}
+
 TEST(Learner, CudaWithoutCudaIsAClearError) {
   if (torch::cuda::is_available()) GTEST_SKIP() << "a GPU is here";
   AgentConfig config = tiny("rltsc");
