@@ -2,6 +2,7 @@
 # Runs or resumes the evidence runs of a run list, one after another.
 #
 #   tools/evidence.sh docs/evidence/state_sac.runs [NAME ...]
+#   tools/evidence.sh status docs/evidence/state_sac.runs [NAME ...]
 #
 # Each line of a run list is "NAME key=value ..." (rltsc_train settings;
 # '#' starts a comment). A run trains into runs/NAME and logs to
@@ -10,43 +11,119 @@
 # its config.yaml, eval.csv and train.csv are copied to docs/evidence/NAME_*.
 # Given NAMEs, only those lines run. Ctrl-C stops the current run with a
 # checkpoint and ends the list.
+#
+# status: one line per run, without touching it: finished (its last
+# evaluation), running (its process, progress and last evaluation),
+# stopped with a checkpoint (where it would resume), or not started.
+#
+# The trainer: $RLTSC_TRAIN, else rltsc_train of the sourced workspaces,
+# else this tree's build/. RLTSC_EVIDENCE_RUNS and RLTSC_EVIDENCE_PUBLISH
+# move runs/ and docs/evidence/ elsewhere (the tests use them).
 set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
-TRAIN="$ROOT/build/devel/lib/rltsc_agent/rltsc_train"
-list="${1:?usage: tools/evidence.sh RUNLIST [NAME ...]}"
+find_trainer() {  # $RLTSC_TRAIN, then the sourced workspaces, then this tree's build
+  [ -n "${RLTSC_TRAIN:-}" ] && { echo "$RLTSC_TRAIN"; return; }
+  local prefix
+  IFS=: read -ra prefixes <<<"${CMAKE_PREFIX_PATH:-}"
+  for prefix in "${prefixes[@]}"; do
+    [ -x "$prefix/lib/rltsc_agent/rltsc_train" ] && { echo "$prefix/lib/rltsc_agent/rltsc_train"; return; }
+  done
+  echo "$ROOT/build/devel/lib/rltsc_agent/rltsc_train"
+}
+TRAIN="$(find_trainer)"
+RUNS="${RLTSC_EVIDENCE_RUNS:-$ROOT/runs}"
+PUBLISH="${RLTSC_EVIDENCE_PUBLISH:-$ROOT/docs/evidence}"
+usage="usage: tools/evidence.sh [status] RUNLIST [NAME ...]"
+action=run
+if [ "${1:-}" = status ]; then
+  action=status
+  shift
+fi
+[ $# -ge 1 ] || { echo "$usage" >&2; exit 2; }
+list="$1"
 shift
-[ -x "$TRAIN" ] || { echo "evidence: $TRAIN is not built (./rltsc.sh build)" >&2; exit 1; }
 [ -f "$list" ] || { echo "evidence: run list '$list' does not exist" >&2; exit 1; }
 
+picks=("$@")
+selected() {  # selected NAME: whether the command line picks this run
+  [ ${#picks[@]} -eq 0 ] || [[ " ${picks[*]} " == *" $1 "* ]]
+}
+
 publish() {  # copies a run's logs beside the evidence, under its name
-  local name="$1" dir="$ROOT/runs/$1"
+  local name="$1" dir="$RUNS/$1"
+  mkdir -p "$PUBLISH"
   for file in config.yaml eval.csv train.csv; do
-    [ -f "$dir/$file" ] && cp "$dir/$file" "$ROOT/docs/evidence/${name}_${file}"
+    [ -f "$dir/$file" ] && cp "$dir/$file" "$PUBLISH/${name}_${file}"
   done
   return 0
 }
 
-stopped=0
-trap 'stopped=1' INT TERM
-while read -r name settings; do
-  [[ -z "$name" || "$name" == \#* ]] && continue
-  if [ $# -gt 0 ] && [[ " $* " != *" $name "* ]]; then continue; fi
-  dir="$ROOT/runs/$name"
+last_row() {  # last_row CSV: its last data row, or nothing
+  [ -f "$1" ] && [ "$(wc -l <"$1")" -gt 1 ] && tail -n 1 "$1"
+  return 0
+}
+
+describe() {  # describe NAME SETTINGS: the status line of one run
+  local name="$1" settings="$2" dir="$RUNS/$1" target eval train pid state
+  target="$(grep -oE '(^| )env_steps=[0-9]+' <<<"$settings" | tail -n 1 | cut -d= -f2)"
+  eval="$(last_row "$dir/eval.csv" | awk -F, '{printf "%.1f +- %.1f at %d", $2, $3, $1}')"
+  train="$(last_row "$dir/train.csv" | cut -d, -f1)"
+  pid="$(pgrep -f -- "output_dir=$dir( |\$)" | head -n 1 || true)"
   if [ -f "$dir/learner.pt" ]; then
-    echo "evidence: $name finished, skipped"
-    publish "$name"
-    continue
+    state="finished: ${eval:-no evaluation logged}"
+  elif [ -n "$pid" ]; then
+    state="running (pid $pid): ${train:-0} / ${target:-?} env steps; last evaluation ${eval:-none yet}"
+  elif [ -f "$dir/checkpoint/trainer.state" ]; then
+    state="stopped: checkpoint of $(date -u -r "$dir/checkpoint/trainer.state" '+%F %H:%M UTC'), logged to ${train:-0} / ${target:-?} env steps; last evaluation ${eval:-none}; resumes from the checkpoint"
+  elif [ -d "$dir" ]; then
+    state="stopped without a checkpoint (starts afresh)"
+  else
+    state="not started"
   fi
-  resume=()
-  [ -f "$dir/checkpoint/trainer.state" ] && resume=(resume="$dir/checkpoint")
-  echo "evidence: $name ${resume[*]:-(fresh)} $(date -Is)" | tee -a "$dir.log"
-  mkdir -p "$dir"
-  # shellcheck disable=SC2086  # settings are words by design
-  "$TRAIN" $settings output_dir="$dir" "${resume[@]}" >>"$dir.log" 2>&1 &
-  child=$!
-  while ! wait "$child"; do
-    if [ "$stopped" -eq 1 ]; then kill -INT "$child" 2>/dev/null || true; else break; fi
-  done
-  publish "$name"
-  [ "$stopped" -eq 1 ] && { echo "evidence: stopped during $name"; exit 130; }
-done <"$list"
+  printf '%-40s %s\n' "$name" "$state"
+}
+
+# Everything above defines; main runs once bash has read the whole file, so
+# that editing this script while a list runs cannot change the running one.
+main() {
+  stopped=0
+  failed=()
+  trap 'stopped=1' INT TERM
+  [ "$action" = run ] && [ ! -x "$TRAIN" ] && { echo "evidence: $TRAIN is not built (./rltsc.sh build)" >&2; exit 1; }
+  while read -r name settings; do
+    [[ -z "$name" || "$name" == \#* ]] && continue
+    selected "$name" || continue
+    if [ "$action" = status ]; then
+      describe "$name" "$settings"
+      continue
+    fi
+    dir="$RUNS/$name"
+    if [ -f "$dir/learner.pt" ]; then
+      echo "evidence: $name finished, skipped"
+      publish "$name"
+      continue
+    fi
+    resume=()
+    [ -f "$dir/checkpoint/trainer.state" ] && resume=(resume="$dir/checkpoint")
+    mkdir -p "$dir"
+    echo "evidence: $name ${resume[*]:-(fresh)} $(date -Is)" | tee -a "$dir.log"
+    # shellcheck disable=SC2086  # settings are words by design
+    "$TRAIN" $settings output_dir="$dir" "${resume[@]}" >>"$dir.log" 2>&1 &
+    child=$!
+    status=0
+    while true; do
+      wait "$child" && status=0 || status=$?
+      # a trap interrupts the wait, not the run: pass it on, wait for the checkpoint
+      if [ "$stopped" -eq 1 ] && kill -0 "$child" 2>/dev/null; then kill -INT "$child" 2>/dev/null || true; else break; fi
+    done
+    publish "$name"
+    [ "$stopped" -eq 1 ] && { echo "evidence: stopped during $name"; exit 130; }
+    if [ "$status" -ne 0 ]; then
+      echo "evidence: $name failed (exit $status), see $dir.log"
+      failed+=("$name")
+    fi
+  done <"$list"
+  [ ${#failed[@]} -eq 0 ] || { echo "evidence: ${#failed[@]} run(s) failed: ${failed[*]}"; exit 1; }
+}
+
+main; exit $?  # one line: read whole before main runs

@@ -1,0 +1,137 @@
+#!/usr/bin/python3
+"""tools/evidence.sh on tiny real runs: runs a list, publishes the logs, skips
+what finished, picks lines by name, stops on SIGINT with a checkpoint and
+resumes from it; its status lines; bad input."""
+
+import csv
+import os
+import signal
+import subprocess
+import tempfile
+import unittest
+
+import rostest
+
+from sweep_helpers import ROOT, wait_for
+
+EVIDENCE = os.path.join(ROOT, "tools", "evidence.sh")
+# A few seconds a run: small networks, few updates, one evaluation episode.
+TINY = ("task=cartpole_swingup mode=sac_state batch_size=32 hidden_dim=64 init_random_steps=100 "
+        "eval_episodes=1 log_every=500 replay_capacity=20000 threads=1")
+
+
+def rows(path):
+    with open(path) as f:
+        return list(csv.DictReader(f))
+
+
+class EvidenceTest(unittest.TestCase):
+    def setUp(self):
+        self.dir = tempfile.mkdtemp(prefix="rltsc_evidence_")
+        self.runs = os.path.join(self.dir, "runs")
+        self.publish = os.path.join(self.dir, "published")
+        self.env = dict(os.environ, RLTSC_EVIDENCE_RUNS=self.runs, RLTSC_EVIDENCE_PUBLISH=self.publish)
+
+    def write_list(self, lines):
+        path = os.path.join(self.dir, "test.runs")
+        with open(path, "w") as f:
+            f.write("# a comment, then runs\n\n" + "\n".join(lines) + "\n")
+        return path
+
+    def evidence(self, *args, timeout=300):
+        return subprocess.run([EVIDENCE] + list(args), stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+                              text=True, timeout=timeout, env=self.env)
+
+    def status(self, run_list):
+        result = self.evidence("status", run_list)
+        self.assertEqual(result.returncode, 0, result.stdout)
+        return {line.split()[0]: line.split(None, 1)[1] for line in result.stdout.splitlines()}
+
+    def test_runs_publishes_skips_and_picks_by_name(self):
+        run_list = self.write_list([
+            "first %s seed=1 env_steps=2000 eval_every=1000 checkpoint_every=1000" % TINY,
+            "second %s seed=2 env_steps=2000 eval_every=1000" % TINY,
+        ])
+        self.assertEqual(self.status(run_list), {"first": "not started", "second": "not started"})
+        result = self.evidence(run_list, "first")  # only that line
+        self.assertEqual(result.returncode, 0, result.stdout)
+        run = os.path.join(self.runs, "first")
+        self.assertTrue(os.path.isfile(os.path.join(run, "learner.pt")))
+        self.assertFalse(os.path.exists(os.path.join(self.runs, "second")))
+        for name in ("config.yaml", "eval.csv", "train.csv"):
+            with open(os.path.join(run, name)) as a, open(os.path.join(self.publish, "first_" + name)) as b:
+                self.assertEqual(a.read(), b.read(), name)
+        last = rows(os.path.join(run, "eval.csv"))[-1]
+        self.assertEqual(int(last["env_steps"]), 2000)
+        status = self.status(run_list)
+        self.assertEqual(status["first"], "finished: %.1f +- %.1f at 2000" % (float(last["eval_mean"]),
+                                                                          float(last["eval_std"])))
+        self.assertEqual(status["second"], "not started")
+
+        mtime = os.path.getmtime(os.path.join(run, "learner.pt"))
+        result = self.evidence(run_list, "first")
+        self.assertEqual(result.returncode, 0, result.stdout)
+        self.assertIn("evidence: first finished, skipped", result.stdout)
+        self.assertEqual(os.path.getmtime(os.path.join(run, "learner.pt")), mtime)
+
+    def test_sigint_stops_with_a_checkpoint_and_the_next_start_resumes(self):
+        run_list = self.write_list(["long %s seed=3 env_steps=16000 eval_every=8000 checkpoint_every=8000" % TINY])
+        run = os.path.join(self.runs, "long")
+        process = subprocess.Popen([EVIDENCE, run_list], stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+                                   text=True, env=self.env)
+        try:
+            wait_for(lambda: os.path.isfile(os.path.join(run, "train.csv")) and
+                     len(rows(os.path.join(run, "train.csv"))) >= 1, 120, "the first train.csv row")
+            self.assertTrue(self.status(run_list)["long"].startswith("running (pid "))
+            process.send_signal(signal.SIGINT)  # Ctrl-C to the script alone
+            output, _ = process.communicate(timeout=120)
+        finally:
+            if process.poll() is None:
+                process.kill()
+        self.assertEqual(process.returncode, 130, output)
+        self.assertIn("evidence: stopped during long", output)
+        self.assertTrue(os.path.isfile(os.path.join(run, "checkpoint", "trainer.state")))
+        self.assertFalse(os.path.exists(os.path.join(run, "learner.pt")))
+        self.assertTrue(os.path.isfile(os.path.join(self.publish, "long_train.csv")))
+        stopped = self.status(run_list)["long"]
+        self.assertTrue(stopped.startswith("stopped: checkpoint of "), stopped)
+        self.assertIn("/ 16000 env steps", stopped)
+
+        result = self.evidence(run_list)
+        self.assertEqual(result.returncode, 0, result.stdout)
+        self.assertIn("evidence: long resume=%s/checkpoint" % run, result.stdout)
+        with open(run + ".log") as f:
+            log = f.read()
+        self.assertIn("resumed from %s/checkpoint at " % run, log)
+        self.assertTrue(os.path.isfile(os.path.join(run, "learner.pt")))
+        steps = [int(r["env_steps"]) for r in rows(os.path.join(run, "train.csv"))]
+        self.assertEqual(steps, sorted(set(steps)), "train.csv rows repeat or go back after the resume")
+        self.assertEqual(steps[-1], 16000)
+        self.assertEqual(int(rows(os.path.join(run, "eval.csv"))[-1]["env_steps"]), 16000)
+        self.assertTrue(self.status(run_list)["long"].startswith("finished: "))
+
+    def test_bad_input(self):
+        result = self.evidence()
+        self.assertEqual(result.returncode, 2)
+        self.assertIn("usage: tools/evidence.sh [status] RUNLIST", result.stdout)
+        missing = os.path.join(self.dir, "missing.runs")
+        for args in ((missing,), ("status", missing)):
+            result = self.evidence(*args)
+            self.assertEqual(result.returncode, 1, args)
+            self.assertIn("run list '%s' does not exist" % missing, result.stdout)
+        # A setting rltsc_train refuses: the run fails, named; the list goes on; it ends with 1.
+        run_list = self.write_list(["broken %s env_steps=2000 eval_every=1000 no_such_key=1" % TINY,
+                                    "fine %s env_steps=1000 eval_every=1000" % TINY])
+        result = self.evidence(run_list)
+        self.assertEqual(result.returncode, 1, result.stdout)
+        self.assertIn("evidence: broken failed (exit 1), see %s/broken.log" % self.runs, result.stdout)
+        self.assertTrue(os.path.isfile(os.path.join(self.runs, "fine", "learner.pt")), result.stdout)
+        self.assertEqual(result.stdout.splitlines()[-1], "evidence: 1 run(s) failed: broken")
+        with open(os.path.join(self.runs, "broken.log")) as f:
+            self.assertIn("no_such_key", f.read())
+        self.assertFalse(os.path.exists(os.path.join(self.runs, "broken", "learner.pt")))
+        self.assertEqual(self.status(run_list)["broken"], "stopped without a checkpoint (starts afresh)")
+
+
+if __name__ == "__main__":
+    rostest.rosrun("rltsc_tools", "evidence", EvidenceTest)
