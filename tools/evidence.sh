@@ -64,17 +64,17 @@ last_row() {  # last_row CSV: its last data row, or nothing
 }
 
 describe() {  # describe NAME SETTINGS: the status line of one run
-  local name="$1" settings="$2" dir="$RUNS/$1" target eval train pid state
+  local name="$1" settings="$2" dir="$RUNS/$1" target evaluation train pid state
   target="$(grep -oE '(^| )env_steps=[0-9]+' <<<"$settings" | tail -n 1 | cut -d= -f2)"
-  eval="$(last_row "$dir/eval.csv" | awk -F, '{printf "%.1f +- %.1f at %d", $2, $3, $1}')"
+  evaluation="$(last_row "$dir/eval.csv" | awk -F, '{printf "%.1f +- %.1f at %d", $2, $3, $1}')"
   train="$(last_row "$dir/train.csv" | cut -d, -f1)"
   pid="$(pgrep -f -- "output_dir=$dir( |\$)" | head -n 1 || true)"
   if [ -f "$dir/learner.pt" ]; then
-    state="finished: ${eval:-no evaluation logged}"
+    state="finished: ${evaluation:-no evaluation logged}"
   elif [ -n "$pid" ]; then
-    state="running (pid $pid): ${train:-0} / ${target:-?} env steps; last evaluation ${eval:-none yet}"
+    state="running (pid $pid): ${train:-0} / ${target:-?} env steps; last evaluation ${evaluation:-none yet}"
   elif [ -f "$dir/checkpoint/trainer.state" ]; then
-    state="stopped: checkpoint of $(date -u -r "$dir/checkpoint/trainer.state" '+%F %H:%M UTC'), logged to ${train:-0} / ${target:-?} env steps; last evaluation ${eval:-none}; resumes from the checkpoint"
+    state="stopped: checkpoint of $(date -u -r "$dir/checkpoint/trainer.state" '+%F %H:%M UTC'), logged to ${train:-0} / ${target:-?} env steps; last evaluation ${evaluation:-none}; resumes from the checkpoint"
   elif [ -d "$dir" ]; then
     state="stopped without a checkpoint (starts afresh)"
   else

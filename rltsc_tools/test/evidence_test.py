@@ -3,7 +3,6 @@
 what finished, picks lines by name, stops on SIGINT with a checkpoint and
 resumes from it; its status lines; bad input."""
 
-import csv
 import os
 import signal
 import subprocess
@@ -12,17 +11,12 @@ import unittest
 
 import rostest
 
-from sweep_helpers import ROOT, wait_for
+from sweep_helpers import ROOT, rows, wait_for
 
 EVIDENCE = os.path.join(ROOT, "tools", "evidence.sh")
 # A few seconds a run: small networks, few updates, one evaluation episode.
 TINY = ("task=cartpole_swingup mode=sac_state batch_size=32 hidden_dim=64 init_random_steps=100 "
         "eval_episodes=1 log_every=500 replay_capacity=20000 threads=1")
-
-
-def rows(path):
-    with open(path) as f:
-        return list(csv.DictReader(f))
 
 
 class EvidenceTest(unittest.TestCase):
