@@ -7,7 +7,9 @@
 # Each line of a run list is "NAME key=value ..." (rltsc_train settings;
 # '#' starts a comment). A run trains into runs/NAME and logs to
 # runs/NAME.log; one with a checkpoint resumes from it, a finished one
-# (runs/NAME/learner.pt) is skipped. When a run ends (finished or stopped),
+# (runs/NAME/learner.pt) is skipped, and so is one without a checkpoint here
+# whose published eval.csv reaches its env_steps (it finished on another
+# machine: runs/ is not in git). When a run ends (finished or stopped),
 # its config.yaml, eval.csv and train.csv are copied to docs/evidence/NAME_*.
 # Given NAMEs, only those lines run. Ctrl-C stops the current run with a
 # checkpoint and ends the list.
@@ -63,20 +65,45 @@ last_row() {  # last_row CSV: its last data row, or nothing
   return 0
 }
 
+target_steps() {  # target_steps SETTINGS: the run's env_steps (its last setting wins)
+  grep -oE '(^| )env_steps=[0-9]+' <<<"$1" | tail -n 1 | cut -d= -f2
+}
+
+evaluation_of() {  # evaluation_of EVAL_CSV: "mean +- std at steps" of its last row, or nothing
+  last_row "$1" | awk -F, '{printf "%.1f +- %.1f at %d", $2, $3, $1}'
+}
+
+published_steps() {  # published_steps NAME: env steps of its last published evaluation, or nothing
+  last_row "$PUBLISH/$1_eval.csv" | cut -d, -f1
+}
+
+finished_elsewhere() {  # finished_elsewhere NAME SETTINGS: no checkpoint here, published logs complete
+  local dir="$RUNS/$1" target published
+  target="$(target_steps "$2")"
+  published="$(published_steps "$1")"
+  [ ! -f "$dir/checkpoint/trainer.state" ] && [ -n "$target" ] && [ -n "$published" ] &&
+    [ "$published" -ge "$target" ]
+}
+
 describe() {  # describe NAME SETTINGS: the status line of one run
-  local name="$1" settings="$2" dir="$RUNS/$1" target evaluation train pid state
-  target="$(grep -oE '(^| )env_steps=[0-9]+' <<<"$settings" | tail -n 1 | cut -d= -f2)"
-  evaluation="$(last_row "$dir/eval.csv" | awk -F, '{printf "%.1f +- %.1f at %d", $2, $3, $1}')"
+  local name="$1" settings="$2" dir="$RUNS/$1" target evaluation train pid state published
+  target="$(target_steps "$settings")"
+  evaluation="$(evaluation_of "$dir/eval.csv")"
+  published="$(published_steps "$name")"
   train="$(last_row "$dir/train.csv" | cut -d, -f1)"
   pid="$(pgrep -f -- "output_dir=$dir( |\$)" | head -n 1 || true)"
   if [ -f "$dir/learner.pt" ]; then
     state="finished: ${evaluation:-no evaluation logged}"
   elif [ -n "$pid" ]; then
     state="running (pid $pid): ${train:-0} / ${target:-?} env steps; last evaluation ${evaluation:-none yet}"
+  elif finished_elsewhere "$name" "$settings"; then
+    state="finished on another machine (published logs): $(evaluation_of "$PUBLISH/${name}_eval.csv")"
   elif [ -f "$dir/checkpoint/trainer.state" ]; then
     state="stopped: checkpoint of $(date -u -r "$dir/checkpoint/trainer.state" '+%F %H:%M UTC'), logged to ${train:-0} / ${target:-?} env steps; last evaluation ${evaluation:-none}; resumes from the checkpoint"
   elif [ -d "$dir" ]; then
     state="stopped without a checkpoint (starts afresh)"
+  elif [ -n "$published" ]; then
+    state="not started here: published logs reach $published / ${target:-?} env steps, their checkpoint is not on this machine (starts afresh)"
   else
     state="not started"
   fi
@@ -101,6 +128,10 @@ main() {
     if [ -f "$dir/learner.pt" ]; then
       echo "evidence: $name finished, skipped"
       publish "$name"
+      continue
+    fi
+    if finished_elsewhere "$name" "$settings"; then
+      echo "evidence: $name finished on another machine (published logs reach $(published_steps "$name") env steps), skipped"
       continue
     fi
     resume=()

@@ -104,6 +104,38 @@ class EvidenceTest(unittest.TestCase):
         self.assertEqual(int(rows(os.path.join(run, "eval.csv"))[-1]["env_steps"]), 16000)
         self.assertTrue(self.status(run_list)["long"].startswith("finished: "))
 
+    def publish_eval(self, name, rows_text):
+        os.makedirs(self.publish, exist_ok=True)
+        path = os.path.join(self.publish, name + "_eval.csv")
+        with open(path, "w") as f:
+            f.write("env_steps,eval_mean,eval_std,episodes\n" + rows_text)
+        return path
+
+    def test_a_fresh_machine_skips_what_was_published_complete_and_restarts_the_rest(self):
+        # runs/ is not in git: on a new machine only the published logs say what finished.
+        done = self.publish_eval("done", "0,1.5,0.5,1\n2000,812.25,8.75,1\n")
+        with open(done) as f:
+            done_text = f.read()
+        self.publish_eval("partial", "0,1.5,0.5,1\n1000,40.0,2.0,1\n")
+        run_list = self.write_list(["done %s seed=1 env_steps=2000 eval_every=1000" % TINY,
+                                    "partial %s seed=2 env_steps=2000 eval_every=1000" % TINY])
+        status = self.status(run_list)
+        self.assertEqual(status["done"], "finished on another machine (published logs): 812.2 +- 8.8 at 2000")
+        self.assertEqual(status["partial"], "not started here: published logs reach 1000 / 2000 env steps, "
+                                            "their checkpoint is not on this machine (starts afresh)")
+        result = self.evidence(run_list)
+        self.assertEqual(result.returncode, 0, result.stdout)
+        self.assertIn("evidence: done finished on another machine (published logs reach 2000 env steps), skipped",
+                      result.stdout)
+        self.assertFalse(os.path.exists(os.path.join(self.runs, "done")))
+        with open(done) as f:
+            self.assertEqual(f.read(), done_text, "a skipped run's published logs changed")
+        self.assertIn("evidence: partial (fresh)", result.stdout)
+        self.assertTrue(os.path.isfile(os.path.join(self.runs, "partial", "learner.pt")))
+        published = rows(os.path.join(self.publish, "partial_eval.csv"))
+        self.assertEqual(int(published[-1]["env_steps"]), 2000)
+        self.assertTrue(self.status(run_list)["partial"].startswith("finished: "))
+
     def test_bad_input(self):
         result = self.evidence()
         self.assertEqual(result.returncode, 2)
