@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Runs or resumes the evidence runs of a run list, one after another.
 #
-#   tools/evidence.sh docs/evidence/state_sac.runs [NAME ...]
+#   tools/evidence.sh docs/evidence/state_sac.runs [NAME ...] [key=value ...]
 #   tools/evidence.sh status docs/evidence/state_sac.runs [NAME ...]
 #
 # Each line of a run list is "NAME key=value ..." (rltsc_train settings;
@@ -11,7 +11,10 @@
 # whose published eval.csv reaches its env_steps (it finished on another
 # machine: runs/ is not in git). When a run ends (finished or stopped),
 # its config.yaml, eval.csv and train.csv are copied to docs/evidence/NAME_*.
-# Given NAMEs, only those lines run. Ctrl-C stops the current run with a
+# Given NAMEs, only those lines run. key=value words on the command line
+# go after each run's own settings and win over them: for what belongs to
+# the machine, not the run (threads=2 where nothing else runs beside it);
+# the run's config.yaml records them. Ctrl-C stops the current run with a
 # checkpoint and ends the list.
 #
 # status: one line per run, without touching it: finished (its last
@@ -35,7 +38,7 @@ find_trainer() {  # $RLTSC_TRAIN, then the sourced workspaces, then this tree's 
 TRAIN="$(find_trainer)"
 RUNS="${RLTSC_EVIDENCE_RUNS:-$ROOT/runs}"
 PUBLISH="${RLTSC_EVIDENCE_PUBLISH:-$ROOT/docs/evidence}"
-usage="usage: tools/evidence.sh [status] RUNLIST [NAME ...]"
+usage="usage: tools/evidence.sh [status] RUNLIST [NAME ...] [key=value ...]"
 action=run
 if [ "${1:-}" = status ]; then
   action=status
@@ -46,7 +49,12 @@ list="$1"
 shift
 [ -f "$list" ] || { echo "evidence: run list '$list' does not exist" >&2; exit 1; }
 
-picks=("$@")
+picks=()
+extra=()  # key=value settings from the command line, after each run's own
+for word in "$@"; do
+  if [[ "$word" == *=* ]]; then extra+=("$word"); else picks+=("$word"); fi
+done
+[ "$action" = status ] && [ ${#extra[@]} -gt 0 ] && { echo "evidence: status takes no settings (${extra[*]})" >&2; exit 2; }
 selected() {  # selected NAME: whether the command line picks this run
   [ ${#picks[@]} -eq 0 ] || [[ " ${picks[*]} " == *" $1 "* ]]
 }
@@ -137,9 +145,9 @@ main() {
     resume=()
     [ -f "$dir/checkpoint/trainer.state" ] && resume=(resume="$dir/checkpoint")
     mkdir -p "$dir"
-    echo "evidence: $name ${resume[*]:-(fresh)} $(date -Is)" | tee -a "$dir.log"
+    echo "evidence: $name ${resume[*]:-(fresh)}${extra[*]:+ ${extra[*]}} $(date -Is)" | tee -a "$dir.log"
     # shellcheck disable=SC2086  # settings are words by design
-    "$TRAIN" $settings output_dir="$dir" "${resume[@]}" >>"$dir.log" 2>&1 &
+    "$TRAIN" $settings "${extra[@]}" output_dir="$dir" "${resume[@]}" >>"$dir.log" 2>&1 &
     child=$!
     status=0
     while true; do

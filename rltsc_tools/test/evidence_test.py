@@ -91,9 +91,13 @@ class EvidenceTest(unittest.TestCase):
         self.assertTrue(stopped.startswith("stopped: checkpoint of "), stopped)
         self.assertIn("/ 16000 env steps", stopped)
 
-        result = self.evidence(run_list)
+        # Resumed on a "machine" with a core to spare: a setting from the command line wins.
+        result = self.evidence(run_list, "threads=2")
         self.assertEqual(result.returncode, 0, result.stdout)
-        self.assertIn("evidence: long resume=%s/checkpoint" % run, result.stdout)
+        self.assertIn("evidence: long resume=%s/checkpoint threads=2" % run, result.stdout)
+        with open(os.path.join(self.publish, "long_config.yaml")) as f:
+            published_config = f.read()
+        self.assertIn("\nthreads: 2\n", published_config)
         with open(run + ".log") as f:
             log = f.read()
         self.assertIn("resumed from %s/checkpoint at " % run, log)
@@ -140,6 +144,9 @@ class EvidenceTest(unittest.TestCase):
         result = self.evidence()
         self.assertEqual(result.returncode, 2)
         self.assertIn("usage: tools/evidence.sh [status] RUNLIST", result.stdout)
+        result = self.evidence("status", self.write_list(["one %s env_steps=1000" % TINY]), "threads=2")
+        self.assertEqual(result.returncode, 2)
+        self.assertIn("evidence: status takes no settings (threads=2)", result.stdout)
         missing = os.path.join(self.dir, "missing.runs")
         for args in ((missing,), ("status", missing)):
             result = self.evidence(*args)
