@@ -119,7 +119,7 @@ run() {
     done
   fi
 
-  # 5. a short rltsc training on the GPU (its run folder, with a 2 GB
+  # 5. a short rltsc training on the GPU (its run folder, with its
   # checkpoint at the end, stays out of OUT)
   if [ -x "$build/rltsc_train" ]; then
     rm -rf /tmp/rltsc_gpu_train

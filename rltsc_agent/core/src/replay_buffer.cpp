@@ -1,5 +1,6 @@
 #include "rltsc_agent/replay_buffer.h"
 
+#include <algorithm>
 #include <cstring>
 #include <fstream>
 #include <stdexcept>
@@ -10,17 +11,32 @@
 namespace rltsc_agent {
 namespace {
 
-constexpr char kMagic[8] = {'R', 'L', 'T', 'S', 'C', 'R', 'B', '1'};
+// Version 1 stored every slot; version 2 stores only the slots written so
+// far (a run of 100k environment steps at action repeat 8 fills an eighth of
+// a 100k-transition buffer, and a full pixel buffer is 2.1 GB). Both load.
+constexpr char kMagicFullSlots[8] = {'R', 'L', 'T', 'S', 'C', 'R', 'B', '1'};
+constexpr char kMagic[8] = {'R', 'L', 'T', 'S', 'C', 'R', 'B', '2'};
 
 namespace bio = rltsc_sim::binary_io;
 
-// A stored vector must have the size this buffer's shapes give it.
+// A stored vector of `stored` slots of `per_slot` values each, read into one
+// of `slots` slots (the rest zero): the sizes this buffer's shapes give it.
 template <typename T>
-std::vector<T> take_sized(std::istream& in, std::uint64_t expected, const std::string& path) {
+std::vector<T> take_slots(std::istream& in, std::int64_t stored, std::int64_t slots, std::int64_t per_slot,
+                          const std::string& path) {
   const std::string what = "replay buffer file '" + path + "'";
+  const auto expected = static_cast<std::uint64_t>(stored * per_slot);
   std::vector<T> values = bio::take_vector<T>(in, what, expected);
   if (values.size() != expected) throw std::runtime_error(what + " has other shapes");
+  values.resize(slots * per_slot);
   return values;
+}
+
+// The first `stored` slots of a vector of `per_slot` values a slot.
+template <typename T>
+void put_slots(std::ostream& out, const std::vector<T>& values, std::int64_t stored, std::int64_t per_slot) {
+  bio::put<std::uint64_t>(out, stored * per_slot);
+  out.write(reinterpret_cast<const char*>(values.data()), stored * per_slot * sizeof(T));
 }
 
 }  // namespace
@@ -160,13 +176,15 @@ void ReplayBuffer::save(const std::string& path) const {
   const std::int64_t header[5] = {slots_, frame_bytes_, state_dim_, action_dim_, frame_stack_};
   for (std::int64_t value : header) bio::put(out, value);
   bio::put(out, written_);
-  bio::put_vector(out, frames_);
-  bio::put_vector(out, states_);
-  bio::put_vector(out, actions_);
-  bio::put_vector(out, rewards_);
-  bio::put_vector(out, discounts_);
-  bio::put_vector(out, episode_start_);
-  bio::put_vector(out, has_next_);
+  // Slots fill in order from 0, and every one is in use once the buffer wraps.
+  const std::int64_t stored = std::min(written_, slots_);
+  put_slots(out, frames_, stored, frame_bytes_);
+  put_slots(out, states_, stored, state_dim_);
+  put_slots(out, actions_, stored, action_dim_);
+  put_slots(out, rewards_, stored, 1);
+  put_slots(out, discounts_, stored, 1);
+  put_slots(out, episode_start_, stored, 1);
+  put_slots(out, has_next_, stored, 1);
   out.close();  // the last buffered bytes: a full disk may refuse only these
   if (!out)
     throw std::runtime_error("writing replay buffer to '" + path + "' failed (disk full or not writable)");
@@ -177,7 +195,8 @@ void ReplayBuffer::load(const std::string& path) {
   if (!in) throw std::runtime_error("replay buffer file '" + path + "' cannot be opened");
   char magic[8];
   in.read(magic, sizeof(magic));
-  if (!in || std::memcmp(magic, kMagic, sizeof(kMagic)) != 0) {
+  const bool full_slots = in && std::memcmp(magic, kMagicFullSlots, sizeof(magic)) == 0;
+  if (!in || (!full_slots && std::memcmp(magic, kMagic, sizeof(kMagic)) != 0)) {
     throw std::runtime_error("'" + path + "' is not an RLTSC replay buffer");
   }
   std::int64_t header[5], written = 0;
@@ -187,14 +206,16 @@ void ReplayBuffer::load(const std::string& path) {
   if (!in || std::memcmp(header, expected, sizeof(header)) != 0) {
     throw std::runtime_error("replay buffer file '" + path + "' was saved with other shapes");
   }
+  if (written < 0) throw std::runtime_error("replay buffer file '" + path + "' is corrupt (written < 0)");
+  const std::int64_t stored = full_slots ? slots_ : std::min(written, slots_);
   // Read everything before replacing anything: a bad file changes nothing.
-  auto frames = take_sized<std::uint8_t>(in, frames_.size(), path);
-  auto states = take_sized<float>(in, states_.size(), path);
-  auto actions = take_sized<float>(in, actions_.size(), path);
-  auto rewards = take_sized<float>(in, rewards_.size(), path);
-  auto discounts = take_sized<float>(in, discounts_.size(), path);
-  auto starts = take_sized<std::int64_t>(in, episode_start_.size(), path);
-  auto has_next = take_sized<std::uint8_t>(in, has_next_.size(), path);
+  auto frames = take_slots<std::uint8_t>(in, stored, slots_, frame_bytes_, path);
+  auto states = take_slots<float>(in, stored, slots_, state_dim_, path);
+  auto actions = take_slots<float>(in, stored, slots_, action_dim_, path);
+  auto rewards = take_slots<float>(in, stored, slots_, 1, path);
+  auto discounts = take_slots<float>(in, stored, slots_, 1, path);
+  auto starts = take_slots<std::int64_t>(in, stored, slots_, 1, path);
+  auto has_next = take_slots<std::uint8_t>(in, stored, slots_, 1, path);
   frames_.swap(frames);
   states_.swap(states);
   actions_.swap(actions);

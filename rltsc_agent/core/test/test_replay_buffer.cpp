@@ -111,6 +111,81 @@ TEST(ReplayBuffer, SaveLoadRoundTripAndBadFiles) {
   EXPECT_THROW(other.load("/nonexistent/buffer.bin"), std::runtime_error);
 }
 
+std::string file_bytes(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  return std::string(std::istreambuf_iterator<char>(in), {});
+}
+
+void expect_same_samples(const ReplayBuffer& a, const ReplayBuffer& b, std::uint64_t seed) {
+  std::mt19937_64 rng_a(seed), rng_b(seed);
+  const Batch x = a.sample(64, rng_a), y = b.sample(64, rng_b);
+  EXPECT_TRUE(torch::equal(x.obs, y.obs));
+  EXPECT_TRUE(torch::equal(x.next_obs, y.next_obs));
+  EXPECT_TRUE(torch::equal(x.state, y.state));
+  EXPECT_TRUE(torch::equal(x.action, y.action));
+  EXPECT_TRUE(torch::equal(x.reward, y.reward));
+}
+
+// A checkpoint early in a run must not cost the whole buffer's capacity on
+// disk (a pixel buffer of 100k transitions is 2.1 GB).
+TEST(ReplayBuffer, SavesOnlyTheWrittenSlots) {
+  constexpr std::int64_t kFrameBytes = 3 * kH * kW;
+  // Bytes per slot: frame, state, action, reward, discount, episode start, has-next.
+  constexpr std::int64_t kSlotBytes = kFrameBytes + 4 + 4 + 4 + 4 + 8 + 1;
+  ReplayBuffer partial(1000, {3, kH, kW}, 1, 1, 3);
+  fill(partial, 2, 4);  // 10 of its 1015 slots
+  const std::string path = ::testing::TempDir() + "/partial.bin";
+  partial.save(path);
+  const std::int64_t header = 8 + 6 * 8 + 7 * 8;  // magic, shapes and count, the 7 lengths
+  EXPECT_EQ(static_cast<std::int64_t>(file_bytes(path).size()), header + 10 * kSlotBytes);
+
+  ReplayBuffer loaded(1000, {3, kH, kW}, 1, 1, 3);
+  loaded.load(path);
+  EXPECT_EQ(loaded.size(), partial.size());
+  expect_same_samples(partial, loaded, 3);
+  // Both go on the same way after the load.
+  fill(partial, 3, 7);
+  fill(loaded, 3, 7);
+  EXPECT_EQ(loaded.size(), partial.size());
+  expect_same_samples(partial, loaded, 4);
+
+  // A wrapped buffer has every slot in use: all of them are saved.
+  ReplayBuffer wrapped(50, {3, kH, kW}, 1, 1, 3);
+  fill(wrapped, 20, 9);
+  const std::string wrapped_path = ::testing::TempDir() + "/wrapped.bin";
+  wrapped.save(wrapped_path);
+  ReplayBuffer wrapped_loaded(50, {3, kH, kW}, 1, 1, 3);
+  wrapped_loaded.load(wrapped_path);
+  expect_same_samples(wrapped, wrapped_loaded, 5);
+}
+
+// Version 1 files (checkpoints written before 2026-12-16) stored every slot.
+// A wrapped buffer's file is a version-1 file but for the version byte.
+TEST(ReplayBuffer, StillReadsVersionOneFiles) {
+  ReplayBuffer wrapped(50, {3, kH, kW}, 1, 1, 3);
+  fill(wrapped, 20, 9);
+  const std::string path = ::testing::TempDir() + "/v2.bin", v1 = ::testing::TempDir() + "/v1.bin";
+  wrapped.save(path);
+  std::string bytes = file_bytes(path);
+  ASSERT_EQ(bytes.substr(0, 8), "RLTSCRB2");
+  bytes[7] = '1';
+  std::ofstream(v1, std::ios::binary) << bytes;
+  ReplayBuffer loaded(50, {3, kH, kW}, 1, 1, 3);
+  loaded.load(v1);
+  expect_same_samples(wrapped, loaded, 6);
+
+  // Version 1 means every slot: a partial buffer's file read as version 1 is refused.
+  ReplayBuffer partial(50, {3, kH, kW}, 1, 1, 3);
+  fill(partial, 1, 5);
+  partial.save(path);
+  bytes = file_bytes(path);
+  bytes[7] = '1';
+  std::ofstream(v1, std::ios::binary | std::ios::trunc) << bytes;
+  ReplayBuffer other(50, {3, kH, kW}, 1, 1, 3);
+  EXPECT_THROW(other.load(v1), std::runtime_error);
+  EXPECT_EQ(other.size(), 0);
+}
+
 TEST(ReplayBuffer, RejectsWrongSizes) {
   ReplayBuffer buffer(100, {}, 2, 1, 1);
   EXPECT_THROW(buffer.add_first(nullptr, {1.0}), std::invalid_argument);
