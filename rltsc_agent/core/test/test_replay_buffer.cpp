@@ -126,6 +126,16 @@ void expect_same_samples(const ReplayBuffer& a, const ReplayBuffer& b, std::uint
   EXPECT_TRUE(torch::equal(x.reward, y.reward));
 }
 
+// `buffer` (of `capacity` and the tests' shapes) saved to TempDir()/name and
+// loaded into a new buffer.
+ReplayBuffer saved_and_loaded(const ReplayBuffer& buffer, int capacity, const std::string& name) {
+  const std::string path = ::testing::TempDir() + "/" + name;
+  buffer.save(path);
+  ReplayBuffer loaded(capacity, {3, kH, kW}, 1, 1, 3);
+  loaded.load(path);
+  return loaded;
+}
+
 // A checkpoint early in a run must not cost the whole buffer's capacity on
 // disk (a pixel buffer of 100k transitions is 2.1 GB).
 TEST(ReplayBuffer, SavesOnlyTheWrittenSlots) {
@@ -134,13 +144,10 @@ TEST(ReplayBuffer, SavesOnlyTheWrittenSlots) {
   constexpr std::int64_t kSlotBytes = kFrameBytes + 4 + 4 + 4 + 4 + 8 + 1;
   ReplayBuffer partial(1000, {3, kH, kW}, 1, 1, 3);
   fill(partial, 2, 4);  // 10 of its 1015 slots
-  const std::string path = ::testing::TempDir() + "/partial.bin";
-  partial.save(path);
+  ReplayBuffer loaded = saved_and_loaded(partial, 1000, "partial.bin");
   const std::int64_t header = 8 + 6 * 8 + 7 * 8;  // magic, shapes and count, the 7 lengths
-  EXPECT_EQ(static_cast<std::int64_t>(file_bytes(path).size()), header + 10 * kSlotBytes);
-
-  ReplayBuffer loaded(1000, {3, kH, kW}, 1, 1, 3);
-  loaded.load(path);
+  EXPECT_EQ(static_cast<std::int64_t>(file_bytes(::testing::TempDir() + "/partial.bin").size()),
+            header + 10 * kSlotBytes);
   EXPECT_EQ(loaded.size(), partial.size());
   expect_same_samples(partial, loaded, 3);
   // Both go on the same way after the load.
@@ -152,11 +159,7 @@ TEST(ReplayBuffer, SavesOnlyTheWrittenSlots) {
   // A wrapped buffer has every slot in use: all of them are saved.
   ReplayBuffer wrapped(50, {3, kH, kW}, 1, 1, 3);
   fill(wrapped, 20, 9);
-  const std::string wrapped_path = ::testing::TempDir() + "/wrapped.bin";
-  wrapped.save(wrapped_path);
-  ReplayBuffer wrapped_loaded(50, {3, kH, kW}, 1, 1, 3);
-  wrapped_loaded.load(wrapped_path);
-  expect_same_samples(wrapped, wrapped_loaded, 5);
+  expect_same_samples(wrapped, saved_and_loaded(wrapped, 50, "wrapped.bin"), 5);
 }
 
 // Version 1 files (checkpoints written before 2026-12-16) stored every slot.
