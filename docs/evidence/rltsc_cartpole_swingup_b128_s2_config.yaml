@@ -44,4 +44,4 @@ checkpoint_every: 5000
 seed: 2
 output_dir: /work/main/runs/rltsc_cartpole_swingup_b128_s2
 log_every: 1000
-resume: /work/main/runs/rltsc_cartpole_swingup_b128_s2/checkpoint
+resume: ""
