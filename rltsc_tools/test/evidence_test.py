@@ -4,6 +4,7 @@ what finished, picks lines by name, stops on SIGINT with a checkpoint and
 resumes from it; its status lines; bad input."""
 
 import os
+import shutil
 import signal
 import subprocess
 import tempfile
@@ -164,6 +165,30 @@ class EvidenceTest(unittest.TestCase):
             self.assertIn("no_such_key", f.read())
         self.assertFalse(os.path.exists(os.path.join(self.runs, "broken", "learner.pt")))
         self.assertEqual(self.status(run_list)["broken"], "stopped without a checkpoint (starts afresh)")
+
+    def test_a_trainer_copied_out_of_its_workspace(self):
+        # RLTSC_TRAIN naming a copy (to pin a binary for a long run): without a
+        # workspace around it, it must say what it lacks and exit 1, not abort.
+        train = os.path.join(self.dir, "bin", "rltsc_train")
+        os.makedirs(os.path.dirname(train))
+        shutil.copy(os.path.join(ROOT, "build", "devel", "lib", "rltsc_agent", "rltsc_train"), train)
+        bare = {k: v for k, v in self.env.items()
+                if k not in ("CMAKE_PREFIX_PATH", "ROS_PACKAGE_PATH", "RLTSC_CONFIG_DIR", "RLTSC_MJCF_DIR")}
+        bare["RLTSC_TRAIN"] = train
+        run_list = self.write_list(["pinned %s env_steps=1000 eval_every=1000" % TINY])
+        result = subprocess.run([EVIDENCE, run_list], stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+                                text=True, timeout=120, env=bare)
+        self.assertEqual(result.returncode, 1, result.stdout)
+        self.assertIn("evidence: pinned failed (exit 1)", result.stdout)
+        with open(os.path.join(self.runs, "pinned.log")) as f:
+            self.assertIn("rltsc_train: cannot find share/rltsc_agent/config (set $RLTSC_CONFIG_DIR", f.read())
+        # With the models and configs named, the same copy trains.
+        bare.update(RLTSC_CONFIG_DIR=os.path.join(ROOT, "config"),
+                    RLTSC_MJCF_DIR=os.path.join(ROOT, "rltsc_sim", "mjcf"))
+        result = subprocess.run([EVIDENCE, run_list], stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+                                text=True, timeout=300, env=bare)
+        self.assertEqual(result.returncode, 0, result.stdout)
+        self.assertTrue(os.path.isfile(os.path.join(self.runs, "pinned", "learner.pt")))
 
 
 if __name__ == "__main__":

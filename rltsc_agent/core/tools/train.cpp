@@ -23,7 +23,7 @@ void stop_training(int signal) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  std::string config_dir = rltsc_agent::default_config_dir();
+  std::string config_dir;  // --config-dir, else found in try below (a failed search is an error message)
   std::vector<std::string> overrides;
   bool check_only = false;
   for (int i = 1; i < argc; ++i) {
@@ -45,6 +45,7 @@ int main(int argc, char** argv) {
     }
   }
   try {
+    if (config_dir.empty()) config_dir = rltsc_agent::default_config_dir();
     const auto config = rltsc_agent::resolve_config(config_dir, overrides);
     if (check_only) {  // what a sweep asks before it submits anything
       std::printf("%s", rltsc_agent::to_yaml(config).c_str());
