@@ -33,7 +33,7 @@ bf16: auto
 channels_last: auto
 bf16_mlp: auto
 device: cpu
-threads: 1
+threads: 2
 blas_threads: 1
 task: cartpole_swingup
 action_repeat: 8
@@ -44,4 +44,4 @@ checkpoint_every: 5000
 seed: 2
 output_dir: /work/main/runs/rltsc_cartpole_swingup_b128_s2
 log_every: 1000
-resume: ""
+resume: /work/main/runs/rltsc_cartpole_swingup_b128_s2/checkpoint
