@@ -24,8 +24,9 @@
 # The trainer: $RLTSC_TRAIN, else rltsc_train of the sourced workspaces,
 # else this tree's build/. A copy of rltsc_train kept outside a workspace
 # (to pin a long run's binary while the tree is rebuilt) finds the configs
-# and models through RLTSC_CONFIG_DIR and RLTSC_MJCF_DIR. RLTSC_EVIDENCE_RUNS and RLTSC_EVIDENCE_PUBLISH
-# move runs/ and docs/evidence/ elsewhere (the tests use them).
+# and models through RLTSC_CONFIG_DIR and RLTSC_MJCF_DIR.
+# RLTSC_EVIDENCE_RUNS and RLTSC_EVIDENCE_PUBLISH move runs/ and
+# docs/evidence/ elsewhere (the tests use them).
 set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 find_trainer() {  # $RLTSC_TRAIN, then the sourced workspaces, then this tree's build
