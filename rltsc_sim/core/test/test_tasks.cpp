@@ -162,6 +162,92 @@ TEST(CheetahRun, ResetSettlesAndZeroesTime) {
   EXPECT_NEAR(t.physics.model()->body_subtreemass[1], 14.0, 1e-9);
 }
 
+TEST(CheetahRun, CompiledModelHasTheSuitesNumbers) {
+  // The control suite's cheetah.xml, value by value, as MuJoCo compiles it:
+  // a typo in a range, gain or length would change the dynamics silently.
+  TaskUnderTest t("cheetah_run");
+  const mjModel* m = t.physics.model();
+  const double deg = M_PI / 180.0;
+  EXPECT_EQ(m->opt.timestep, 0.01);
+  EXPECT_EQ(m->opt.integrator, mjINT_EULER);
+  EXPECT_EQ(m->nq, 9);
+  EXPECT_EQ(m->nu, 6);
+
+  struct Leg {
+    const char* name;
+    double lower_deg, upper_deg, stiffness, damping, gear, body_x, body_z, geom_x, geom_z, geom_deg,
+        half_length;
+  };
+  const Leg legs[] = {{"bthigh", -30, 60, 240, 6, 120, -0.5, 0, 0.1, -0.13, -218, 0.145},
+                      {"bshin", -50, 50, 180, 4.5, 90, 0.16, -0.25, -0.14, -0.07, -116, 0.15},
+                      {"bfoot", -230, 50, 120, 3, 60, -0.28, -0.14, 0.03, -0.097, -15, 0.094},
+                      {"fthigh", -57, 0.4, 180, 4.5, 90, 0.5, 0, -0.07, -0.12, 30, 0.133},
+                      {"fshin", -70, 50, 120, 3, 60, -0.14, -0.24, 0.065, -0.09, -34, 0.106},
+                      {"ffoot", -28, 28, 60, 1.5, 30, 0.13, -0.18, 0.045, -0.07, -34, 0.07}};
+  for (int i = 0; i < 6; ++i) {
+    const Leg& leg = legs[i];
+    SCOPED_TRACE(leg.name);
+    const int joint = t.physics.joint_id(leg.name);
+    const int dof = m->jnt_dofadr[joint];
+    EXPECT_EQ(m->jnt_type[joint], mjJNT_HINGE);
+    EXPECT_EQ(m->jnt_axis[3 * joint + 1], 1.0);
+    EXPECT_TRUE(m->jnt_limited[joint]);
+    EXPECT_NEAR(m->jnt_range[2 * joint], leg.lower_deg * deg, 1e-12);
+    EXPECT_NEAR(m->jnt_range[2 * joint + 1], leg.upper_deg * deg, 1e-12);
+    EXPECT_EQ(m->jnt_stiffness[joint], leg.stiffness);
+    EXPECT_EQ(m->dof_damping[dof], leg.damping);
+    EXPECT_NEAR(m->dof_armature[dof], 0.1, 1e-12);
+    // Actuators in the suite's order, one per leg joint.
+    EXPECT_EQ(m->actuator_trnid[2 * i], joint);
+    EXPECT_EQ(m->actuator_gear[6 * i], leg.gear);
+    EXPECT_TRUE(m->actuator_ctrllimited[i]);
+    EXPECT_EQ(m->actuator_ctrlrange[2 * i], -1.0);
+    EXPECT_EQ(m->actuator_ctrlrange[2 * i + 1], 1.0);
+
+    const int body = t.physics.body_id(leg.name);
+    EXPECT_NEAR(m->body_pos[3 * body], leg.body_x, 1e-12);
+    EXPECT_NEAR(m->body_pos[3 * body + 2], leg.body_z, 1e-12);
+    const int geom = t.physics.geom_id(leg.name);
+    EXPECT_EQ(m->geom_type[geom], mjGEOM_CAPSULE);
+    EXPECT_NEAR(m->geom_size[3 * geom], 0.046, 1e-12);
+    EXPECT_NEAR(m->geom_size[3 * geom + 1], leg.half_length, 1e-12);
+    EXPECT_NEAR(m->geom_pos[3 * geom], leg.geom_x, 1e-12);
+    EXPECT_NEAR(m->geom_pos[3 * geom + 2], leg.geom_z, 1e-12);
+    // A rotation about +y by the suite's angle, up to the quaternion's sign.
+    const double* q = m->geom_quat + 4 * geom;
+    const double half = 0.5 * leg.geom_deg * deg;
+    EXPECT_NEAR(std::abs(q[0] * std::cos(half) + q[2] * std::sin(half)), 1.0, 1e-9);
+  }
+
+  for (const char* root : {"rootx", "rootz", "rooty"}) {
+    SCOPED_TRACE(root);
+    const int joint = t.physics.joint_id(root);
+    const int dof = m->jnt_dofadr[joint];
+    EXPECT_FALSE(m->jnt_limited[joint]);
+    EXPECT_EQ(m->jnt_stiffness[joint], 0.0);
+    EXPECT_EQ(m->dof_damping[dof], 0.0);
+    EXPECT_EQ(m->dof_armature[dof], 0.0);
+  }
+  EXPECT_EQ(m->jnt_type[t.physics.joint_id("rooty")], mjJNT_HINGE);
+  EXPECT_EQ(m->jnt_axis[3 * t.physics.joint_id("rooty") + 1], 1.0);
+
+  // Body geoms 0.4 0.1 0.1; the ground keeps MuJoCo's default, so a foot's
+  // contact takes (1, 0.1, 0.1).
+  const int ground = t.physics.geom_id("ground");
+  EXPECT_EQ(m->geom_friction[3 * ground], 1.0);
+  EXPECT_NEAR(m->geom_friction[3 * ground + 1], 0.005, 1e-12);
+  for (int geom = 0; geom < m->ngeom; ++geom) {
+    if (geom == ground) continue;
+    EXPECT_NEAR(m->geom_friction[3 * geom], 0.4, 1e-12);
+    EXPECT_NEAR(m->geom_friction[3 * geom + 1], 0.1, 1e-12);
+    EXPECT_EQ(m->geom_condim[geom], 3);
+    EXPECT_EQ(m->geom_contype[geom], 1);
+    EXPECT_EQ(m->geom_conaffinity[geom], 1);
+  }
+  EXPECT_NEAR(m->geom_size[3 * t.physics.geom_id("torso") + 1], 0.5, 1e-12);
+  EXPECT_NEAR(m->geom_size[3 * t.physics.geom_id("head") + 1], 0.15, 1e-12);
+}
+
 TEST(WalkerWalk, StandingStillEarnsOneSixth) {
   // Height 1.3, upright, speed 0: stand = 1, move = 0 -> (0 + 1)/6.
   TaskUnderTest t("walker_walk");
