@@ -76,6 +76,14 @@ Environment::Environment(EnvironmentConfig config)
           : (config_.mjcf_dir.empty() ? default_mjcf_dir() : config_.mjcf_dir) + "/" + info_->mjcf_file;
   physics_ = std::make_unique<Physics>(path);
   task_ = info_->make(*physics_);
+  // A model with a joint more or less loads, but its state would not be the
+  // task's: learners and checkpoints are sized by state_dim.
+  const std::size_t state_size = task_->state_observation(*physics_).size();
+  if (state_size != static_cast<std::size_t>(info_->state_dim)) {
+    throw std::invalid_argument("model '" + path + "' gives " + info_->name + " a state observation of " +
+                                std::to_string(state_size) + " values, not the task's " +
+                                std::to_string(info_->state_dim) + " (a joint missing or added?)");
+  }
   const double timestep = physics_->model()->opt.timestep;
   const double substeps = info_->control_timestep / timestep;
   if (!(timestep > 0) || !(substeps <= kMaxSubsteps))

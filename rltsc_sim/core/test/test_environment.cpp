@@ -306,6 +306,22 @@ TEST(Environment, AResetWithNoContactFreeStartGivesUp) {
   }
 }
 
+// Found by fuzz_mjcf: a cheetah whose rooty joint was garbled into text
+// loaded with 8 joints and gave a 15-value state to a 17-value task.
+TEST(Environment, AModelWhoseStateIsNotTheTasksSizeIsRefused) {
+  EnvironmentConfig config = state_only("cheetah_run");
+  config.mjcf_path = model_variant(
+      "cheetah.xml",
+      "<joint name=\"rooty\" type=\"hinge\" axis=\"0 1 0\" limited=\"false\" armature=\"0\" damping=\"0\" "
+      "stiffness=\"0\"/>",
+      "");
+  const std::string error = error_of(config);
+  EXPECT_NE(error.find("gives cheetah_run a state observation of 15 values, not the task's 17"),
+            std::string::npos)
+      << error;
+  EXPECT_NE(error.find(config.mjcf_path), std::string::npos) << error;
+}
+
 TEST(QuoteInput, ShortTextsWholeLongOnesCutControlBytesEscaped) {
   EXPECT_EQ(quote_input(""), "''");
   EXPECT_EQ(quote_input("walker_walk"), "'walker_walk'");
