@@ -9,7 +9,8 @@
 # runs/NAME.log; one with a checkpoint resumes from it, a finished one
 # (runs/NAME/learner.pt) is skipped, and so is one without a checkpoint here
 # whose published eval.csv reaches its env_steps (it finished on another
-# machine: runs/ is not in git). When a run ends (finished or stopped),
+# machine: runs/ is not in git); so is one that a trainer is writing into
+# already (another list's, or one started by hand). When a run ends (finished or stopped),
 # its config.yaml, eval.csv and train.csv are copied to docs/evidence/NAME_*.
 # Given NAMEs, only those lines run. key=value words on the command line
 # go after each run's own settings and win over them: for what belongs to
@@ -96,13 +97,17 @@ finished_elsewhere() {  # finished_elsewhere NAME SETTINGS: no checkpoint here, 
     [ "$published" -ge "$target" ]
 }
 
+running_pid() {  # running_pid DIR: the pid of a trainer writing into DIR, or nothing
+  pgrep -f -- "output_dir=$1( |\$)" | head -n 1 || true
+}
+
 describe() {  # describe NAME SETTINGS: the status line of one run
   local name="$1" settings="$2" dir="$RUNS/$1" target evaluation train pid state published
   target="$(target_steps "$settings")"
   evaluation="$(evaluation_of "$dir/eval.csv")"
   published="$(published_steps "$name")"
   train="$(last_row "$dir/train.csv" | cut -d, -f1)"
-  pid="$(pgrep -f -- "output_dir=$dir( |\$)" | head -n 1 || true)"
+  pid="$(running_pid "$dir")"
   if [ -f "$dir/learner.pt" ]; then
     state="finished: ${evaluation:-no evaluation logged}"
   elif [ -n "$pid" ]; then
@@ -139,6 +144,13 @@ main() {
     if [ -f "$dir/learner.pt" ]; then
       echo "evidence: $name finished, skipped"
       publish "$name"
+      continue
+    fi
+    # A second list (or a hand-started trainer) on the same run would write
+    # the same checkpoint from two processes.
+    pid="$(running_pid "$dir")"
+    if [ -n "$pid" ]; then
+      echo "evidence: $name is running in another process (pid $pid), skipped"
       continue
     fi
     if finished_elsewhere "$name" "$settings"; then

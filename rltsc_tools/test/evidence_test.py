@@ -78,6 +78,11 @@ class EvidenceTest(unittest.TestCase):
             wait_for(lambda: os.path.isfile(os.path.join(run, "train.csv")) and
                      len(rows(os.path.join(run, "train.csv"))) >= 1, 120, "the first train.csv row")
             self.assertTrue(self.status(run_list)["long"].startswith("running (pid "))
+            # The same list started again beside it leaves the running run alone.
+            second = self.evidence(run_list, timeout=60)
+            self.assertEqual(second.returncode, 0, second.stdout)
+            self.assertRegex(second.stdout, r"evidence: long is running in another process \(pid \d+\), skipped")
+            self.assertIsNone(process.poll(), "the first list ended when a second one started")
             process.send_signal(signal.SIGINT)  # Ctrl-C to the script alone
             output, _ = process.communicate(timeout=120)
         finally:
