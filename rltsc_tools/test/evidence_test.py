@@ -1,9 +1,11 @@
 #!/usr/bin/python3
 """tools/evidence.sh on tiny real runs: runs a list, publishes the logs, skips
 what finished, picks lines by name, stops on SIGINT with a checkpoint and
-resumes from it; its status lines; bad input."""
+resumes from it; its status lines; bad input. And the records: every table
+row of docs/evidence.md against the published logs of the run it names."""
 
 import os
+import re
 import shutil
 import signal
 import subprocess
@@ -145,6 +147,37 @@ class EvidenceTest(unittest.TestCase):
         published = rows(os.path.join(self.publish, "partial_eval.csv"))
         self.assertEqual(int(published[-1]["env_steps"]), 2000)
         self.assertTrue(self.status(run_list)["partial"].startswith("finished: "))
+
+    def test_the_published_tables_match_their_logs(self):
+        # Every table row of docs/evidence.md that names a run: its bold final figure, its
+        # curve and its mode, batch, seed and repeat against the run's published logs.
+        published = os.path.join(ROOT, "docs", "evidence")
+        checked = 0
+        with open(os.path.join(ROOT, "docs", "evidence.md")) as f:
+            lines = [line for line in f if line.startswith("| ")]
+        for line in lines:
+            cells = [cell.strip() for cell in line.strip().strip("|").split("|")]
+            names = [name for name in re.findall(r"`([^`]+)`", " ".join(cells))
+                     if os.path.isfile(os.path.join(published, name + "_eval.csv"))]
+            if not names:
+                continue
+            name = names[0]
+            evaluations = rows(os.path.join(published, name + "_eval.csv"))
+            final = re.search(r"\*\*([\d.]+) ± ([\d.]+)\*\*", line)
+            self.assertIsNotNone(final, line)
+            self.assertAlmostEqual(float(final.group(1)), float(evaluations[-1]["eval_mean"]), delta=0.051, msg=name)
+            self.assertAlmostEqual(float(final.group(2)), float(evaluations[-1]["eval_std"]), delta=0.051, msg=name)
+            if len(cells) == 10:  # task | mode | batch | seed | repeat | ours | published | curve | run | wall
+                curve = [str(int(float(r["eval_mean"]) + 0.5)) for r in evaluations]
+                self.assertEqual([x.strip() for x in cells[7].split("/")], curve, name)
+                with open(os.path.join(published, name + "_config.yaml")) as f:
+                    config = dict(l.split(": ", 1) for l in f.read().splitlines() if ": " in l)
+                self.assertEqual(cells[1], config["mode"], name)
+                self.assertEqual(cells[2], config["batch_size"], name)
+                self.assertEqual(cells[3], config["seed"], name)
+                self.assertEqual(cells[4], config["action_repeat"], name)
+            checked += 1
+        self.assertGreaterEqual(checked, 15)
 
     def test_bad_input(self):
         result = self.evidence()
