@@ -10,8 +10,9 @@
 # (runs/NAME/learner.pt) is skipped, and so is one without a checkpoint here
 # whose published eval.csv reaches its env_steps (it finished on another
 # machine: runs/ is not in git); so is one that a trainer is writing into
-# already (another list's, or one started by hand). When a run ends (finished or stopped),
-# its config.yaml, eval.csv and train.csv are copied to docs/evidence/NAME_*.
+# already (another list's, or one started by hand). When a run ends
+# (finished or stopped), its config.yaml, eval.csv and train.csv are copied
+# to docs/evidence/NAME_*.
 # Given NAMEs, only those lines run. key=value words on the command line
 # go after each run's own settings and win over them: for what belongs to
 # the machine, not the run (threads=2 where nothing else runs beside it);

@@ -13,6 +13,7 @@ import tempfile
 import unittest
 
 import rostest
+import yaml
 
 from sweep_helpers import ROOT, rows, wait_for
 
@@ -171,11 +172,11 @@ class EvidenceTest(unittest.TestCase):
                 curve = [str(int(float(r["eval_mean"]) + 0.5)) for r in evaluations]
                 self.assertEqual([x.strip() for x in cells[7].split("/")], curve, name)
                 with open(os.path.join(published, name + "_config.yaml")) as f:
-                    config = dict(l.split(": ", 1) for l in f.read().splitlines() if ": " in l)
+                    config = yaml.safe_load(f)
                 self.assertEqual(cells[1], config["mode"], name)
-                self.assertEqual(cells[2], config["batch_size"], name)
-                self.assertEqual(cells[3], config["seed"], name)
-                self.assertEqual(cells[4], config["action_repeat"], name)
+                self.assertEqual(cells[2], str(config["batch_size"]), name)
+                self.assertEqual(cells[3], str(config["seed"]), name)
+                self.assertEqual(cells[4], str(config["action_repeat"]), name)
             checked += 1
         self.assertGreaterEqual(checked, 15)
 
