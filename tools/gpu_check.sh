@@ -10,6 +10,13 @@
 #                                       render, train, test; figures to OUT
 #                                       (default runs/gpu_check); MIN caps the
 #                                       training's minutes (default 3)
+#   tools/gpu_check.sh api-check [SUITE] here, before a device call: every
+#                                       translation unit of rltsc_agent/core
+#                                       compiled (syntax only) against the
+#                                       libtorch headers of a newer Debian
+#                                       (SUITE, default trixie: libtorch 2.6),
+#                                       since the GPU machine's PyTorch is 2.x
+#                                       and Debian 12's libtorch is 1.13
 #
 # What run does, in this order (the device tool's calls last at most 10
 # minutes: the figures first, the tests last), each step logged to one of
@@ -142,8 +149,50 @@ run() {
   note "gpu_check done $(date -Is)"
 }
 
+# The device call is one try: an API that PyTorch 2.x dropped (c10::guts::to_string,
+# once) would fail its build there. Debian's mirror has newer libtorch headers.
+api_check() {
+  local suite="${1:-trixie}" work=/tmp/rltsc_torch_api
+  command -v apt-get >/dev/null || { echo "gpu_check: api-check needs apt-get (Debian)" >&2; exit 1; }
+  rm -rf "$work"
+  mkdir -p "$work/lists/partial" "$work/cache/archives/partial" "$work/root" "$work/errors"
+  echo "deb [signed-by=/usr/share/keyrings/debian-archive-keyring.gpg] http://deb.debian.org/debian $suite main" \
+    >"$work/sources.list"
+  local apt=(-oDir::Etc::SourceList="$work/sources.list" -oDir::Etc::SourceParts=/dev/null
+    -oDir::State::Lists="$work/lists" -oDir::Cache="$work/cache" -oAPT::Sandbox::User=root)
+  apt-get "${apt[@]}" -qq update || { echo "gpu_check: no package lists for '$suite'" >&2; exit 1; }
+  (cd "$work" && apt-get "${apt[@]}" -qq download libtorch-dev) || exit 1
+  dpkg -x "$work"/libtorch-dev_*.deb "$work/root"
+  local include="$work/root/usr/include"
+  local version
+  version="$(sed -n 's/^#define TORCH_VERSION_\(MAJOR\|MINOR\|PATCH\) //p' \
+    "$include/torch/csrc/api/include/torch/version.h" | paste -sd.)"
+  echo "gpu_check: rltsc_agent/core against libtorch $version ($suite's headers)"
+  export GPU_CHECK_INCLUDE="$include" GPU_CHECK_ERRORS="$work/errors" GPU_CHECK_ROOT="$ROOT"
+  # The flags of the catkin build, with the newer headers in place of /usr/include/torch.
+  find "$ROOT"/rltsc_agent/core/{src,tools,bench,test} -name '*.cpp' | sort |
+    xargs -P "$(nproc)" -I{} bash -c '
+      f="{}"
+      if g++ -fsyntax-only -std=gnu++17 -D_GLIBCXX_USE_CXX11_ABI=1 -DNDEBUG -Wall -Wextra \
+          -DRLTSC_AGENT_TEST_DATA_DIR="\"x\"" -I "$GPU_CHECK_ROOT/rltsc_agent/core/include" \
+          -I "$GPU_CHECK_ROOT/rltsc_sim/core/include" -isystem /usr/include/libqhull_r \
+          -isystem "$GPU_CHECK_INCLUDE" -isystem "$GPU_CHECK_INCLUDE/torch/csrc/api/include" "$f" \
+          2>"$GPU_CHECK_ERRORS/$(basename "$f").log"; then
+        echo "ok   ${f#$GPU_CHECK_ROOT/}"
+      else
+        echo "FAIL ${f#$GPU_CHECK_ROOT/} ($GPU_CHECK_ERRORS/$(basename "$f").log)"
+        grep -m 3 "error" "$GPU_CHECK_ERRORS/$(basename "$f").log" | sed "s/^/     /"
+      fi' | tee "$work/results"
+  local passed failed
+  passed=$(grep -c '^ok' "$work/results")
+  failed=$(grep -c '^FAIL' "$work/results")
+  echo "$passed passed, $failed failed"
+  [ "$failed" -eq 0 ]
+}
+
 case "${1:-}" in
   prepare) prepare ;;
   run) shift; run "$@" ;;
-  *) sed -n '2,31p' "$0"; exit 2 ;;
+  api-check) shift; api_check "$@" ;;
+  *) sed -n '2,38p' "$0"; exit 2 ;;
 esac

@@ -3,6 +3,9 @@
 
 #include <cstdlib>
 #include <fstream>
+#include <sstream>
+#include <string>
+#include <type_traits>
 
 #include "rltsc_agent/learner.h"
 
@@ -300,17 +303,33 @@ TEST(Learner, SeparateStepsGiveInfoNceItsOwnAdam) {
   EXPECT_TRUE(same(snapshot(*learner.critic), critic));
 }
 
+// Whether an optimiser keeps state for a parameter. libtorch keys the state
+// by the parameter's TensorImpl: its printed address up to 1.13 (Debian's),
+// the address itself in 2.x (PyTorch's, the GPU check's).
+template <typename StateMap>
+bool state_map_holds(const StateMap& state, void* impl) {
+  if constexpr (std::is_same_v<typename StateMap::key_type, std::string>) {
+    std::ostringstream key;
+    key << impl;
+    return state.count(key.str()) == 1;
+  } else {
+    return state.count(impl) == 1;
+  }
+}
+
+bool holds_state_for(const torch::optim::Optimizer& optimizer, const torch::Tensor& parameter) {
+  return state_map_holds(optimizer.state(), parameter.unsafeGetTensorImpl());
+}
+
 TEST(Learner, SeparateStepsStepTheStudentEncoderWithBoth) {
   Learner learner(tiny("rltsc"), tiny_spec(), 52);
   learner.update(tiny_batch(53));
-  const auto key = [](const torch::Tensor& p) { return c10::guts::to_string(p.unsafeGetTensorImpl()); };
   const torch::Tensor stem = learner.student_encoder->stem->weight;
-  EXPECT_EQ(learner.critic_optimizer().state().count(key(stem)), 1u);
-  EXPECT_EQ(learner.contrastive_optimizer()->state().count(key(stem)), 1u);
-  EXPECT_EQ(learner.critic_optimizer().state().count(key(learner.bilinear_w)), 0u);
-  EXPECT_EQ(learner.contrastive_optimizer()->state().count(
-                key(learner.critic->q1[0]->as<torch::nn::Linear>()->weight)),
-            0u);
+  EXPECT_TRUE(holds_state_for(learner.critic_optimizer(), stem));
+  EXPECT_TRUE(holds_state_for(*learner.contrastive_optimizer(), stem));
+  EXPECT_FALSE(holds_state_for(learner.critic_optimizer(), learner.bilinear_w));
+  EXPECT_FALSE(holds_state_for(*learner.contrastive_optimizer(),
+                               learner.critic->q1[0]->as<torch::nn::Linear>()->weight));
 }
 
 TEST(Learner, JointStepIsOneAdamOnTheSum) {
@@ -319,9 +338,8 @@ TEST(Learner, JointStepIsOneAdamOnTheSum) {
   Learner learner(config, tiny_spec(), 54);
   EXPECT_EQ(learner.contrastive_optimizer(), nullptr);
   learner.update(tiny_batch(55));
-  const auto key = [](const torch::Tensor& p) { return c10::guts::to_string(p.unsafeGetTensorImpl()); };
-  EXPECT_EQ(learner.critic_optimizer().state().count(key(learner.bilinear_w)), 1u);
-  EXPECT_EQ(learner.critic_optimizer().state().count(key(learner.student_encoder->stem->weight)), 1u);
+  EXPECT_TRUE(holds_state_for(learner.critic_optimizer(), learner.bilinear_w));
+  EXPECT_TRUE(holds_state_for(learner.critic_optimizer(), learner.student_encoder->stem->weight));
 }
 
 TEST(Learner, CurlTargetReadsTheEmaKeyEncoder) {
