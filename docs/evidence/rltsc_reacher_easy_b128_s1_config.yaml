@@ -33,7 +33,7 @@ bf16: auto
 channels_last: auto
 bf16_mlp: auto
 device: cpu
-threads: 1
+threads: 2
 blas_threads: 1
 task: reacher_easy
 action_repeat: 4
