@@ -33,7 +33,7 @@ bf16: auto
 channels_last: auto
 bf16_mlp: true
 device: cpu
-threads: 1
+threads: 2
 blas_threads: 1
 task: cheetah_run
 action_repeat: 4
