@@ -172,7 +172,7 @@ api_check() {
   # The flags of the catkin build, with the newer headers in place of /usr/include/torch.
   find "$ROOT"/rltsc_agent/core/{src,tools,bench,test} -name '*.cpp' | sort |
     xargs -P "$(nproc)" -I{} bash -c '
-      f="{}"
+      f="$1"
       if g++ -fsyntax-only -std=gnu++17 -D_GLIBCXX_USE_CXX11_ABI=1 -DNDEBUG -Wall -Wextra \
           -DRLTSC_AGENT_TEST_DATA_DIR="\"x\"" -I "$GPU_CHECK_ROOT/rltsc_agent/core/include" \
           -I "$GPU_CHECK_ROOT/rltsc_sim/core/include" -isystem /usr/include/libqhull_r \
@@ -182,7 +182,7 @@ api_check() {
       else
         echo "FAIL ${f#$GPU_CHECK_ROOT/} ($GPU_CHECK_ERRORS/$(basename "$f").log)"
         grep -m 3 "error" "$GPU_CHECK_ERRORS/$(basename "$f").log" | sed "s/^/     /"
-      fi' | tee "$work/results"
+      fi' _ {} | tee "$work/results"
   local passed failed
   passed=$(grep -c '^ok' "$work/results")
   failed=$(grep -c '^FAIL' "$work/results")

@@ -18,6 +18,10 @@
 
 namespace rltsc_agent {
 
+/// The in-process environment a run trains and evaluates on: its task,
+/// action repeat and frame stack, rendering for the pixel modes.
+rltsc_sim::EnvironmentConfig env_config(const ResolvedConfig& config);
+
 /// The trainer: a learner against environment sources (in this process, or
 /// simulator nodes through ROS in the agent node), with periodic evaluation
 /// on a source of its own, CSV logs and a progress line.
@@ -36,10 +40,6 @@ namespace rltsc_agent {
 /// Several training sources are stepped concurrently, each its own
 /// transition stream (and replay buffer of capacity / N); every agent step
 /// of every stream brings updates_per_step updates.
-/// The in-process environment a run trains and evaluates on: its task,
-/// action repeat and frame stack, rendering for the pixel modes.
-rltsc_sim::EnvironmentConfig env_config(const ResolvedConfig& config);
-
 class Trainer {
  public:
   /// In-process environments for training and evaluation.
