@@ -173,7 +173,7 @@ api_check() {
   find "$ROOT"/rltsc_agent/core/{src,tools,bench,test} -name '*.cpp' | sort |
     xargs -P "$(nproc)" -I{} bash -c '
       f="$1"
-      if g++ -fsyntax-only -std=gnu++17 -D_GLIBCXX_USE_CXX11_ABI=1 -DNDEBUG -Wall -Wextra \
+      if g++ -fsyntax-only -std=gnu++17 -fopenmp -D_GLIBCXX_USE_CXX11_ABI=1 -DNDEBUG -Wall -Wextra \
           -DRLTSC_AGENT_TEST_DATA_DIR="\"x\"" -I "$GPU_CHECK_ROOT/rltsc_agent/core/include" \
           -I "$GPU_CHECK_ROOT/rltsc_sim/core/include" -isystem /usr/include/libqhull_r \
           -isystem "$GPU_CHECK_INCLUDE" -isystem "$GPU_CHECK_INCLUDE/torch/csrc/api/include" "$f" \

@@ -14,6 +14,9 @@ endif()
 
 find_package(Torch REQUIRED)
 find_package(yaml-cpp REQUIRED)
+# ATen's at::parallel_for is inline: without OpenMP at compile time it runs
+# its loop on one thread, whatever torch::set_num_threads says.
+find_package(OpenMP REQUIRED)
 if(NOT TARGET rltsc_sim_core)
   add_subdirectory(${CMAKE_CURRENT_SOURCE_DIR}/../../rltsc_sim/core ${CMAKE_CURRENT_BINARY_DIR}/rltsc_sim_core)
 endif()
@@ -38,7 +41,8 @@ target_compile_options(rltsc_agent_core PRIVATE -Wall -Wextra)
 # The config folder is found at run time like the models (find_share_dir).
 file(MAKE_DIRECTORY ${CMAKE_BINARY_DIR}/share/rltsc_agent)
 file(CREATE_LINK ${CMAKE_CURRENT_SOURCE_DIR}/../../config ${CMAKE_BINARY_DIR}/share/rltsc_agent/config SYMBOLIC)
-target_link_libraries(rltsc_agent_core PUBLIC rltsc_sim_core ${TORCH_LIBRARIES} yaml-cpp ${CMAKE_DL_LIBS})
+target_link_libraries(rltsc_agent_core PUBLIC rltsc_sim_core ${TORCH_LIBRARIES} yaml-cpp ${CMAKE_DL_LIBS}
+  OpenMP::OpenMP_CXX)
 
 # For the catkin package: what a package linking the built core needs
 # besides rltsc_sim_core, as files, in the form catkin_package(DEPENDS)

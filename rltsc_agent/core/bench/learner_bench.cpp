@@ -2,14 +2,20 @@
 // on random 84x84x9 batches (state batches for sac_state), the FLOPs one
 // update does (counted from the layer shapes), the GFLOP/s achieved, and
 // the ratio to a large matrix product's GFLOP/s measured in the same run.
-//   rltsc_learner_bench [updates=N] [modes=rltsc,curl,...] [batches=128,512] [key=value ...]
+//   rltsc_learner_bench [updates=N] [modes=rltsc,curl,...] [batches=128,512] [profile=FILE]
+//                       [key=value ...]
+// profile=FILE writes the timed updates of the last mode and batch as a
+// Chrome trace (torch's profiler: chrome://tracing or ui.perfetto.dev).
 
+#include <torch/csrc/autograd/profiler_legacy.h>
 #include <torch/cuda.h>
 
 #include <chrono>
 #include <cstdio>
+#include <memory>
 #include <sstream>
 
+#include "rltsc_agent/augmentation.h"
 #include "rltsc_agent/learner.h"
 
 namespace {
@@ -28,24 +34,32 @@ std::vector<std::string> split(const std::string& text) {
   return out;
 }
 
-// Multiply-adds x 2 of every Conv2d and Linear in `module` for one sample,
-// from a forward pass with shape hooks replaced by arithmetic on the sizes.
-double encoder_flops(EncoderImpl& encoder, int64_t channels, int64_t height, int64_t width) {
-  double flops = 0;
+// Multiply-adds x 2 of one sample through an encoder: the whole forward
+// (every Conv2d and the fc) and its stem alone, from a forward pass's shapes.
+struct EncoderFlops {
+  double forward = 0, stem = 0;
+  // A backward computes every layer's input and weight gradients (2x its
+  // forward), except the stem's input gradient: the views need none.
+  double backward() const { return 2 * forward - stem; }
+};
+
+EncoderFlops encoder_flops(EncoderImpl& encoder, int64_t channels, int64_t height, int64_t width) {
+  EncoderFlops flops;
   torch::NoGradGuard no_grad;
   torch::Tensor x = torch::zeros({1, channels, height, width});
-  auto conv_flops = [&](torch::nn::Conv2dImpl& conv, const torch::Tensor& out) {
+  auto conv_flops = [](torch::nn::Conv2dImpl& conv, const torch::Tensor& out) {
     const auto& w = conv.weight;
-    flops += 2.0 * w.size(0) * w.size(1) * w.size(2) * w.size(3) * out.size(2) * out.size(3);
+    return 2.0 * w.size(0) * w.size(1) * w.size(2) * w.size(3) * out.size(2) * out.size(3);
   };
   torch::Tensor h = encoder.stem(x / 255.0);
-  conv_flops(*encoder.stem, h);
+  flops.stem = conv_flops(*encoder.stem, h);
+  flops.forward = flops.stem;
   for (auto& module : *encoder.convs) {
     auto* conv = module->as<torch::nn::Conv2d>();
     h = conv->forward(h);
-    conv_flops(*conv, h);
+    flops.forward += conv_flops(*conv, h);
   }
-  flops += 2.0 * encoder.fc->weight.numel();
+  flops.forward += 2.0 * encoder.fc->weight.numel();
   return flops;
 }
 
@@ -57,7 +71,7 @@ double mlp_flops(const torch::nn::Module& module) {
   return flops;
 }
 
-// Forward-equivalents per sample of one update; backward counts as 2.
+// FLOPs per sample of one update; an MLP's backward counts 2x its forward.
 double update_flops(Learner& learner, const AgentConfig& c, const ObservationSpec& spec) {
   const double critic = mlp_flops(*learner.critic);  // both heads, one sample
   const double actor = mlp_flops(*learner.actor);
@@ -66,16 +80,18 @@ double update_flops(Learner& learner, const AgentConfig& c, const ObservationSpe
   const double views = c.tsc() ? 2 : 1;             // student (+ teacher) through the critic
   flops += critic * views * 3 + critic * views;     // q (fwd+bwd), target (fwd)
   flops += actor;                                   // a' for the target
-  flops += actor_share * (3 * actor + 3 * critic);  // actor update
+  flops += actor_share * (3 * actor + 2 * critic);  // actor update: the critic passes dQ/da only
   if (!c.pixels()) return flops;
-  const double encoder = encoder_flops(*learner.student_encoder, spec.channels, spec.height, spec.width);
-  flops += encoder * 3;                                          // student, with gradient
-  if (c.separate_contrastive_step()) flops += encoder * 2;       // InfoNCE's own backward through it
-  flops += encoder * ((c.tsc() && c.tsc_teacher_grad) ? 3 : 1);  // teacher
+  const EncoderFlops encoder =
+      encoder_flops(*learner.student_encoder, spec.channels, spec.height, spec.width);
+  flops += encoder.forward + encoder.backward();                   // student, with gradient
+  if (c.separate_contrastive_step()) flops += encoder.backward();  // InfoNCE's own backward through it
+  flops += encoder.forward;                                        // teacher
+  if (c.tsc() && c.tsc_teacher_grad) flops += encoder.backward();
   // Target encodings: the student on o'_s (the actor's a'), plus the EMA key
   // encoder (curl) or the EMA copies (ema_copy) for the target critic.
   const bool ema = c.tsc_target_encoders == "ema_copy";
-  flops += encoder * (1 + (c.curl_encoder() ? 1 : ema ? views : views - 1));
+  flops += encoder.forward * (1 + (c.curl_encoder() ? 1 : ema ? views : views - 1));
   if (learner.actor_head) flops += (1 + actor_share * 3) * mlp_flops(*learner.actor_head);
   if (learner.projection) flops += 3 * (mlp_flops(*learner.projection) + mlp_flops(*learner.prediction));
   return flops;
@@ -125,6 +141,7 @@ int main(int argc, char** argv) {
   int updates = 6;
   std::vector<std::string> modes{"rltsc", "rltsc_no_tsc", "curl", "sac_state"};
   std::vector<int> batches{128, 512};
+  std::string profile_path;
   ResolvedConfig base;
   try {
     for (int i = 1; i < argc; ++i) {
@@ -135,6 +152,8 @@ int main(int argc, char** argv) {
         updates = std::stoi(value);
       else if (key == "modes")
         modes = split(value);
+      else if (key == "profile")
+        profile_path = value;
       else if (key == "batches") {
         batches.clear();
         for (auto& b : split(value)) batches.push_back(std::stoi(b));
@@ -154,9 +173,10 @@ int main(int argc, char** argv) {
                   base.agent.device.c_str(), reference, bf16_reference);
     } else {
       std::printf(
-          "threads %d (BLAS %d in updates), 2048^3 products on %d threads: sgemm %.1f GFLOP/s, bf16 %.1f "
-          "GFLOP/s\n",
-          torch::get_num_threads(), base.agent.blas_threads, base.agent.threads, reference, bf16_reference);
+          "threads %d (BLAS %d in updates, the core's loops %d), 2048^3 products on %d threads: sgemm %.1f "
+          "GFLOP/s, bf16 %.1f GFLOP/s\n",
+          torch::get_num_threads(), base.agent.blas_threads, core_parallel_threads(), base.agent.threads,
+          reference, bf16_reference);
     }
     std::printf("%-13s %6s %11s %12s %9s %9s %9s\n", "mode", "batch", "updates/s", "GFLOP/update", "GFLOP/s",
                 "vs sgemm", "vs bf16");
@@ -171,10 +191,16 @@ int main(int argc, char** argv) {
         learner.update(batch);  // warm up
         learner.update(batch);
         synchronize(device);
+        const bool last = mode == modes.back() && batch_size == batches.back();
+        std::unique_ptr<torch::autograd::profiler::RecordProfile> profile;
+        if (last && !profile_path.empty()) {
+          profile = std::make_unique<torch::autograd::profiler::RecordProfile>(profile_path);
+        }
         const auto start = Clock::now();
         for (int i = 0; i < updates; ++i) learner.update(batch);
         synchronize(device);
         const double rate = updates / seconds_since(start);
+        profile.reset();  // writes the trace, outside the timing
         const double gflop = update_flops(learner, config, spec) * batch_size / 1e9;
         std::printf("%-13s %6d %11.2f %12.1f %9.1f %9.3f %9.3f\n", mode.c_str(), batch_size, rate, gflop,
                     gflop * rate, gflop * rate / reference, gflop * rate / bf16_reference);

@@ -9,22 +9,20 @@
 #include <type_traits>
 #include <vector>
 
+#include "bf16_bits.h"
+
 namespace rltsc_agent {
 
 namespace {
 
-// fp32 -> bf16, rounding to nearest even on the bits: the compiler
-// vectorises it, c10::BFloat16's conversion it does not (a 128x9x84x84
-// NHWC view ~7 -> ~6.4 ms). Equal to it for every finite value, and a uint8
-// pixel times a scale always is one; float pixels (possibly NaN) keep c10's
-// conversion.
+// A uint8 pixel times a scale is always finite: its bf16 is rounded on the
+// bits, which the compiler vectorises (a 128x9x84x84 NHWC view ~7 -> ~6.4
+// ms against c10's per-value conversion). Float pixels (possibly NaN) keep
+// c10's conversion.
 template <typename Pixel, typename Out>
 inline Out to_output(float value) {
   if constexpr (std::is_same_v<Pixel, std::uint8_t> && std::is_same_v<Out, c10::BFloat16>) {
-    std::uint32_t bits;
-    std::memcpy(&bits, &value, sizeof bits);
-    bits += 0x7FFFu + ((bits >> 16) & 1u);
-    return c10::BFloat16(static_cast<std::uint16_t>(bits >> 16), c10::BFloat16::from_bits());
+    return c10::BFloat16(bf16_bits_of_finite(value), c10::BFloat16::from_bits());
   } else {
     return static_cast<Out>(value);
   }
@@ -185,6 +183,14 @@ torch::Tensor draw_shifts(int64_t batch, int pad, bool subpixel, at::Generator& 
 torch::Tensor random_shift(const torch::Tensor& images, int pad, bool subpixel, at::Generator& generator,
                            const InputFormat& format) {
   return shift_images_as(images, draw_shifts(images.size(0), pad, subpixel, generator), pad, format);
+}
+
+int core_parallel_threads() {
+  std::vector<char> ran(static_cast<size_t>(std::max(at::get_num_threads(), 1)), 0);
+  // One chunk per thread: each records the thread that ran it.
+  at::parallel_for(0, static_cast<int64_t>(ran.size()), 1,
+                   [&](int64_t, int64_t) { ran[at::get_thread_num()] = 1; });
+  return static_cast<int>(std::count(ran.begin(), ran.end(), 1));
 }
 
 }  // namespace rltsc_agent

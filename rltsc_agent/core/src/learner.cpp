@@ -56,6 +56,25 @@ TwinQ teacher_student_average(const TwinQ& on_student, const TwinQ& on_teacher) 
   return {0.5 * (on_student.first + on_teacher.first), 0.5 * (on_student.second + on_teacher.second)};
 }
 
+// TSC's average of Q(f_s, a) and Q(f_t, a) from one critic pass over the two
+// features stacked: the MLP treats rows independently, and one pass at twice
+// the batch casts the weights and launches the kernels once.
+TwinQ tsc_estimates(Critic& critic, const torch::Tensor& on_student, const torch::Tensor& on_teacher,
+                    const torch::Tensor& action) {
+  const int64_t n = on_student.size(0);
+  const TwinQ both = critic->forward(torch::cat({on_student, on_teacher}), torch::cat({action, action}));
+  return teacher_student_average({both.first.narrow(0, 0, n), both.second.narrow(0, 0, n)},
+                                 {both.first.narrow(0, n, n), both.second.narrow(0, n, n)});
+}
+
+// Gradients set to none rather than zeroed: the next backward then stores
+// each one as computed instead of adding it into a zeroed buffer.
+void clear_gradients(torch::optim::Optimizer& optimizer) {
+  for (auto& group : optimizer.param_groups()) {
+    for (torch::Tensor& parameter : group.params()) parameter.mutable_grad().reset();
+  }
+}
+
 bool set_blas_threads(int threads) {
   using SetThreads = void (*)(int);
   auto* set = reinterpret_cast<SetThreads>(dlsym(RTLD_DEFAULT, "openblas_set_num_threads"));
@@ -249,20 +268,21 @@ torch::Tensor Learner::td_target(const AugmentedBatch& views) {
   } else if (ema && config_.pixels()) {
     next_feature = student_target_encoder->forward_input(views.next_obs_student);
   }
-  TwinQ next_value = target_critic->forward(next_feature, next.action);
+  TwinQ next_value;
   if (config_.tsc()) {
     Encoder& teacher = ema ? teacher_target_encoder : teacher_encoder;
     const torch::Tensor next_teacher = teacher->forward_input(views.next_obs_teacher);
-    next_value = teacher_student_average(next_value, target_critic->forward(next_teacher, next.action));
+    next_value = tsc_estimates(target_critic, next_feature, next_teacher, next.action);
+  } else {
+    next_value = target_critic->forward(next_feature, next.action);
   }
   const torch::Tensor soft_value = torch::min(next_value.first, next_value.second) - alpha() * next.log_prob;
   return views.reward + config_.gamma * views.discount * soft_value;
 }
 
 TwinQ Learner::critic_estimates(const Encodings& h, const torch::Tensor& action) {
-  const TwinQ on_student = critic->forward(h.student, action);
-  if (!config_.tsc()) return on_student;
-  return teacher_student_average(on_student, critic->forward(h.teacher, action));
+  if (!config_.tsc()) return critic->forward(h.student, action);
+  return tsc_estimates(critic, h.student, h.teacher, action);
 }
 
 torch::Tensor Learner::critic_loss(const Encodings& h, const AugmentedBatch& views, UpdateMetrics& m) {
@@ -297,7 +317,7 @@ void Learner::step_representation(const torch::Tensor& critic_loss, const torch:
                                 : !critic_loss.defined()    ? contrastive_loss
                                                             : critic_loss + contrastive_loss;
     if (!total.defined()) return;
-    critic_opt_->zero_grad();
+    clear_gradients(*critic_opt_);
     total.backward();
     critic_opt_->step();
     return;
@@ -311,7 +331,7 @@ void Learner::step_representation(const torch::Tensor& critic_loss, const torch:
                                               /*create_graph=*/false, /*allow_unused=*/true);
   }
   if (critic_loss.defined()) {
-    critic_opt_->zero_grad();
+    clear_gradients(*critic_opt_);
     critic_loss.backward();
     critic_opt_->step();
   }
@@ -320,8 +340,7 @@ void Learner::step_representation(const torch::Tensor& critic_loss, const torch:
       contrastive_parameters_[i].mutable_grad() = contrastive_grads[i];
     }
     contrastive_opt_->step();
-    // autograd::grad may return views, which zero_grad cannot detach in place.
-    for (torch::Tensor& parameter : contrastive_parameters_) parameter.mutable_grad().reset();
+    clear_gradients(*contrastive_opt_);  // (autograd::grad may return views of its buffers)
   }
 }
 
@@ -330,12 +349,13 @@ void Learner::update_actor_and_alpha(const Encodings& h, UpdateMetrics& m) {
   const PolicyOutput policy = actor->forward(policy_input(h), normal_noise(critic_feature.size(0)));
   const auto [q1, q2] = critic->forward(critic_feature, policy.action);
   const torch::Tensor actor_loss = (alpha().detach() * policy.log_prob - torch::min(q1, q2)).mean();
-  actor_opt_->zero_grad();
-  actor_loss.backward();
+  clear_gradients(*actor_opt_);
+  // J_pi steps the actor only: its backward stops short of the critic's weights.
+  actor_loss.backward({}, c10::nullopt, false, actor_opt_->param_groups()[0].params());
   actor_opt_->step();
 
   const torch::Tensor alpha_loss = (alpha() * (-policy.log_prob - target_entropy_).detach()).mean();
-  alpha_opt_->zero_grad();
+  clear_gradients(*alpha_opt_);
   alpha_loss.backward();
   alpha_opt_->step();
   m.actor_loss = actor_loss.item<double>();

@@ -1,9 +1,12 @@
 #include "rltsc_agent/networks.h"
 
+#include <ATen/Parallel.h>
 #include <ATen/autocast_mode.h>
 #include <torch/version.h>
 
 #include <cmath>
+
+#include "bf16_bits.h"
 
 namespace rltsc_agent {
 namespace {
@@ -114,7 +117,7 @@ EncoderOutput EncoderImpl::encode_input(const torch::Tensor& input) {
       AutocastScope autocast(bf16 && part.device().is_cpu());
       out.conv = conv_features(part);
     }
-    out.feature = project_and_normalize(fc, norm, out.conv, bf16);
+    out.feature = project_and_normalize(fc, norm, out.conv, bf16, &fc_columns);
     return out;
   };
   if (chunk <= 0 || input.size(0) <= chunk) return encode_part(input);
@@ -131,26 +134,104 @@ torch::Tensor EncoderImpl::forward(const torch::Tensor& pixels) { return encode(
 
 torch::Tensor EncoderImpl::forward_input(const torch::Tensor& input) { return encode_input(input).feature; }
 
-torch::Tensor linear_on_map(torch::nn::Linear& fc, const torch::Tensor& map, torch::ScalarType weight_dtype) {
+namespace {
+
+// The fc's weight [out, C * P] with its columns reordered between (c, p), the
+// NCHW order the parameter keeps, and (p, c), the order of an NHWC map (P =
+// H * W), cast on the way: fp32 -> bf16 forward, bf16 -> fp32 for the
+// gradient. One pass each way that the compiler vectorises; torch's permuted
+// copy with a cast converts one value at a time (a 50 x 56448 weight: ~1.0
+// against ~1.8-3 ms forward, ~1.0 against ~1.8 ms for the gradient).
+struct NhwcColumnsBf16 : torch::autograd::Function<NhwcColumnsBf16> {
+  static torch::Tensor forward(torch::autograd::AutogradContext* context, const torch::Tensor& weight,
+                               int64_t channels) {
+    context->saved_data["channels"] = channels;
+    const torch::Tensor source = weight.contiguous();
+    torch::Tensor out = torch::empty(source.sizes(), source.options().dtype(torch::kBFloat16));
+    const int64_t positions = source.size(1) / channels;
+    const float* in = source.data_ptr<float>();
+    auto* result = reinterpret_cast<std::uint16_t*>(out.data_ptr());
+    at::parallel_for(0, source.size(0), 1, [&](int64_t begin, int64_t end) {
+      for (int64_t row = begin; row < end; ++row) {
+        const float* from = in + row * channels * positions;
+        std::uint16_t* to = result + row * channels * positions;
+        for (int64_t p = 0; p < positions; ++p) {
+          for (int64_t c = 0; c < channels; ++c) to[p * channels + c] = bf16_bits(from[c * positions + p]);
+        }
+      }
+    });
+    return out;
+  }
+
+  static torch::autograd::variable_list backward(torch::autograd::AutogradContext* context,
+                                                 torch::autograd::variable_list grads) {
+    const int64_t channels = context->saved_data["channels"].toInt();
+    const torch::Tensor grad = grads[0].to(torch::kBFloat16).contiguous();
+    torch::Tensor out = torch::empty(grad.sizes(), grad.options().dtype(torch::kFloat));
+    const int64_t positions = grad.size(1) / channels;
+    const auto* in = reinterpret_cast<const std::uint16_t*>(grad.data_ptr());
+    float* result = out.data_ptr<float>();
+    at::parallel_for(0, grad.size(0), 1, [&](int64_t begin, int64_t end) {
+      for (int64_t row = begin; row < end; ++row) {
+        const std::uint16_t* from = in + row * channels * positions;
+        float* to = result + row * channels * positions;
+        for (int64_t c = 0; c < channels; ++c) {
+          for (int64_t p = 0; p < positions; ++p)
+            to[c * positions + p] = float_of_bf16_bits(from[p * channels + c]);
+        }
+      }
+    });
+    return {out, torch::Tensor()};
+  }
+};
+
+}  // namespace
+
+torch::Tensor nhwc_columns(const torch::Tensor& weight, int64_t channels, torch::ScalarType dtype) {
+  if (weight.is_cpu() && weight.scalar_type() == torch::kFloat && dtype == torch::kBFloat16) {
+    return NhwcColumnsBf16::apply(weight, channels);
+  }
+  const int64_t out = weight.size(0);
+  return weight.view({out, channels, -1})
+      .permute({0, 2, 1})
+      .to(dtype, false, /*copy=*/true, torch::MemoryFormat::Contiguous)
+      .view({out, -1});
+}
+
+torch::Tensor NhwcColumnsCache::get(const torch::Tensor& weight, int64_t channels, torch::ScalarType dtype) {
+  const bool records_graph = torch::GradMode::is_enabled() && weight.requires_grad();
+  if (!records_graph && columns_.defined() && columns_.scalar_type() == dtype && channels_ == channels &&
+      weight.storage().is_alias_of(weight_storage_) && weight_offset_ == weight.storage_offset() &&
+      weight_version_ == weight._version()) {
+    return columns_;
+  }
+  const torch::Tensor columns = nhwc_columns(weight, channels, dtype);
+  columns_ = columns.detach();
+  weight_storage_ = weight.storage();
+  weight_offset_ = weight.storage_offset();
+  weight_version_ = weight._version();
+  channels_ = channels;
+  return columns;
+}
+
+torch::Tensor linear_on_map(torch::nn::Linear& fc, const torch::Tensor& map, torch::ScalarType weight_dtype,
+                            NhwcColumnsCache* cache) {
   if (map.is_contiguous() || !map.is_contiguous(torch::MemoryFormat::ChannelsLast)) {
     return fc(map.flatten(1));
   }
-  const int64_t out = fc->weight.size(0);
-  // One pass: permute the columns to (h, w, c) and cast.
-  const torch::Tensor weight = fc->weight.view({out, map.size(1), map.size(2), map.size(3)})
-                                   .permute({0, 2, 3, 1})
-                                   .to(weight_dtype, false, /*copy=*/true, torch::MemoryFormat::Contiguous)
-                                   .view({out, -1});
+  const int64_t channels = map.size(1);
+  const torch::Tensor weight = cache ? cache->get(fc->weight, channels, weight_dtype)
+                                     : nhwc_columns(fc->weight, channels, weight_dtype);
   return torch::linear(map.permute({0, 2, 3, 1}).flatten(1), weight, fc->bias);
 }
 
 torch::Tensor project_and_normalize(torch::nn::Linear& fc, torch::nn::LayerNorm& norm,
-                                    const torch::Tensor& conv, bool bf16) {
+                                    const torch::Tensor& conv, bool bf16, NhwcColumnsCache* cache) {
   torch::Tensor hidden;
   {
     const bool low = bf16 && conv.device().is_cpu();
     AutocastScope autocast(low);
-    hidden = linear_on_map(fc, conv, low ? torch::kBFloat16 : fc->weight.scalar_type());
+    hidden = linear_on_map(fc, conv, low ? torch::kBFloat16 : fc->weight.scalar_type(), cache);
   }
   return norm(hidden.to(torch::kFloat));
 }
@@ -161,7 +242,7 @@ FeatureHeadImpl::FeatureHeadImpl(int64_t flat_dim, int64_t feature_dim, bool bf1
 }
 
 torch::Tensor FeatureHeadImpl::forward(const torch::Tensor& conv) {
-  return project_and_normalize(fc, norm, conv, bf16);
+  return project_and_normalize(fc, norm, conv, bf16, &fc_columns);
 }
 
 torch::nn::Sequential make_mlp(int64_t in, int64_t hidden, int64_t out) {

@@ -9,6 +9,17 @@ torch::Tensor ramp_images(int64_t batch) {
   return torch::arange(batch * 6 * 10 * 12, torch::kFloat).reshape({batch, 6, 10, 12}).remainder(251);
 }
 
+// The library's own parallel loops use the threads torch is given (built
+// without OpenMP they would run on one, silently).
+TEST(Augmentation, TheLibrarysParallelLoopsUseEveryThread) {
+  const int before = torch::get_num_threads();
+  torch::set_num_threads(2);
+  EXPECT_EQ(core_parallel_threads(), 2);
+  torch::set_num_threads(1);
+  EXPECT_EQ(core_parallel_threads(), 1);
+  torch::set_num_threads(before);
+}
+
 TEST(Augmentation, ZeroShiftIsIdentity) {
   const torch::Tensor x = ramp_images(3);
   const torch::Tensor y = shift_images(x, torch::zeros({3, 2}), 4);

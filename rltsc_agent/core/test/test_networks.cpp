@@ -106,6 +106,78 @@ TEST(Networks, ChannelsLastFlattenKeepsTheFcsValuesAndGradients) {
                               head->forward(map), 1e-4, 1e-5));
 }
 
+// The bf16 reorder of the fc's columns is torch's permuted cast bit for bit,
+// forward and gradient, rounding ties, NaN, infinities and denormals included.
+TEST(Networks, Bf16NhwcColumnsAreTorchsPermutedCastBitForBit) {
+  torch::manual_seed(6);
+  const int64_t out = 5, channels = 6, positions = 4 * 3;
+  torch::Tensor values = torch::randn({out, channels * positions}) * 10;
+  const float specials[] = {NAN, INFINITY, -INFINITY, -0.0f, 1e-40f, 3.4e38f,
+                            // ties: 1 + 2^-8 rounds to even (down), 1 + 3 * 2^-8 up
+                            1.00390625f, 1.01171875f, -1.00390625f};
+  for (size_t i = 0; i < sizeof specials / sizeof specials[0]; ++i) values.view(-1)[7 * i + 3] = specials[i];
+  const torch::Tensor fast_weight = values.clone().requires_grad_();
+  const torch::Tensor torch_weight = values.clone().requires_grad_();
+  const torch::Tensor fast = nhwc_columns(fast_weight, channels, torch::kBFloat16);
+  const torch::Tensor reference = torch_weight.view({out, channels, positions})
+                                      .permute({0, 2, 1})
+                                      .to(torch::kBFloat16, false, true, torch::MemoryFormat::Contiguous)
+                                      .view({out, -1});
+  ASSERT_EQ(fast.scalar_type(), torch::kBFloat16);
+  ASSERT_EQ(fast.sizes(), reference.sizes());
+  EXPECT_TRUE(torch::equal(fast.view(torch::kShort), reference.view(torch::kShort)));
+  EXPECT_NE(torch::isnan(fast).sum().item<int64_t>(), 0);
+  torch::Tensor grad = torch::randn({out, channels * positions}).to(torch::kBFloat16);
+  grad.view(-1)[0] = NAN;
+  grad.view(-1)[1] = -INFINITY;
+  fast.backward(grad);
+  reference.backward(grad);
+  ASSERT_EQ(fast_weight.grad().scalar_type(), torch::kFloat);
+  EXPECT_TRUE(torch::equal(fast_weight.grad().view(torch::kInt), torch_weight.grad().view(torch::kInt)));
+  // Not the identity: a column moved.
+  EXPECT_FALSE(torch::equal(fast.to(torch::kFloat), values.to(torch::kBFloat16).to(torch::kFloat)));
+}
+
+// A pass without a graph reuses the permuted weight only while the weight is
+// the same: after an optimiser step, an in-place write or a new storage it
+// is made again; a pass with a graph always makes its own.
+TEST(Networks, NhwcColumnsCacheReusesOnlyAnUnchangedWeight) {
+  torch::manual_seed(7);
+  torch::nn::Linear fc(6 * 4, 3);
+  NhwcColumnsCache cache;
+  auto fresh = [&] { return nhwc_columns(fc->weight, 6, torch::kBFloat16).detach(); };
+  auto no_grad_get = [&] {
+    torch::NoGradGuard no_grad;
+    return cache.get(fc->weight, 6, torch::kBFloat16);
+  };
+  const torch::Tensor online = cache.get(fc->weight, 6, torch::kBFloat16);
+  EXPECT_TRUE(online.requires_grad());
+  const torch::Tensor reused = no_grad_get();
+  EXPECT_FALSE(reused.requires_grad());
+  EXPECT_EQ(reused.data_ptr(), online.data_ptr());  // the same values, not remade
+  EXPECT_EQ(no_grad_get().data_ptr(), online.data_ptr());
+  EXPECT_NE(cache.get(fc->weight, 6, torch::kBFloat16).data_ptr(), online.data_ptr());  // a graph: its own
+
+  torch::optim::Adam adam(fc->parameters(), torch::optim::AdamOptions(0.1));
+  fc->weight.sum().backward();
+  adam.step();
+  const torch::Tensor after_step = no_grad_get();
+  EXPECT_TRUE(torch::equal(after_step, fresh()));
+  EXPECT_FALSE(torch::equal(after_step, reused));
+  {
+    torch::NoGradGuard no_grad;
+    fc->weight.mul_(0.5);
+  }
+  EXPECT_TRUE(torch::equal(no_grad_get(), fresh()));
+  fc->weight.set_data(torch::randn({3, 6 * 4}));  // a new storage, the version unchanged
+  EXPECT_TRUE(torch::equal(no_grad_get(), fresh()));
+  EXPECT_TRUE(torch::equal(no_grad_get(), fresh()));
+  // fp32 (no bf16) goes through the same cache.
+  torch::NoGradGuard no_grad;
+  EXPECT_TRUE(torch::equal(cache.get(fc->weight, 6, torch::kFloat),
+                           fc->weight.view({3, 6, 4}).permute({0, 2, 1}).reshape({3, -1})));
+}
+
 // bf16 hidden layers: outputs fp32 and within bf16's ~3 digits of the fp32
 // pass, but not equal to it (the low precision is really in use); every
 // parameter still gets an fp32 gradient.

@@ -45,4 +45,10 @@ torch::Tensor draw_shifts(int64_t batch, int pad, bool subpixel, at::Generator& 
 torch::Tensor random_shift(const torch::Tensor& images, int pad, bool subpixel, at::Generator& generator,
                            const InputFormat& format = {});
 
+/// How many threads this library's own at::parallel_for loops (the shift
+/// kernel, the fc weight reorder) run on: torch::get_num_threads() when it
+/// was built with OpenMP, 1 when not (ATen's loop is inline and runs
+/// serially without it, whatever the thread setting says).
+int core_parallel_threads();
+
 }  // namespace rltsc_agent

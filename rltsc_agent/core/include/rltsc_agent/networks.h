@@ -16,20 +16,44 @@ struct EncoderOutput {
   torch::Tensor feature;  ///< [B, feature_dim], fp32
 };
 
+/// A weight [out, C * H * W] with its columns reordered from (c, h, w) to
+/// (h, w, c) and cast to `dtype`, differentiable (its gradient comes back in
+/// the weight's own order).
+torch::Tensor nhwc_columns(const torch::Tensor& weight, int64_t channels, torch::ScalarType dtype);
+
+/// nhwc_columns of one weight, kept between passes: a pass without a graph
+/// reuses the last one while the weight is unchanged (the same storage, held
+/// here so that no other can take its place, and the same version counter,
+/// which every in-place write through the parameter bumps: an optimiser
+/// step, an EMA update, a checkpoint load). A pass that records a graph
+/// always makes its own. In an update the target encodings reuse what the
+/// online pass made, and acting reuses it until the next step.
+class NhwcColumnsCache {
+ public:
+  torch::Tensor get(const torch::Tensor& weight, int64_t channels, torch::ScalarType dtype);
+
+ private:
+  torch::Tensor columns_;
+  c10::Storage weight_storage_;
+  int64_t weight_offset_ = -1, weight_version_ = -1, channels_ = 0;
+};
+
 /// `fc` on conv activations [B, C, H, W], flattened in their memory order:
 /// an NHWC map is read as it lies, (h, w, c), with the weight's columns
 /// (kept in NCHW order, so checkpoints are unchanged) permuted to match.
 /// Flattening NHWC to NCHW would copy the activations, and its gradient
 /// arrives NCHW at an NHWC ReLU, whose mixed-layout backward is ~25x slower.
-/// `weight_dtype`: the dtype the weight is cast to (bf16 under autocast).
-torch::Tensor linear_on_map(torch::nn::Linear& fc, const torch::Tensor& map, torch::ScalarType weight_dtype);
+/// `weight_dtype`: the dtype the weight is cast to (bf16 under autocast);
+/// `cache`: where the permuted weight is kept between passes (optional).
+torch::Tensor linear_on_map(torch::nn::Linear& fc, const torch::Tensor& map, torch::ScalarType weight_dtype,
+                            NhwcColumnsCache* cache = nullptr);
 
 /// Linear (linear_on_map) then LayerNorm on conv activations: the top of
 /// every encoder and, under actor_head=own, the actor's own head (CURL's
 /// actor encoder fc + ln). The Linear runs under bf16 autocast when `bf16`
 /// (CPU), LayerNorm in fp32.
 torch::Tensor project_and_normalize(torch::nn::Linear& fc, torch::nn::LayerNorm& norm,
-                                    const torch::Tensor& conv, bool bf16);
+                                    const torch::Tensor& conv, bool bf16, NhwcColumnsCache* cache = nullptr);
 
 /// The actor's own head on the student's detached conv output.
 struct FeatureHeadImpl : torch::nn::Module {
@@ -38,6 +62,7 @@ struct FeatureHeadImpl : torch::nn::Module {
   torch::nn::Linear fc{nullptr};
   torch::nn::LayerNorm norm{nullptr};
   bool bf16;
+  NhwcColumnsCache fc_columns;
 };
 TORCH_MODULE(FeatureHead);
 
@@ -74,6 +99,7 @@ struct EncoderImpl : torch::nn::Module {
   int64_t chunk = 0;           ///< >0: encode the batch in chunks of this size
   bool bf16 = false;           ///< CPU bf16 autocast for the convolutions
   bool channels_last = false;  ///< NHWC activations and weights (see use_channels_last)
+  NhwcColumnsCache fc_columns;
 
   /// Stores the conv weights as NHWC and runs activations NHWC: oneDNN's
   /// fast bf16 convolutions need that layout. Values are unchanged.
