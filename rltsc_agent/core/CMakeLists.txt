@@ -15,8 +15,12 @@ endif()
 find_package(Torch REQUIRED)
 find_package(yaml-cpp REQUIRED)
 # ATen's at::parallel_for is inline: without OpenMP at compile time it runs
-# its loop on one thread, whatever torch::set_num_threads says.
-find_package(OpenMP REQUIRED)
+# its loop on one thread, whatever torch::set_num_threads says. GCC's
+# OpenMP is libgomp, the runtime libtorch itself runs on; another compiler's
+# (clang's libomp: the fuzz build) would start a second pool of threads.
+if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
+  find_package(OpenMP)
+endif()
 if(NOT TARGET rltsc_sim_core)
   add_subdirectory(${CMAKE_CURRENT_SOURCE_DIR}/../../rltsc_sim/core ${CMAKE_CURRENT_BINARY_DIR}/rltsc_sim_core)
 endif()
@@ -41,8 +45,13 @@ target_compile_options(rltsc_agent_core PRIVATE -Wall -Wextra)
 # The config folder is found at run time like the models (find_share_dir).
 file(MAKE_DIRECTORY ${CMAKE_BINARY_DIR}/share/rltsc_agent)
 file(CREATE_LINK ${CMAKE_CURRENT_SOURCE_DIR}/../../config ${CMAKE_BINARY_DIR}/share/rltsc_agent/config SYMBOLIC)
-target_link_libraries(rltsc_agent_core PUBLIC rltsc_sim_core ${TORCH_LIBRARIES} yaml-cpp ${CMAKE_DL_LIBS}
-  OpenMP::OpenMP_CXX)
+target_link_libraries(rltsc_agent_core PUBLIC rltsc_sim_core ${TORCH_LIBRARIES} yaml-cpp ${CMAKE_DL_LIBS})
+if(OpenMP_CXX_FOUND)
+  target_link_libraries(rltsc_agent_core PUBLIC OpenMP::OpenMP_CXX)
+else()
+  message(STATUS "rltsc_agent_core without OpenMP (${CMAKE_CXX_COMPILER_ID}): its own loops (the "
+                 "augmentation's shift kernel, the fc weight reorder) run on one thread")
+endif()
 
 # For the catkin package: what a package linking the built core needs
 # besides rltsc_sim_core, as files, in the form catkin_package(DEPENDS)
@@ -55,6 +64,9 @@ if(rltsc_agent_core_has_parent)
     find_library(rltsc_${lib}_library ${lib} PATHS ${TORCH_INSTALL_PREFIX}/lib REQUIRED)
     list(APPEND Torch_LIBRARIES ${rltsc_${lib}_library})
   endforeach()
+  if(OpenMP_CXX_FOUND)
+    list(APPEND Torch_LIBRARIES ${OpenMP_CXX_LIBRARIES})  # the core's own parallel loops
+  endif()
   get_target_property(yaml-cpp_LIBRARIES yaml-cpp LOCATION)
   set(yaml-cpp_INCLUDE_DIRS ${YAML_CPP_INCLUDE_DIR})
   set(RLTSC_AGENT_CORE_DEPENDS Torch yaml-cpp PARENT_SCOPE)

@@ -2,17 +2,12 @@
 // on random 84x84x9 batches (state batches for sac_state), the FLOPs one
 // update does (counted from the layer shapes), the GFLOP/s achieved, and
 // the ratio to a large matrix product's GFLOP/s measured in the same run.
-//   rltsc_learner_bench [updates=N] [modes=rltsc,curl,...] [batches=128,512] [profile=FILE]
-//                       [key=value ...]
-// profile=FILE writes the timed updates of the last mode and batch as a
-// Chrome trace (torch's profiler: chrome://tracing or ui.perfetto.dev).
+//   rltsc_learner_bench [updates=N] [modes=rltsc,curl,...] [batches=128,512] [key=value ...]
 
-#include <torch/csrc/autograd/profiler_legacy.h>
 #include <torch/cuda.h>
 
 #include <chrono>
 #include <cstdio>
-#include <memory>
 #include <sstream>
 
 #include "rltsc_agent/augmentation.h"
@@ -141,7 +136,6 @@ int main(int argc, char** argv) {
   int updates = 6;
   std::vector<std::string> modes{"rltsc", "rltsc_no_tsc", "curl", "sac_state"};
   std::vector<int> batches{128, 512};
-  std::string profile_path;
   ResolvedConfig base;
   try {
     for (int i = 1; i < argc; ++i) {
@@ -152,8 +146,6 @@ int main(int argc, char** argv) {
         updates = std::stoi(value);
       else if (key == "modes")
         modes = split(value);
-      else if (key == "profile")
-        profile_path = value;
       else if (key == "batches") {
         batches.clear();
         for (auto& b : split(value)) batches.push_back(std::stoi(b));
@@ -191,16 +183,10 @@ int main(int argc, char** argv) {
         learner.update(batch);  // warm up
         learner.update(batch);
         synchronize(device);
-        const bool last = mode == modes.back() && batch_size == batches.back();
-        std::unique_ptr<torch::autograd::profiler::RecordProfile> profile;
-        if (last && !profile_path.empty()) {
-          profile = std::make_unique<torch::autograd::profiler::RecordProfile>(profile_path);
-        }
         const auto start = Clock::now();
         for (int i = 0; i < updates; ++i) learner.update(batch);
         synchronize(device);
         const double rate = updates / seconds_since(start);
-        profile.reset();  // writes the trace, outside the timing
         const double gflop = update_flops(learner, config, spec) * batch_size / 1e9;
         std::printf("%-13s %6d %11.2f %12.1f %9.1f %9.3f %9.3f\n", mode.c_str(), batch_size, rate, gflop,
                     gflop * rate, gflop * rate / reference, gflop * rate / bf16_reference);
