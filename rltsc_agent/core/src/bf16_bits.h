@@ -1,7 +1,8 @@
 #pragma once
 
-// bfloat16 conversions on the bits, for loops the compiler vectorises
-// (c10::BFloat16 converts one value at a time).
+// bfloat16 conversions on the bits, for the core's own loops: plain integer
+// operations the compiler can vectorise, where c10::BFloat16's conversion
+// goes value by value.
 
 #include <cmath>
 #include <cstdint>

@@ -139,9 +139,10 @@ namespace {
 // The fc's weight [out, C * P] with its columns reordered between (c, p), the
 // NCHW order the parameter keeps, and (p, c), the order of an NHWC map (P =
 // H * W), cast on the way: fp32 -> bf16 forward, bf16 -> fp32 for the
-// gradient. One pass each way that the compiler vectorises; torch's permuted
-// copy with a cast converts one value at a time (a 50 x 56448 weight: ~1.0
-// against ~1.8-3 ms forward, ~1.0 against ~1.8 ms for the gradient).
+// gradient. One plain loop each way, rounding on the bits; torch's permuted
+// copy with a cast goes through its generic strided loop and c10's per-value
+// conversion (a 50 x 56448 weight: ~1.0 against ~1.8-3 ms forward, ~1.0
+// against ~1.8 ms for the gradient).
 struct NhwcColumnsBf16 : torch::autograd::Function<NhwcColumnsBf16> {
   static torch::Tensor forward(torch::autograd::AutogradContext* context, const torch::Tensor& weight,
                                int64_t channels) {

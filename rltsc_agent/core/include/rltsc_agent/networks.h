@@ -27,7 +27,8 @@ torch::Tensor nhwc_columns(const torch::Tensor& weight, int64_t channels, torch:
 /// which every in-place write through the parameter bumps: an optimiser
 /// step, an EMA update, a checkpoint load). A pass that records a graph
 /// always makes its own. In an update the target encodings reuse what the
-/// online pass made, and acting reuses it until the next step.
+/// online pass made, and acting reuses it until the next step. One thread
+/// at a time, like the module that holds it.
 class NhwcColumnsCache {
  public:
   torch::Tensor get(const torch::Tensor& weight, int64_t channels, torch::ScalarType dtype);
