@@ -189,6 +189,9 @@ struct NhwcColumnsBf16 : torch::autograd::Function<NhwcColumnsBf16> {
 }  // namespace
 
 torch::Tensor nhwc_columns(const torch::Tensor& weight, int64_t channels, torch::ScalarType dtype) {
+  TORCH_CHECK(weight.dim() == 2 && channels > 0 && weight.size(1) % channels == 0,
+              "nhwc_columns: a weight [out, C * H * W] with C = ", channels, " is needed, got ",
+              weight.sizes());
   if (weight.is_cpu() && weight.scalar_type() == torch::kFloat && dtype == torch::kBFloat16) {
     return NhwcColumnsBf16::apply(weight, channels);
   }

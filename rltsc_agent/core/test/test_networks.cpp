@@ -136,6 +136,13 @@ TEST(Networks, Bf16NhwcColumnsAreTorchsPermutedCastBitForBit) {
   EXPECT_TRUE(torch::equal(fast_weight.grad().view(torch::kInt), torch_weight.grad().view(torch::kInt)));
   // Not the identity: a column moved.
   EXPECT_FALSE(torch::equal(fast.to(torch::kFloat), values.to(torch::kBFloat16).to(torch::kFloat)));
+  // A channel count that does not divide the columns is refused, naming it.
+  try {
+    nhwc_columns(values, 7, torch::kBFloat16);
+    ADD_FAILURE() << "no error for 7 channels of 72 columns";
+  } catch (const c10::Error& error) {
+    EXPECT_NE(std::string(error.what()).find("C = 7"), std::string::npos) << error.what();
+  }
 }
 
 // A pass without a graph reuses the permuted weight only while the weight is
