@@ -10,8 +10,28 @@ only when they fail (a test node that crashed or timed out leaves its
 failure there alone)."""
 
 import pathlib
+import re
 import sys
 import xml.etree.ElementTree as ET
+
+EXCEPTION_LINE = re.compile(r"^[A-Za-z_][\w.]*(Error|Exception|Failure|Expired)\b")
+
+
+def print_reason(problem, path, max_lines=30):
+    """Why a case failed, indented under its FAILED line, so that a CI log of which only the
+    tail is kept still says it: a Python traceback from the line that raised (an assertion's
+    message and what follows it), anything else from its start."""
+    message, text = problem.get("message") or "", problem.text or ""
+    if message.strip() not in text:
+        text = message + "\n" + text
+    lines = [line for line in text.splitlines() if line.strip()]
+    raised = [i for i, line in enumerate(lines) if EXCEPTION_LINE.match(line)]
+    if raised:
+        lines = lines[max(0, raised[-1] - 2):]
+    if len(lines) > max_lines:
+        lines = lines[:max_lines] + ["... (%d more lines in %s)" % (len(lines) - max_lines, path)]
+    for line in lines:
+        print("    " + line)
 
 
 def main(results_dir):
@@ -28,9 +48,13 @@ def main(results_dir):
         found = False
         for case in root.iter("testcase"):
             found = True
-            if case.find("failure") is not None or case.find("error") is not None:
+            problem = case.find("failure")
+            if problem is None:
+                problem = case.find("error")
+            if problem is not None:
                 failed += 1
                 print(f"FAILED: {path.name}: {case.get('classname')}.{case.get('name')}")
+                print_reason(problem, path)
             elif wrapper or case.get("status") == "notrun" or case.find("skipped") is not None:
                 continue
             else:

@@ -6,6 +6,7 @@ with complete logs, the table is the runs' numbers, a refused sbatch leaves noth
 
 import json
 import os
+import shutil
 import subprocess
 import tempfile
 import unittest
@@ -35,6 +36,7 @@ class SweepSlurmTest(unittest.TestCase):
     @classmethod
     def tearDownClass(cls):
         subprocess.run([CLUSTER, "stop", cls.cluster], timeout=60)
+        shutil.rmtree(cls.tmp, ignore_errors=True)  # a failure has printed what it needs from here
 
     def setUp(self):
         if self.skip_reason:
@@ -49,16 +51,41 @@ class SweepSlurmTest(unittest.TestCase):
             if reason.strip() == "BeginTime":
                 slurm("scontrol", "update", "jobid=" + task, "StartTime=now")
 
+    def diagnostics(self, out):
+        """What the sweep, the queue and the logs' last lines said when the test failed: a CI
+        log keeps little more than the assertion, and a flaky failure may not come back."""
+        parts = [sweep("status", out).stdout.strip(),
+                 "squeue: " + slurm("squeue", "--noheader", "--array", "-o", "%i %T %r %M").stdout.strip()]
+        logs = os.path.join(out, "logs")
+        for name in sorted(os.listdir(logs)) if os.path.isdir(logs) else []:
+            with open(os.path.join(logs, name), errors="replace") as f:
+                parts.append("--- %s: %s" % (name, " | ".join(f.read().strip().splitlines()[-4:])))
+        for daemon in ("slurmctld", "slurmd"):
+            with open(os.path.join(self.cluster, daemon + ".log"), errors="replace") as f:
+                errors = [line for line in f.read().splitlines() if "error" in line.lower()]
+            parts.append("--- %s.log errors: %s" % (daemon, " | ".join(errors[-3:]) or "none"))
+        return "\n".join(parts)
+
     def test_job_array_survives_requeue_and_time_limit(self):
+        out = os.path.join(self.tmp, "out")
+        try:
+            self.check_job_array(out)
+        except Exception as failure:
+            try:
+                seen = self.diagnostics(out)
+            except Exception as error:  # a hung slurmctld, say: the failure itself still counts
+                seen = "(no diagnostics: %r)" % error
+            raise AssertionError("%r\n%s" % (failure, seen)) from failure
+
+    def check_job_array(self, out):
         protocol = write_protocol(self.tmp, "slurm_tiny", """tasks: [cartpole_swingup, reacher_easy]
 modes: [sac_state]
 seeds: [1, 2]
 budget: {env_steps: 20000, eval_every: 5000}
 task_settings:
-  reacher_easy: {action_repeat: 2}
+  reacher_easy: {action_repeat: 2, updates_per_step: 3}
 slurm: {cpus_per_task: 1, signal_lead_s: 60}
 """)
-        out = os.path.join(self.tmp, "out")
         refused = sweep("submit", protocol, "--out", out, "--slurm", "--partition", "no_such_partition")
         self.assertEqual(refused.returncode, 1, refused.stdout)
         self.assertIn("sbatch refused the job array", refused.stdout)
@@ -75,6 +102,8 @@ slurm: {cpus_per_task: 1, signal_lead_s: 60}
 
         runs = {name: os.path.join(out, "runs", name) for name in submission["runs"]}
         index = {name: i for i, name in enumerate(submission["runs"])}
+        # The reacher runs are the ones interrupted: ~30 s each here (the cartpoles take ~3), so that
+        # a busy machine's slow scontrol still lands between 2000 and 20000 steps.
         preempted, warned = "reacher_easy-sac_state-s1", "reacher_easy-sac_state-s2"
         for name, action in ((preempted, ["scontrol", "requeue"]), (warned, ["scancel", "--signal=USR1", "--batch"])):
             wait_for(lambda: last_step(runs[name]) >= 2000, 240, "%s to pass 2000 steps" % name)
