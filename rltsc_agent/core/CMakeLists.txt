@@ -31,6 +31,7 @@ add_library(rltsc_agent_core STATIC
   src/augmentation.cpp
   src/networks.cpp
   src/learner.cpp
+  src/optimizer.cpp
   src/environment_source.cpp
   src/evaluation.cpp
   src/run_log.cpp
@@ -40,6 +41,8 @@ add_library(rltsc_agent_core STATIC
   src/trainer.cpp
 )
 set_target_properties(rltsc_agent_core PROPERTIES POSITION_INDEPENDENT_CODE ON)
+# Adam's per-element sqrt vectorises only where it need not set errno (its argument is never negative).
+set_source_files_properties(src/optimizer.cpp PROPERTIES COMPILE_OPTIONS -fno-math-errno)
 target_include_directories(rltsc_agent_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_compile_options(rltsc_agent_core PRIVATE -Wall -Wextra)
 # The config folder is found at run time like the models (find_share_dir).
@@ -91,6 +94,7 @@ set(RLTSC_AGENT_CORE_TEST_SOURCES
   ${CMAKE_CURRENT_SOURCE_DIR}/test/test_augmentation.cpp
   ${CMAKE_CURRENT_SOURCE_DIR}/test/test_networks.cpp
   ${CMAKE_CURRENT_SOURCE_DIR}/test/test_learner.cpp
+  ${CMAKE_CURRENT_SOURCE_DIR}/test/test_optimizer.cpp
   ${CMAKE_CURRENT_SOURCE_DIR}/test/test_trainer.cpp
   ${CMAKE_CURRENT_SOURCE_DIR}/test/test_checkpoint.cpp
   ${CMAKE_CURRENT_SOURCE_DIR}/test/test_offline_evaluation.cpp

@@ -12,6 +12,7 @@
 
 #include "rltsc_agent/augmentation.h"
 #include "rltsc_agent/learner.h"
+#include "rltsc_agent/optimizer.h"
 
 namespace {
 
@@ -115,6 +116,60 @@ double matmul_gflops(torch::ScalarType dtype, const torch::Device& device) {
   return repeats * 2.0 * n * n * n / seconds_since(start) / 1e9;
 }
 
+// The parameters one update steps: the critic's and the contrastive Adam's
+// every update, the actor's at its share (actor_update_every).
+struct StepSet {
+  std::vector<torch::Tensor> parameters;
+  double share;
+};
+
+std::vector<StepSet> stepped_parameters(Learner& learner, const AgentConfig& c) {
+  auto params_of = [](const torch::optim::Optimizer& optimizer) {
+    std::vector<torch::Tensor> out;
+    for (const auto& group : optimizer.param_groups())
+      out.insert(out.end(), group.params().begin(), group.params().end());
+    return out;
+  };
+  std::vector<StepSet> sets{{params_of(learner.critic_optimizer()), 1.0}};
+  if (learner.contrastive_optimizer()) sets.push_back({params_of(*learner.contrastive_optimizer()), 1.0});
+  std::vector<torch::Tensor> actor = learner.actor->parameters();
+  if (learner.actor_head) {
+    for (const torch::Tensor& p : learner.actor_head->parameters()) actor.push_back(p);
+  }
+  sets.push_back({actor, 1.0 / c.actor_update_every});
+  return sets;
+}
+
+// Milliseconds of Adam steps an update, torch's Adam and FusedAdam, on
+// copies of the learner's parameters with random gradients: each timed over
+// 10 steps, alternating, the best of 3 rounds.
+std::pair<double, double> adam_ms_per_update(const std::vector<StepSet>& sets, int64_t& values) {
+  double torch_ms = 0, fused_ms = 0;
+  values = 0;
+  for (const StepSet& set : sets) {
+    std::vector<torch::Tensor> copies;
+    for (const torch::Tensor& p : set.parameters) {
+      copies.push_back(p.detach().clone().requires_grad_());
+      copies.back().mutable_grad() = torch::randn_like(p) * 1e-2;
+      values += p.numel();
+    }
+    torch::optim::Adam plain(copies, torch::optim::AdamOptions(1e-3));
+    FusedAdam fused(copies, torch::optim::AdamOptions(1e-3));
+    double best_plain = 1e9, best_fused = 1e9;
+    for (int round = 0; round < 4; ++round) {  // the first warms up
+      for (auto [optimizer, best] : {std::pair<torch::optim::Adam*, double*>{&plain, &best_plain},
+                                     std::pair<torch::optim::Adam*, double*>{&fused, &best_fused}}) {
+        const auto start = Clock::now();
+        for (int i = 0; i < 10; ++i) optimizer->step();
+        if (round > 0) *best = std::min(*best, seconds_since(start) * 1e3 / 10);
+      }
+    }
+    torch_ms += set.share * best_plain;
+    fused_ms += set.share * best_fused;
+  }
+  return {torch_ms, fused_ms};
+}
+
 Batch random_batch(const ObservationSpec& spec, int size, bool pixels) {
   Batch batch;
   batch.action = torch::rand({size, spec.action_dim}) * 2 - 1;
@@ -191,6 +246,14 @@ int main(int argc, char** argv) {
         std::printf("%-13s %6d %11.2f %12.1f %9.1f %9.3f %9.3f\n", mode.c_str(), batch_size, rate, gflop,
                     gflop * rate, gflop * rate / reference, gflop * rate / bf16_reference);
         std::fflush(stdout);
+        if (batch_size == batches.front() && !device.is_cuda()) {
+          int64_t values = 0;
+          const auto [torch_ms, fused_ms] = adam_ms_per_update(stepped_parameters(learner, config), values);
+          std::printf(
+              "%-13s %6s Adam steps an update (%.1f M values): torch's %.1f ms, FusedAdam %.1f ms (%.2fx)\n",
+              "", "", values / 1e6, torch_ms, fused_ms, torch_ms / fused_ms);
+          std::fflush(stdout);
+        }
       }
     }
   } catch (const std::exception& error) {

@@ -8,6 +8,7 @@
 #include <stdexcept>
 
 #include "rltsc_agent/augmentation.h"
+#include "rltsc_agent/optimizer.h"
 
 namespace rltsc_agent {
 namespace {
@@ -160,7 +161,6 @@ Learner::Learner(const AgentConfig& config, const ObservationSpec& spec, std::ui
 }
 
 void Learner::build_optimizers() {
-  using torch::optim::Adam;
   using torch::optim::AdamOptions;
   using torch::optim::OptimizerParamGroup;
   std::vector<torch::Tensor> critic_group = critic->parameters();
@@ -175,23 +175,24 @@ void Learner::build_optimizers() {
     }
   }
   if (config_.separate_contrastive_step()) {
-    critic_opt_ = std::make_unique<Adam>(critic_group, AdamOptions(config_.critic_lr));
+    critic_opt_ = std::make_unique<FusedAdam>(critic_group, AdamOptions(config_.critic_lr));
     contrastive_parameters_ = student_encoder->parameters();  // stepped by both, as in CURL
     append(contrastive_parameters_, contrastive_group);
-    contrastive_opt_ = std::make_unique<Adam>(contrastive_parameters_, AdamOptions(config_.contrastive_lr));
+    contrastive_opt_ =
+        std::make_unique<FusedAdam>(contrastive_parameters_, AdamOptions(config_.contrastive_lr));
   } else {
     std::vector<OptimizerParamGroup> groups;
     groups.emplace_back(critic_group, std::make_unique<AdamOptions>(config_.critic_lr));
     if (!contrastive_group.empty()) {
       groups.emplace_back(contrastive_group, std::make_unique<AdamOptions>(config_.contrastive_lr));
     }
-    critic_opt_ = std::make_unique<Adam>(groups, AdamOptions(config_.critic_lr));
+    critic_opt_ = std::make_unique<FusedAdam>(groups, AdamOptions(config_.critic_lr));
   }
   std::vector<torch::Tensor> actor_group = actor->parameters();
   if (actor_head) append(actor_group, actor_head->parameters());
-  actor_opt_ = std::make_unique<Adam>(actor_group, AdamOptions(config_.actor_lr));
-  alpha_opt_ = std::make_unique<Adam>(std::vector<torch::Tensor>{log_alpha_},
-                                      AdamOptions(config_.alpha_lr).betas({config_.alpha_beta1, 0.999}));
+  actor_opt_ = std::make_unique<FusedAdam>(actor_group, AdamOptions(config_.actor_lr));
+  alpha_opt_ = std::make_unique<FusedAdam>(std::vector<torch::Tensor>{log_alpha_},
+                                           AdamOptions(config_.alpha_lr).betas({config_.alpha_beta1, 0.999}));
 }
 
 torch::Tensor Learner::normal_noise(int64_t rows) {
