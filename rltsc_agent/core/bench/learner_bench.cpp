@@ -1,7 +1,8 @@
 // rltsc_learner_bench: updates per second of every mode at batch 128 and 512
 // on random 84x84x9 batches (state batches for sac_state), the FLOPs one
 // update does (counted from the layer shapes), the GFLOP/s achieved, and
-// the ratio to a large matrix product's GFLOP/s measured in the same run.
+// the ratio to a large matrix product's GFLOP/s measured right before and
+// right after those updates.
 //   rltsc_learner_bench [updates=N] [modes=rltsc,curl,...] [batches=128,512] [key=value ...]
 
 #include <torch/cuda.h>
@@ -104,7 +105,8 @@ void synchronize(const torch::Device& device) {
 // needs 8192^3 (and more repetitions) to reach its rate.
 double matmul_gflops(torch::ScalarType dtype, const torch::Device& device) {
   const int64_t n = device.is_cuda() ? 8192 : 2048;
-  const int repeats = device.is_cuda() ? 20 : 5;
+  // ~0.5 s each on this CPU: bf16's 2048^3 takes ~27 ms, sgemm's ~150.
+  const int repeats = device.is_cuda() ? 20 : dtype == torch::kBFloat16 ? 20 : 4;
   const auto options = torch::TensorOptions().device(device);
   const torch::Tensor a = torch::randn({n, n}, options).to(dtype),
                       b = torch::randn({n, n}, options).to(dtype);
@@ -208,22 +210,26 @@ int main(int argc, char** argv) {
         apply_setting(base, key, value);
     }
     prepare_training_process(base.agent);
-    // The reference product uses every thread (BLAS included), whatever the
-    // updates are given.
-    set_blas_threads(base.agent.threads);
     const torch::Device device(base.agent.device);
-    const double reference = matmul_gflops(torch::kFloat, device);
-    const double bf16_reference = matmul_gflops(torch::kBFloat16, device);
-    set_blas_threads(base.agent.blas_threads);
+    // The reference products use every thread (BLAS included), whatever the
+    // updates are given.
+    auto measure_products = [&] {
+      set_blas_threads(base.agent.threads);
+      const std::pair<double, double> rates{matmul_gflops(torch::kFloat, device),
+                                            matmul_gflops(torch::kBFloat16, device)};
+      set_blas_threads(base.agent.blas_threads);
+      return rates;
+    };
+    std::pair<double, double> products = measure_products();
     if (device.is_cuda()) {
       std::printf("device %s, 8192^3 products: fp32 %.1f GFLOP/s, bf16 %.1f GFLOP/s\n",
-                  base.agent.device.c_str(), reference, bf16_reference);
+                  base.agent.device.c_str(), products.first, products.second);
     } else {
       std::printf(
           "threads %d (BLAS %d in updates, the core's loops %d), 2048^3 products on %d threads: sgemm %.1f "
           "GFLOP/s, bf16 %.1f GFLOP/s\n",
           torch::get_num_threads(), base.agent.blas_threads, core_parallel_threads(), base.agent.threads,
-          reference, bf16_reference);
+          products.first, products.second);
     }
     std::printf("%-13s %6s %11s %12s %9s %9s %9s\n", "mode", "batch", "updates/s", "GFLOP/update", "GFLOP/s",
                 "vs sgemm", "vs bf16");
@@ -243,8 +249,14 @@ int main(int argc, char** argv) {
         synchronize(device);
         const double rate = updates / seconds_since(start);
         const double gflop = update_flops(learner, config, spec) * batch_size / 1e9;
+        // Against the products' mean just before and just after these updates: the
+        // machine's pace drifts within a run.
+        const std::pair<double, double> before = products;
+        products = measure_products();
+        const double sgemm = (before.first + products.first) / 2,
+                     bf16 = (before.second + products.second) / 2;
         std::printf("%-13s %6d %11.2f %12.1f %9.1f %9.3f %9.3f\n", mode.c_str(), batch_size, rate, gflop,
-                    gflop * rate, gflop * rate / reference, gflop * rate / bf16_reference);
+                    gflop * rate, gflop * rate / sgemm, gflop * rate / bf16);
         std::fflush(stdout);
         if (batch_size == batches.front() && !device.is_cuda()) {
           int64_t values = 0;

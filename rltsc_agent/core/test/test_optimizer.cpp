@@ -32,8 +32,9 @@ std::vector<OptimizerParamGroup> groups_of(const std::vector<torch::Tensor>& p, 
   std::vector<OptimizerParamGroup> groups;
   groups.emplace_back(std::vector<torch::Tensor>{p[0], p[1]},
                       std::make_unique<AdamOptions>(AdamOptions(1e-3).amsgrad(amsgrad)));
-  groups.emplace_back(std::vector<torch::Tensor>{p[2]},
-                      std::make_unique<AdamOptions>(AdamOptions(3e-4).betas({0.5, 0.999}).weight_decay(0.01)));
+  groups.emplace_back(
+      std::vector<torch::Tensor>{p[2]},
+      std::make_unique<AdamOptions>(AdamOptions(3e-4).betas({0.5, 0.999}).weight_decay(0.01)));
   return groups;
 }
 
@@ -132,8 +133,9 @@ TEST(FusedAdam, CheckpointsLoadIntoEitherAdam) {
     step_both(*first, pa, plain_twin, pb, 7);
     // The other class takes over from the first's checkpoint, on parameters equal to pa.
     std::vector<torch::Tensor> pc = copies(pa);
-    std::unique_ptr<Adam> second = fused_first ? std::make_unique<Adam>(groups_of(pc), AdamOptions(1e-3))
-                                               : std::make_unique<FusedAdam>(groups_of(pc), AdamOptions(1e-3));
+    std::unique_ptr<Adam> second = fused_first
+                                       ? std::make_unique<Adam>(groups_of(pc), AdamOptions(1e-3))
+                                       : std::make_unique<FusedAdam>(groups_of(pc), AdamOptions(1e-3));
     load(*second, saved(*first));
     // Moments lost in the load would restart the bias correction: a difference of ~lr, not ~1e-7.
     step_both(*first, pa, *second, pc, 7);
