@@ -47,28 +47,38 @@ __attribute__((target_clones("avx512f", "avx2", "default"))) void adam_elements(
   }
 }
 
-bool dense_cpu_float(const torch::Tensor& t) {
+bool fp32_cpu_dense(const torch::Tensor& t) {
   return t.defined() && t.device().is_cpu() && t.layout() == torch::kStrided &&
-         t.scalar_type() == torch::kFloat && t.is_contiguous();
+         t.scalar_type() == torch::kFloat && t.is_non_overlapping_and_dense();
+}
+
+/// Adam on one parameter in tensor ops, torch's own sequence: for what the
+/// single pass cannot take (another device, dtype or layout).
+void adam_tensor_ops(torch::Tensor& param, const torch::Tensor& grad, torch::optim::AdamParamState& state,
+                     const torch::optim::AdamOptions& options, double bias_correction1,
+                     double bias_correction2) {
+  const double beta1 = std::get<0>(options.betas()), beta2 = std::get<1>(options.betas());
+  const torch::Tensor g = options.weight_decay() != 0 ? grad.add(param, options.weight_decay()) : grad;
+  state.exp_avg().mul_(beta1).add_(g, 1 - beta1);
+  state.exp_avg_sq().mul_(beta2).addcmul_(g, g, 1 - beta2);
+  const torch::Tensor denom = (state.exp_avg_sq().sqrt() / std::sqrt(bias_correction2)).add_(options.eps());
+  param.addcdiv_(state.exp_avg(), denom, -options.lr() / bias_correction1);
 }
 
 }  // namespace
 
-bool FusedAdam::fusable() const {
-  for (const auto& group : param_groups_) {
-    if (static_cast<const torch::optim::AdamOptions&>(group.options()).amsgrad()) return false;
-    for (const torch::Tensor& parameter : group.params()) {
-      const torch::Tensor& grad = parameter.grad();
-      if (!grad.defined()) continue;
-      if (!dense_cpu_float(parameter) || !dense_cpu_float(grad) || grad.sizes() != parameter.sizes())
-        return false;
-      const auto found = state_.find(state_key<std::decay_t<decltype(state_)>::key_type>(parameter));
-      if (found == state_.end()) continue;
-      const auto& state = static_cast<const torch::optim::AdamParamState&>(*found->second);
-      if (!dense_cpu_float(state.exp_avg()) || !dense_cpu_float(state.exp_avg_sq()) ||
-          state.exp_avg().sizes() != parameter.sizes() || state.exp_avg_sq().sizes() != parameter.sizes())
-        return false;
-    }
+bool FusedAdam::takes_in_one_pass(const torch::Tensor& parameter) const {
+  const torch::Tensor& grad = parameter.grad();
+  if (!fp32_cpu_dense(parameter) || !fp32_cpu_dense(grad) || grad.strides() != parameter.strides() ||
+      grad.sizes() != parameter.sizes())
+    return false;
+  const auto found = state_.find(state_key<std::decay_t<decltype(state_)>::key_type>(parameter));
+  if (found == state_.end()) return true;  // its moments will be made in its layout
+  const auto& state = static_cast<const torch::optim::AdamParamState&>(*found->second);
+  for (const torch::Tensor& moment : {state.exp_avg(), state.exp_avg_sq()}) {
+    if (!fp32_cpu_dense(moment) || moment.strides() != parameter.strides() ||
+        moment.sizes() != parameter.sizes())
+      return false;
   }
   return true;
 }
@@ -86,7 +96,10 @@ torch::optim::AdamParamState& FusedAdam::state_of(const torch::Tensor& parameter
 }
 
 torch::Tensor FusedAdam::step(LossClosure closure) {
-  if (!fusable()) return torch::optim::Adam::step(closure);
+  for (const auto& group : param_groups_) {
+    if (static_cast<const torch::optim::AdamOptions&>(group.options()).amsgrad())
+      return torch::optim::Adam::step(closure);
+  }
   torch::NoGradGuard no_grad;
   torch::Tensor loss;
   if (closure != nullptr) {
@@ -99,10 +112,16 @@ torch::Tensor FusedAdam::step(LossClosure closure) {
     for (torch::Tensor& parameter : group.params()) {
       const torch::Tensor& grad = parameter.grad();
       if (!grad.defined()) continue;
+      TORCH_CHECK(!grad.is_sparse(), "FusedAdam takes no sparse gradients");
+      const bool one_pass = takes_in_one_pass(parameter);
       torch::optim::AdamParamState& state = state_of(parameter);
       state.step(state.step() + 1);
       const double bias_correction1 = 1 - std::pow(beta1, state.step());
       const double bias_correction2 = 1 - std::pow(beta2, state.step());
+      if (!one_pass) {
+        adam_tensor_ops(parameter, grad, state, options, bias_correction1, bias_correction2);
+        continue;
+      }
       const AdamStep c{static_cast<float>(beta1),
                        static_cast<float>(1 - beta1),
                        static_cast<float>(beta2),
@@ -111,6 +130,7 @@ torch::Tensor FusedAdam::step(LossClosure closure) {
                        static_cast<float>(options.eps()),
                        static_cast<float>(-options.lr() / bias_correction1),
                        static_cast<float>(options.weight_decay())};
+      // Equal strides, dense: element i of each tensor is at the same offset, whatever the layout.
       float* param = parameter.data_ptr<float>();
       float* exp_avg = state.exp_avg().data_ptr<float>();
       float* exp_avg_sq = state.exp_avg_sq().data_ptr<float>();

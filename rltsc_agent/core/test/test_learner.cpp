@@ -8,6 +8,7 @@
 #include <type_traits>
 
 #include "rltsc_agent/learner.h"
+#include "rltsc_agent/optimizer.h"
 
 namespace rltsc_agent {
 namespace {
@@ -330,6 +331,40 @@ TEST(Learner, SeparateStepsStepTheStudentEncoderWithBoth) {
   EXPECT_FALSE(holds_state_for(learner.critic_optimizer(), learner.bilinear_w));
   EXPECT_FALSE(holds_state_for(*learner.contrastive_optimizer(),
                                learner.critic->q1[0]->as<torch::nn::Linear>()->weight));
+}
+
+TEST(Learner, AdamTakesEveryEncoderParameterInOnePass) {
+  // The encoders' weights are channels-last: the gradients both losses give them
+  // must be laid out alike, or FusedAdam steps them in tensor ops (correct, slower).
+  if (test_device() != "cpu") GTEST_SKIP() << "the single pass is the CPU's";
+  AgentConfig config = tiny("rltsc");
+  config.channels_last = "true";
+  Learner learner(config, tiny_spec(), 56);
+  learner.update(tiny_batch(57));  // the moments exist from here on
+  const auto* critic = dynamic_cast<const FusedAdam*>(&learner.critic_optimizer());
+  ASSERT_NE(critic, nullptr);
+  ASSERT_NE(dynamic_cast<const FusedAdam*>(learner.contrastive_optimizer()), nullptr);
+  const auto views = learner.augment(tiny_batch(58));
+  const auto h = learner.encode(views);
+  UpdateMetrics m;
+  const torch::Tensor td_loss = learner.critic_loss(h, views, m), nce_loss = learner.contrastive_loss(h, m);
+  // InfoNCE's gradients, taken as step_representation takes them.
+  const std::vector<torch::Tensor> student = learner.student_encoder->parameters();
+  const auto nce_grads = torch::autograd::grad({nce_loss}, student, {}, true, false, true);
+  int channels_last = 0;
+  for (size_t i = 0; i < student.size(); ++i) {
+    ASSERT_TRUE(nce_grads[i].defined());
+    EXPECT_EQ(nce_grads[i].strides(), student[i].strides()) << student[i].sizes();
+    if (student[i].dim() == 4 && !student[i].is_contiguous()) ++channels_last;
+  }
+  EXPECT_EQ(channels_last, 3);  // the stem and the residual block's two convolutions
+  td_loss.backward();
+  int with_gradient = 0;
+  for (const torch::Tensor& parameter : critic->param_groups()[0].params()) {
+    with_gradient += parameter.grad().defined();
+    EXPECT_TRUE(critic->takes_in_one_pass(parameter)) << parameter.sizes();
+  }
+  EXPECT_EQ(with_gradient, static_cast<int>(critic->param_groups()[0].params().size()));
 }
 
 TEST(Learner, JointStepIsOneAdamOnTheSum) {

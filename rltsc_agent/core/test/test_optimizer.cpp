@@ -14,11 +14,13 @@ using torch::optim::OptimizerParamGroup;
 namespace {
 
 /// Parameters of the learner's kinds: a matrix big enough to be split
-/// between threads, a bias, a scalar (log alpha).
+/// between threads, a bias, a scalar (log alpha), a channels-last convolution
+/// weight (the encoders').
 std::vector<torch::Tensor> make_parameters() {
   torch::manual_seed(5);
   return {torch::randn({300, 301}).requires_grad_(), torch::randn({7}).requires_grad_(),
-          torch::full({1}, -2.3f).requires_grad_()};
+          torch::full({1}, -2.3f).requires_grad_(),
+          torch::randn({32, 9, 3, 3}).contiguous(torch::MemoryFormat::ChannelsLast).requires_grad_()};
 }
 
 std::vector<torch::Tensor> copies(const std::vector<torch::Tensor>& parameters) {
@@ -30,7 +32,7 @@ std::vector<torch::Tensor> copies(const std::vector<torch::Tensor>& parameters) 
 /// Two groups as the learner has them, the second with other lr, betas and weight decay.
 std::vector<OptimizerParamGroup> groups_of(const std::vector<torch::Tensor>& p, bool amsgrad = false) {
   std::vector<OptimizerParamGroup> groups;
-  groups.emplace_back(std::vector<torch::Tensor>{p[0], p[1]},
+  groups.emplace_back(std::vector<torch::Tensor>{p[0], p[1], p[3]},
                       std::make_unique<AdamOptions>(AdamOptions(1e-3).amsgrad(amsgrad)));
   groups.emplace_back(
       std::vector<torch::Tensor>{p[2]},
@@ -46,7 +48,7 @@ void set_gradients(std::vector<torch::Tensor>& a, std::vector<torch::Tensor>& b,
       b[i].mutable_grad().reset();
       continue;
     }
-    const torch::Tensor g = torch::randn_like(a[i]) * 0.1 * static_cast<double>(i + 1);
+    const torch::Tensor g = torch::randn_like(a[i]) * 0.1 * static_cast<double>(i + 1);  // a's layout
     a[i].mutable_grad() = g.clone();
     b[i].mutable_grad() = g.clone();
   }
@@ -117,6 +119,8 @@ TEST(FusedAdam, StepsAsTorchsAdamDoes) {
   const torch::Tensor start = pf[0].detach().clone();
   FusedAdam fused(groups_of(pf), AdamOptions(1e-3));
   Adam reference(groups_of(pr), AdamOptions(1e-3));
+  set_gradients(pf, pr, 0);
+  for (size_t i = 0; i < pf.size(); ++i) EXPECT_TRUE(fused.takes_in_one_pass(pf[i])) << "parameter " << i;
   step_both(fused, pf, reference, pr, 30);
   // Each step moves a weight by about lr: 30 steps of 1e-3, against roundings of ~1e-7.
   EXPECT_GT(max_difference(pf[0], start), 5e-3);
@@ -143,21 +147,34 @@ TEST(FusedAdam, CheckpointsLoadIntoEitherAdam) {
   }
 }
 
-TEST(FusedAdam, LeavesWhatItCannotFuseToTorch) {
-  {  // amsgrad: torch's own step, bit for bit
-    std::vector<torch::Tensor> pf = make_parameters(), pr = copies(pf);
-    FusedAdam fused(groups_of(pf, true), AdamOptions(1e-3));
-    Adam reference(groups_of(pr, true), AdamOptions(1e-3));
-    step_both(fused, pf, reference, pr, 5);
-    for (size_t i = 0; i < pf.size(); ++i) EXPECT_TRUE(torch::equal(pf[i], pr[i])) << "parameter " << i;
+TEST(FusedAdam, StepsInTensorOpsWhatThePassCannotTake) {
+  // A gradient laid out otherwise than its parameter, and a double parameter:
+  // stepped in tensor ops, to torch's values.
+  std::vector<torch::Tensor> pf = make_parameters(), pr = copies(pf);
+  pf.push_back(torch::randn({40}, torch::kDouble).requires_grad_());
+  pr.push_back(pf.back().detach().clone().requires_grad_());
+  FusedAdam fused(pf, AdamOptions(1e-2));
+  Adam reference(pr, AdamOptions(1e-2));
+  for (int s = 0; s < 5; ++s) {
+    set_gradients(pf, pr, 0);
+    for (auto* params : {&pf, &pr}) (*params)[3].mutable_grad() = (*params)[3].grad().contiguous();
+    EXPECT_FALSE(fused.takes_in_one_pass(pf[3]));
+    EXPECT_FALSE(fused.takes_in_one_pass(pf[4]));
+    EXPECT_TRUE(fused.takes_in_one_pass(pf[0]));
+    fused.step();
+    reference.step();
   }
-  {  // double parameters
-    std::vector<torch::Tensor> pf = {torch::randn({40}, torch::kDouble).requires_grad_()}, pr = copies(pf);
-    FusedAdam fused(pf, AdamOptions(1e-2));
-    Adam reference(pr, AdamOptions(1e-2));
-    step_both(fused, pf, reference, pr, 5);
-    EXPECT_TRUE(torch::equal(pf[0], pr[0]));
-  }
+  EXPECT_TRUE(pf[3].is_contiguous(torch::MemoryFormat::ChannelsLast));
+  expect_same_run(fused, pf, reference, pr, 2e-6);
+}
+
+TEST(FusedAdam, LeavesAmsgradToTorch) {
+  // torch's own step, bit for bit
+  std::vector<torch::Tensor> pf = make_parameters(), pr = copies(pf);
+  FusedAdam fused(groups_of(pf, true), AdamOptions(1e-3));
+  Adam reference(groups_of(pr, true), AdamOptions(1e-3));
+  step_both(fused, pf, reference, pr, 5);
+  for (size_t i = 0; i < pf.size(); ++i) EXPECT_TRUE(torch::equal(pf[i], pr[i])) << "parameter " << i;
 }
 
 TEST(FusedAdam, AStepCountsAsAnInPlaceWrite) {

@@ -11,18 +11,23 @@ namespace rltsc_agent {
 /// operations a parameter (each a pass over memory, and each dispatched on
 /// the calling thread). The update is Adam's (Kingma & Ba, with torch's
 /// placement of eps and its L2 weight decay); the state is torch's own, under
-/// torch's keys, so checkpoints load into either class. A step with a
-/// parameter this pass does not take (not a dense contiguous fp32 CPU tensor,
-/// or amsgrad) is left to torch::optim::Adam::step whole. Results equal
-/// torch's within a rounding per operation: torch's vector kernels fuse some
-/// multiply-adds that this loop keeps apart, or the other way round.
+/// torch's keys, so checkpoints load into either class. A parameter the pass
+/// does not take (not fp32 on the CPU, or a gradient or moment laid out
+/// otherwise than the parameter: see takes_in_one_pass) is stepped in torch's
+/// tensor ops; amsgrad leaves the whole step to torch::optim::Adam. Results
+/// equal torch's within a rounding per operation: torch's vector kernels fuse
+/// some multiply-adds that this loop keeps apart, or the other way round.
 class FusedAdam : public torch::optim::Adam {
  public:
   using torch::optim::Adam::Adam;
   torch::Tensor step(LossClosure closure = nullptr) override;
 
+  /// Whether the next step takes this parameter (with a gradient) in the single
+  /// pass: fp32 on the CPU, dense (any layout: channels-last weights too), its
+  /// gradient and moments with the parameter's strides.
+  bool takes_in_one_pass(const torch::Tensor& parameter) const;
+
  private:
-  bool fusable() const;
   torch::optim::AdamParamState& state_of(const torch::Tensor& parameter);
 };
 
