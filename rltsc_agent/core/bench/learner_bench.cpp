@@ -134,11 +134,7 @@ std::vector<StepSet> stepped_parameters(Learner& learner, const AgentConfig& c) 
   };
   std::vector<StepSet> sets{{params_of(learner.critic_optimizer()), 1.0}};
   if (learner.contrastive_optimizer()) sets.push_back({params_of(*learner.contrastive_optimizer()), 1.0});
-  std::vector<torch::Tensor> actor = learner.actor->parameters();
-  if (learner.actor_head) {
-    for (const torch::Tensor& p : learner.actor_head->parameters()) actor.push_back(p);
-  }
-  sets.push_back({actor, 1.0 / c.actor_update_every});
+  sets.push_back({params_of(learner.actor_optimizer()), 1.0 / c.actor_update_every});
   return sets;
 }
 

@@ -67,20 +67,30 @@ void adam_tensor_ops(torch::Tensor& param, const torch::Tensor& grad, torch::opt
 
 }  // namespace
 
-bool FusedAdam::takes_in_one_pass(const torch::Tensor& parameter) const {
+const torch::optim::AdamParamState* adam_state(const torch::optim::Optimizer& optimizer,
+                                               const torch::Tensor& parameter) {
+  const auto& states = optimizer.state();
+  const auto found = states.find(state_key<std::decay_t<decltype(states)>::key_type>(parameter));
+  return found == states.end() ? nullptr
+                               : static_cast<const torch::optim::AdamParamState*>(found->second.get());
+}
+
+bool FusedAdam::fits_one_pass(const torch::Tensor& parameter, const torch::optim::AdamParamState* state) {
   const torch::Tensor& grad = parameter.grad();
   if (!fp32_cpu_dense(parameter) || !fp32_cpu_dense(grad) || grad.strides() != parameter.strides() ||
       grad.sizes() != parameter.sizes())
     return false;
-  const auto found = state_.find(state_key<std::decay_t<decltype(state_)>::key_type>(parameter));
-  if (found == state_.end()) return true;  // its moments will be made in its layout
-  const auto& state = static_cast<const torch::optim::AdamParamState&>(*found->second);
-  for (const torch::Tensor& moment : {state.exp_avg(), state.exp_avg_sq()}) {
+  if (state == nullptr) return true;  // its moments will be made in its layout
+  for (const torch::Tensor& moment : {state->exp_avg(), state->exp_avg_sq()}) {
     if (!fp32_cpu_dense(moment) || moment.strides() != parameter.strides() ||
         moment.sizes() != parameter.sizes())
       return false;
   }
   return true;
+}
+
+bool FusedAdam::takes_in_one_pass(const torch::Tensor& parameter) const {
+  return fits_one_pass(parameter, adam_state(*this, parameter));
 }
 
 torch::optim::AdamParamState& FusedAdam::state_of(const torch::Tensor& parameter) {
@@ -113,8 +123,8 @@ torch::Tensor FusedAdam::step(LossClosure closure) {
       const torch::Tensor& grad = parameter.grad();
       if (!grad.defined()) continue;
       TORCH_CHECK(!grad.is_sparse(), "FusedAdam takes no sparse gradients");
-      const bool one_pass = takes_in_one_pass(parameter);
       torch::optim::AdamParamState& state = state_of(parameter);
+      const bool one_pass = fits_one_pass(parameter, &state);
       state.step(state.step() + 1);
       const double bias_correction1 = 1 - std::pow(beta1, state.step());
       const double bias_correction2 = 1 - std::pow(beta2, state.step());

@@ -3,9 +3,7 @@
 
 #include <cstdlib>
 #include <fstream>
-#include <sstream>
 #include <string>
-#include <type_traits>
 
 #include "rltsc_agent/learner.h"
 #include "rltsc_agent/optimizer.h"
@@ -304,22 +302,8 @@ TEST(Learner, SeparateStepsGiveInfoNceItsOwnAdam) {
   EXPECT_TRUE(same(snapshot(*learner.critic), critic));
 }
 
-// Whether an optimiser keeps state for a parameter. libtorch keys the state
-// by the parameter's TensorImpl: its printed address up to 1.13 (Debian's),
-// the address itself in 2.x (PyTorch's, the GPU check's).
-template <typename StateMap>
-bool state_map_holds(const StateMap& state, void* impl) {
-  if constexpr (std::is_same_v<typename StateMap::key_type, std::string>) {
-    std::ostringstream key;
-    key << impl;
-    return state.count(key.str()) == 1;
-  } else {
-    return state.count(impl) == 1;
-  }
-}
-
 bool holds_state_for(const torch::optim::Optimizer& optimizer, const torch::Tensor& parameter) {
-  return state_map_holds(optimizer.state(), parameter.unsafeGetTensorImpl());
+  return adam_state(optimizer, parameter) != nullptr;
 }
 
 TEST(Learner, SeparateStepsStepTheStudentEncoderWithBoth) {

@@ -1,7 +1,7 @@
 #include <gtest/gtest.h>
 
 #include <sstream>
-#include <type_traits>
+#include <stdexcept>
 
 #include "rltsc_agent/optimizer.h"
 
@@ -62,17 +62,11 @@ void step_both(Adam& a, std::vector<torch::Tensor>& pa, Adam& b, std::vector<tor
   }
 }
 
-/// A parameter's state, found as torch keys it (the TensorImpl's address: as text in 1.x).
-template <typename States>
-const AdamParamState& state_of(const States& states, const torch::Tensor& p) {
-  using Key = typename States::key_type;
-  if constexpr (std::is_same_v<Key, std::string>) {
-    std::ostringstream address;
-    address << p.unsafeGetTensorImpl();
-    return static_cast<const AdamParamState&>(*states.at(address.str()));
-  } else {
-    return static_cast<const AdamParamState&>(*states.at(p.unsafeGetTensorImpl()));
-  }
+/// A parameter's state (it must have one).
+const AdamParamState& state_of(const Adam& optimizer, const torch::Tensor& p) {
+  const AdamParamState* state = rltsc_agent::adam_state(optimizer, p);
+  if (state == nullptr) throw std::logic_error("no Adam state for a parameter");
+  return *state;
 }
 
 /// Within a few roundings of the largest value, per step.
@@ -86,8 +80,8 @@ void expect_same_run(const Adam& fused, const std::vector<torch::Tensor>& pf, co
   for (size_t i = 0; i < pf.size(); ++i) {
     const double scale = 1.0 + pr[i].abs().max().item<double>();
     EXPECT_LE(max_difference(pf[i], pr[i]), relative * scale) << "parameter " << i;
-    const AdamParamState& a = state_of(fused.state(), pf[i]);
-    const AdamParamState& b = state_of(reference.state(), pr[i]);
+    const AdamParamState& a = state_of(fused, pf[i]);
+    const AdamParamState& b = state_of(reference, pr[i]);
     EXPECT_EQ(a.step(), b.step()) << "parameter " << i;
     EXPECT_LE(max_difference(a.exp_avg(), b.exp_avg()), relative * b.exp_avg().abs().max().item<double>())
         << "parameter " << i;
@@ -125,7 +119,7 @@ TEST(FusedAdam, StepsAsTorchsAdamDoes) {
   // Each step moves a weight by about lr: 30 steps of 1e-3, against roundings of ~1e-7.
   EXPECT_GT(max_difference(pf[0], start), 5e-3);
   expect_same_run(fused, pf, reference, pr, 2e-6);
-  EXPECT_EQ(state_of(fused.state(), pf[2]).step(), 20);  // no gradient every third step: not stepped
+  EXPECT_EQ(state_of(fused, pf[2]).step(), 20);  // no gradient every third step: not stepped
 }
 
 TEST(FusedAdam, CheckpointsLoadIntoEitherAdam) {

@@ -138,6 +138,8 @@ class Learner {
   const torch::optim::Adam& critic_optimizer() const { return *critic_opt_; }
   /// Null under contrastive_step=joint and for sac_state.
   const torch::optim::Adam* contrastive_optimizer() const { return contrastive_opt_.get(); }
+  /// The actor's (with its own head, if any).
+  const torch::optim::Adam& actor_optimizer() const { return *actor_opt_; }
 
   /// Writes/reads networks, optimisers, counters and RNG state. load()
   /// reads everything into fresh objects first and throws

@@ -6,6 +6,12 @@
 
 namespace rltsc_agent {
 
+/// The Adam state `optimizer` holds for `parameter`, found as torch keys it
+/// (the TensorImpl's address: as text in libtorch 1.x, the pointer in 2.x);
+/// null before the parameter's first step.
+const torch::optim::AdamParamState* adam_state(const torch::optim::Optimizer& optimizer,
+                                               const torch::Tensor& parameter);
+
 /// torch::optim::Adam with a step that reads and writes each parameter and its
 /// moments once, threads over the elements, instead of torch's eight tensor
 /// operations a parameter (each a pass over memory, and each dispatched on
@@ -29,6 +35,7 @@ class FusedAdam : public torch::optim::Adam {
 
  private:
   torch::optim::AdamParamState& state_of(const torch::Tensor& parameter);
+  static bool fits_one_pass(const torch::Tensor& parameter, const torch::optim::AdamParamState* state);
 };
 
 }  // namespace rltsc_agent
