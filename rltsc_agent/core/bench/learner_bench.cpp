@@ -5,6 +5,7 @@
 // right after those updates.
 //   rltsc_learner_bench [updates=N] [modes=rltsc,curl,...] [batches=128,512] [key=value ...]
 
+#include <sys/resource.h>
 #include <torch/cuda.h>
 
 #include <chrono>
@@ -168,6 +169,28 @@ std::pair<double, double> adam_ms_per_update(const std::vector<StepSet>& sets, i
   return {torch_ms, fused_ms};
 }
 
+long minor_page_faults() {
+  rusage usage{};
+  getrusage(RUSAGE_SELF, &usage);
+  return usage.ru_minflt;
+}
+
+// Updates until one takes no new pages (at most `most`), then two more:
+// the heap grows over an rltsc update's first four or so (at batch 128
+// ~85k, 31k, 19k, 4k page faults, then none), and an update that still
+// faults takes up to 1.6x the steady one. Returns how many ran.
+int warm_up(Learner& learner, const Batch& batch, int most = 12) {
+  int updates = 0;
+  for (long faults = -1; faults != 0 && updates < most; ++updates) {
+    const long before = minor_page_faults();
+    learner.update(batch);
+    faults = minor_page_faults() - before;
+  }
+  learner.update(batch);
+  learner.update(batch);
+  return updates + 2;
+}
+
 Batch random_batch(const ObservationSpec& spec, int size, bool pixels) {
   Batch batch;
   batch.action = torch::rand({size, spec.action_dim}) * 2 - 1;
@@ -227,8 +250,8 @@ int main(int argc, char** argv) {
           torch::get_num_threads(), base.agent.blas_threads, core_parallel_threads(), base.agent.threads,
           products.first, products.second);
     }
-    std::printf("%-13s %6s %11s %12s %9s %9s %9s\n", "mode", "batch", "updates/s", "GFLOP/update", "GFLOP/s",
-                "vs sgemm", "vs bf16");
+    std::printf("%-13s %6s %11s %12s %9s %9s %9s %8s\n", "mode", "batch", "updates/s", "GFLOP/update",
+                "GFLOP/s", "vs sgemm", "vs bf16", "warm-up");
     for (const std::string& mode : modes) {
       for (int batch_size : batches) {
         AgentConfig config = base.agent;
@@ -237,8 +260,7 @@ int main(int argc, char** argv) {
         ObservationSpec spec{1, 5, 9, 84, 84};
         Learner learner(config, spec, 1);
         const Batch batch = random_batch(spec, batch_size, config.pixels());
-        learner.update(batch);  // warm up
-        learner.update(batch);
+        const int warm_ups = warm_up(learner, batch);
         synchronize(device);
         const auto start = Clock::now();
         for (int i = 0; i < updates; ++i) learner.update(batch);
@@ -251,8 +273,8 @@ int main(int argc, char** argv) {
         products = measure_products();
         const double sgemm = (before.first + products.first) / 2,
                      bf16 = (before.second + products.second) / 2;
-        std::printf("%-13s %6d %11.2f %12.1f %9.1f %9.3f %9.3f\n", mode.c_str(), batch_size, rate, gflop,
-                    gflop * rate, gflop * rate / sgemm, gflop * rate / bf16);
+        std::printf("%-13s %6d %11.2f %12.1f %9.1f %9.3f %9.3f %8d\n", mode.c_str(), batch_size, rate, gflop,
+                    gflop * rate, gflop * rate / sgemm, gflop * rate / bf16, warm_ups);
         std::fflush(stdout);
         if (batch_size == batches.front() && !device.is_cuda()) {
           int64_t values = 0;
