@@ -37,7 +37,7 @@ PACKAGES=(
   python3-sensor-msgs python3-std-srvs python3-geometry-msgs python3-tf2-msgs python3-diagnostic-msgs
   libros-rosgraph-msgs-dev
   libmujoco-dev libqhull-dev libosmesa6-dev libpng-dev libyaml-cpp-dev
-  libtorch-dev libopenblas0-pthread libopenblas-dev
+  libtorch-dev libdnnl-dev libopenblas0-pthread libopenblas-dev
   libgtest-dev googletest clang-format clang libclang-rt-14-dev
   slurmctld slurmd slurm-client munge
   python3-paramiko openssh-server openssh-client iproute2

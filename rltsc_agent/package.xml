@@ -16,6 +16,7 @@
   <depend>rltsc_msgs</depend>
   <depend>rltsc_sim</depend>
   <depend>libtorch-dev</depend>
+  <depend>libdnnl-dev</depend>
   <depend>yaml-cpp</depend>
   <depend>libopenblas-dev</depend>
   <!-- the launch files (launch/, installed with this package) and scripts -->

@@ -42,6 +42,7 @@ keys:
   libpng-dev: [libpng-dev]
   yaml-cpp: [libyaml-cpp-dev]
   libtorch-dev: [libtorch-dev]
+  libdnnl-dev: [libdnnl-dev]
   libopenblas-dev: [libopenblas-dev, libopenblas0-pthread]
   gtest: [libgtest-dev, googletest]
 # Build and check tools that are not dependencies of a package.

@@ -21,6 +21,21 @@ find_package(yaml-cpp REQUIRED)
 if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
   find_package(OpenMP)
 endif()
+# oneDNN's own API, for the encoders' fused convolutions (src/fused_conv.cpp):
+# only where it is the oneDNN libtorch itself runs on, a library beside
+# libtorch_cpu (Debian's libdnnl-dev and libtorch-dev). A PyTorch wheel's
+# libtorch carries its own oneDNN inside; there the encoders keep torch's ops.
+find_library(rltsc_torch_cpu_for_dnnl torch_cpu PATHS ${TORCH_INSTALL_PREFIX}/lib)
+find_path(RLTSC_DNNL_INCLUDE_DIR oneapi/dnnl/dnnl.hpp)
+find_library(RLTSC_DNNL_LIBRARY dnnl)
+set(rltsc_with_dnnl OFF)
+if(RLTSC_DNNL_INCLUDE_DIR AND RLTSC_DNNL_LIBRARY AND rltsc_torch_cpu_for_dnnl)
+  get_filename_component(rltsc_dnnl_dir ${RLTSC_DNNL_LIBRARY} DIRECTORY)
+  get_filename_component(rltsc_torch_dir ${rltsc_torch_cpu_for_dnnl} DIRECTORY)
+  if(rltsc_dnnl_dir STREQUAL rltsc_torch_dir)
+    set(rltsc_with_dnnl ON)
+  endif()
+endif()
 if(NOT TARGET rltsc_sim_core)
   add_subdirectory(${CMAKE_CURRENT_SOURCE_DIR}/../../rltsc_sim/core ${CMAKE_CURRENT_BINARY_DIR}/rltsc_sim_core)
 endif()
@@ -39,6 +54,7 @@ add_library(rltsc_agent_core STATIC
   src/offline_evaluation.cpp
   src/deployment.cpp
   src/trainer.cpp
+  src/fused_conv.cpp
 )
 set_target_properties(rltsc_agent_core PROPERTIES POSITION_INDEPENDENT_CODE ON)
 # Adam's per-element sqrt vectorises only where it need not set errno (its argument is never negative).
@@ -49,6 +65,14 @@ target_compile_options(rltsc_agent_core PRIVATE -Wall -Wextra)
 file(MAKE_DIRECTORY ${CMAKE_BINARY_DIR}/share/rltsc_agent)
 file(CREATE_LINK ${CMAKE_CURRENT_SOURCE_DIR}/../../config ${CMAKE_BINARY_DIR}/share/rltsc_agent/config SYMBOLIC)
 target_link_libraries(rltsc_agent_core PUBLIC rltsc_sim_core ${TORCH_LIBRARIES} yaml-cpp ${CMAKE_DL_LIBS})
+if(rltsc_with_dnnl)
+  target_compile_definitions(rltsc_agent_core PRIVATE RLTSC_HAVE_DNNL)
+  target_include_directories(rltsc_agent_core PRIVATE ${RLTSC_DNNL_INCLUDE_DIR})
+  target_link_libraries(rltsc_agent_core PUBLIC ${RLTSC_DNNL_LIBRARY})
+else()
+  message(STATUS "rltsc_agent_core without oneDNN's headers beside this libtorch: the encoders' ReLU and "
+                 "sums stay torch's own ops (fused_conv=auto resolves to false)")
+endif()
 if(OpenMP_CXX_FOUND)
   target_link_libraries(rltsc_agent_core PUBLIC OpenMP::OpenMP_CXX)
 else()
@@ -69,6 +93,9 @@ if(rltsc_agent_core_has_parent)
   endforeach()
   if(OpenMP_CXX_FOUND)
     list(APPEND Torch_LIBRARIES ${OpenMP_CXX_LIBRARIES})  # the core's own parallel loops
+  endif()
+  if(rltsc_with_dnnl)
+    list(APPEND Torch_LIBRARIES ${RLTSC_DNNL_LIBRARY})  # the fused convolutions
   endif()
   get_target_property(yaml-cpp_LIBRARIES yaml-cpp LOCATION)
   set(yaml-cpp_INCLUDE_DIRS ${YAML_CPP_INCLUDE_DIR})

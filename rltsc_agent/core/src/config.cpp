@@ -9,6 +9,7 @@
 #include <sstream>
 #include <stdexcept>
 
+#include "rltsc_agent/fused_conv.h"
 #include "rltsc_sim/quote_input.h"
 #include "rltsc_sim/share_dir.h"
 #include "rltsc_sim/task.h"
@@ -107,6 +108,7 @@ const std::vector<std::pair<std::string, Field>>& fields() {
       {"bf16", field(a, &A::bf16, "bf16")},
       {"channels_last", field(a, &A::channels_last, "channels_last")},
       {"bf16_mlp", field(a, &A::bf16_mlp, "bf16_mlp")},
+      {"fused_conv", field(a, &A::fused_conv, "fused_conv")},
       {"device", field(a, &A::device, "device")},
       {"threads", field(a, &A::threads, "threads")},
       {"blas_threads", field(a, &A::blas_threads, "blas_threads")},
@@ -185,12 +187,17 @@ bool AgentConfig::use_bf16_mlp() const {
   return device == "cpu" && resolve_switch(bf16_mlp, pixels() && use_bf16());
 }
 
+bool AgentConfig::use_fused_conv() const {
+  return resolve_switch(fused_conv, fused_conv_built() && use_bf16() && use_channels_last());
+}
+
 std::string encoder_precision(const AgentConfig& config) {
   std::string text = config.use_bf16() ? "bf16 autocast" : "fp32";
   text += config.use_channels_last() ? ", channels-last" : ", NCHW";
   text += config.use_bf16_mlp() ? "; MLP hidden layers bf16" : "; MLPs fp32";
+  if (config.use_fused_conv()) text += "; ReLU and sums fused into the convolutions";
   text += " (bf16=" + config.bf16 + ", channels_last=" + config.channels_last +
-          ", bf16_mlp=" + config.bf16_mlp + "; this CPU ";
+          ", bf16_mlp=" + config.bf16_mlp + ", fused_conv=" + config.fused_conv + "; this CPU ";
   text += cpu_has_native_bf16() ? "has" : "has no";
   return text + " native bf16)";
 }
@@ -223,6 +230,15 @@ void AgentConfig::validate() const {
   require(is_switch(bf16), "bf16 must be auto, true or false, not '" + bf16 + "'");
   require(is_switch(channels_last), "channels_last must be auto, true or false, not '" + channels_last + "'");
   require(is_switch(bf16_mlp), "bf16_mlp must be auto, true or false, not '" + bf16_mlp + "'");
+  require(is_switch(fused_conv), "fused_conv must be auto, true or false, not '" + fused_conv + "'");
+  if (fused_conv == "true") {
+    require(fused_conv_built(),
+            "fused_conv=true: this build has no oneDNN headers (libdnnl-dev); use auto or false");
+    require(
+        use_bf16() && use_channels_last(),
+        "fused_conv=true needs the bf16 channels-last encoders (bf16, channels_last), which this config does "
+        "not use");
+  }
   require(log_std_min < log_std_max, "log_std_min must be below log_std_max");
   require(init_temperature > 0, "init_temperature must be positive");
 }
@@ -309,7 +325,10 @@ ResolvedConfig resolve_config(const std::string& config_dir, const std::vector<s
 }
 
 std::vector<std::pair<std::string, std::string>> legacy_defaults() {
-  return {{"actor_head", "shared"}, {"contrastive_step", "joint"}, {"bf16_mlp", "false"}};
+  return {{"actor_head", "shared"},
+          {"contrastive_step", "joint"},
+          {"bf16_mlp", "false"},
+          {"fused_conv", "false"}};
 }
 
 std::string to_yaml(const ResolvedConfig& config) {

@@ -7,6 +7,7 @@
 #include <cmath>
 
 #include "bf16_bits.h"
+#include "rltsc_agent/fused_conv.h"
 
 namespace rltsc_agent {
 namespace {
@@ -91,6 +92,7 @@ torch::Tensor EncoderImpl::input(const torch::Tensor& pixels) const {
 }
 
 torch::Tensor EncoderImpl::conv_features(const torch::Tensor& input) {
+  if (fused_convolutions && fused_conv_applies(input, *stem)) return fused_conv_features(input);
   // ReLU and the residual sum write into the convolution's fresh output (a
   // convolution's backward needs its input, not its output): no extra
   // 128x32x42x42 buffers, with or without a graph.
@@ -104,6 +106,25 @@ torch::Tensor EncoderImpl::conv_features(const torch::Tensor& input) {
       x = convs[i + 1]->as<nn::Conv2d>()->forward(inner).add_(x);
     }
     x.relu_();
+  }
+  return x;
+}
+
+torch::Tensor EncoderImpl::fused_conv_features(const torch::Tensor& input) {
+  auto conv = [this](size_t i) -> nn::Conv2dImpl& { return *convs[i]->as<nn::Conv2d>(); };
+  const torch::Tensor none;
+  if (curl_layout) {
+    torch::Tensor x = fused_conv(input, *stem, none, true);
+    for (size_t i = 0; i < convs->size(); ++i) x = fused_conv(x, conv(i), none, true);
+    return x;
+  }
+  // The final ReLU goes with the last block's sum (with the stem when there
+  // are no blocks).
+  const size_t blocks = convs->size() / 2;
+  torch::Tensor x = blocks == 0 ? fused_conv(input, *stem, none, true) : stem(input);
+  for (size_t b = 0; b < blocks; ++b) {
+    const torch::Tensor inner = fused_conv(x, conv(2 * b), none, true);
+    x = fused_conv(inner, conv(2 * b + 1), x, b + 1 == blocks);
   }
   return x;
 }

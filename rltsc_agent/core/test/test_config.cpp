@@ -4,6 +4,7 @@
 #include <fstream>
 
 #include "rltsc_agent/config.h"
+#include "rltsc_agent/fused_conv.h"
 #include "rltsc_sim/task.h"
 
 namespace rltsc_agent {
@@ -141,6 +142,34 @@ TEST(Config, Bf16MlpFollowsBf16InThePixelModesOnly) {
   EXPECT_THROW(resolve_config(default_config_dir(), {"bf16_mlp=half"}), std::invalid_argument);
 }
 
+TEST(Config, FusedConvFollowsTheBf16ChannelsLastEncodersWhereBuilt) {
+  const auto dir = default_config_dir();
+  EXPECT_EQ(resolve_config(dir, {}).agent.fused_conv, "auto");
+  EXPECT_EQ(resolve_config(dir, {"bf16=true"}).agent.use_fused_conv(), fused_conv_built());
+  EXPECT_FALSE(resolve_config(dir, {"bf16=true", "fused_conv=false"}).agent.use_fused_conv());
+  EXPECT_FALSE(resolve_config(dir, {"bf16=false"}).agent.use_fused_conv());
+  EXPECT_FALSE(resolve_config(dir, {"bf16=true", "channels_last=false"}).agent.use_fused_conv());
+  EXPECT_FALSE(resolve_config(dir, {"device=cuda"}).agent.use_fused_conv());
+  EXPECT_THROW(resolve_config(dir, {"fused_conv=yes"}), std::invalid_argument);
+  // true where it cannot run says why.
+  auto refusal = [&](std::vector<std::string> settings) {
+    try {
+      resolve_config(dir, settings);
+    } catch (const std::invalid_argument& error) {
+      return std::string(error.what());
+    }
+    return std::string();
+  };
+  EXPECT_NE(refusal({"fused_conv=true", "bf16=false"}).find("fused_conv=true"), std::string::npos);
+  if (fused_conv_built()) {
+    EXPECT_TRUE(resolve_config(dir, {"fused_conv=true", "bf16=true"}).agent.use_fused_conv());
+    EXPECT_NE(refusal({"fused_conv=true", "bf16=true", "channels_last=false"}).find("channels_last"),
+              std::string::npos);
+  } else {
+    EXPECT_NE(refusal({"fused_conv=true", "bf16=true"}).find("libdnnl-dev"), std::string::npos);
+  }
+}
+
 // A run started before a default changed goes on as it started: the
 // resumed config is the run's config.yaml (keys it lacks at their legacy
 // values), with only the settings given on top.
@@ -151,9 +180,11 @@ TEST(Config, ResumeGoesOnWithTheRunsOwnConfig) {
   std::ofstream(run / "checkpoint" / "learner.pt") << "only its presence is checked here";
   auto started = resolve_config(default_config_dir(), {"critic_lr=0.002", "task=walker_walk", "seed=3"});
   std::string yaml = to_yaml(started);
-  const auto line = yaml.find("bf16_mlp:");
-  ASSERT_NE(line, std::string::npos);
-  yaml.erase(line, yaml.find('\n', line) + 1 - line);  // written before bf16_mlp existed
+  for (const std::string key : {"bf16_mlp:", "fused_conv:"}) {  // written before these existed
+    const auto line = yaml.find(key);
+    ASSERT_NE(line, std::string::npos) << key;
+    yaml.erase(line, yaml.find('\n', line) + 1 - line);
+  }
   std::ofstream(run / "config.yaml") << yaml;
 
   const std::string resume = "resume=" + (run / "checkpoint").string();
@@ -162,7 +193,8 @@ TEST(Config, ResumeGoesOnWithTheRunsOwnConfig) {
   EXPECT_EQ(resumed.train.task, "walker_walk");
   EXPECT_EQ(resumed.train.seed, 3);
   EXPECT_EQ(resumed.agent.bf16_mlp, "false");  // what the run had
-  EXPECT_EQ(resumed.agent.threads, 1);         // given now
+  EXPECT_EQ(resumed.agent.fused_conv, "false");
+  EXPECT_EQ(resumed.agent.threads, 1);  // given now
   EXPECT_EQ(resumed.train.resume, (run / "checkpoint").string());
   EXPECT_THROW(resolve_config(default_config_dir(), {"resume=" + (run / "nothing").string()}),
                std::runtime_error);

@@ -2,6 +2,8 @@
 
 #include <cmath>
 
+#include "rltsc_agent/augmentation.h"
+#include "rltsc_agent/fused_conv.h"
 #include "rltsc_agent/networks.h"
 
 namespace rltsc_agent {
@@ -75,6 +77,122 @@ TEST(Networks, ChannelsLastChangesLayoutNotValues) {
   EXPECT_EQ(low.scalar_type(), torch::kFloat);
   EXPECT_LT((low - nchw).abs().max().item<float>(), 0.1f);
   EXPECT_GT(torch::cosine_similarity(low.flatten(), nchw.flatten(), 0).item<float>(), 0.999f);
+}
+
+// Two bf16 NHWC encoders with the same weights, one with ReLU and the sums
+// inside oneDNN's convolutions.
+struct FusedPair {
+  Encoder plain{nullptr}, fused{nullptr};
+  FusedPair(bool curl, int blocks) {
+    torch::manual_seed(11);
+    plain = Encoder(curl, 9, 20, 20, 8, blocks);
+    initialize_weights(*plain);
+    fused = Encoder(curl, 9, 20, 20, 8, blocks);
+    soft_update(*fused, *plain, 1.0);
+    for (Encoder* e : {&plain, &fused}) {
+      (*e)->bf16 = true;
+      (*e)->use_channels_last();
+      // Biases are zero after initialisation; make them count.
+      torch::NoGradGuard no_grad;
+      for (auto& p : (*e)->named_parameters()) {
+        if (p.key().find("bias") != std::string::npos)
+          p.value().copy_(torch::linspace(-0.2, 0.2, p.value().numel()));
+      }
+    }
+    fused->fused_convolutions = true;
+  }
+  torch::Tensor input(int64_t batch) const {
+    const auto pixels = torch::randint(0, 256, {batch, 9, 20, 20}, torch::kUInt8);
+    return shift_images_as(pixels, torch::zeros({batch, 2}), 0, plain->input_format());
+  }
+};
+
+// With ReLU alone (CURL's stack: every convolution is followed by one) the
+// fused encoder is torch's ops bit for bit, values and gradients: ReLU of
+// the rounded value is the rounded ReLU, and the backward is the same ops.
+TEST(Networks, FusedConvolutionsWithReluAloneAreTorchsOpsBitForBit) {
+  if (!fused_conv_built()) GTEST_SKIP() << "built without oneDNN's headers";
+  FusedPair pair(true, 0);
+  const torch::Tensor x = pair.input(4);
+  ASSERT_TRUE(fused_conv_applies(x, *pair.fused->stem));
+  const EncoderOutput a = pair.plain->encode_input(x), b = pair.fused->encode_input(x);
+  EXPECT_EQ(b.conv.scalar_type(), torch::kBFloat16);
+  EXPECT_TRUE(b.conv.is_contiguous(torch::MemoryFormat::ChannelsLast));
+  EXPECT_GT((a.conv > 0).sum().item<int64_t>(), 0);
+  EXPECT_GT((a.conv == 0).sum().item<int64_t>(), 0);  // ReLU clipped some
+  EXPECT_TRUE(torch::equal(a.conv, b.conv));
+  const torch::Tensor weights = torch::randn({4, 8});
+  (a.feature * weights).sum().backward();
+  (b.feature * weights).sum().backward();
+  const auto plain = pair.plain->named_parameters(), fused = pair.fused->named_parameters();
+  for (const auto& p : plain) {
+    SCOPED_TRACE(p.key());
+    ASSERT_TRUE(fused[p.key()].grad().defined());
+    EXPECT_GT(p.value().grad().abs().max().item<float>(), 0.0f);
+    EXPECT_TRUE(torch::equal(fused[p.key()].grad(), p.value().grad()));
+    EXPECT_EQ(fused[p.key()].grad().strides(), p.value().strides());  // FusedAdam's one pass
+  }
+}
+
+// With the residual blocks the sum is rounded to bf16 once instead of
+// twice. Against the same encoder in fp32, the fused one is as close as
+// torch's bf16 ops are, in its conv map and in every gradient.
+TEST(Networks, FusedResidualSumsAreAsCloseToFp32AsTorchsBf16) {
+  if (!fused_conv_built()) GTEST_SKIP() << "built without oneDNN's headers";
+  auto cosine = [](const torch::Tensor& a, const torch::Tensor& b) {
+    return torch::cosine_similarity(a.flatten().to(torch::kDouble), b.flatten().to(torch::kDouble), 0)
+        .item<double>();
+  };
+  for (int blocks : {0, 1, 2}) {
+    SCOPED_TRACE("blocks " + std::to_string(blocks));
+    FusedPair pair(false, blocks);
+    Encoder reference(false, 9, 20, 20, 8, blocks);
+    soft_update(*reference, *pair.plain, 1.0);
+    const torch::Tensor x = pair.input(8);
+    const EncoderOutput exact = reference->encode_input(x.to(torch::kFloat).contiguous());
+    const EncoderOutput a = pair.plain->encode_input(x), b = pair.fused->encode_input(x);
+    const torch::Tensor plain_error = (a.conv.to(torch::kFloat) - exact.conv).abs();
+    const torch::Tensor fused_error = (b.conv.to(torch::kFloat) - exact.conv).abs();
+    EXPECT_GT(plain_error.max().item<float>(), 0.0f);
+    EXPECT_LE(fused_error.mean().item<float>(), 1.1f * plain_error.mean().item<float>());
+    EXPECT_LE(fused_error.max().item<float>(), 1.5f * plain_error.max().item<float>());
+    const torch::Tensor weights = torch::randn({8, 8});
+    (exact.feature * weights).sum().backward();
+    (a.feature * weights).sum().backward();
+    (b.feature * weights).sum().backward();
+    const auto exact_parameters = reference->named_parameters();
+    const auto fused = pair.fused->named_parameters();
+    for (const auto& p : pair.plain->named_parameters()) {
+      SCOPED_TRACE(p.key());
+      const torch::Tensor g = exact_parameters[p.key()].grad(), h = fused[p.key()].grad();
+      ASSERT_TRUE(h.defined());
+      EXPECT_EQ(h.strides(), p.value().strides());  // FusedAdam's one pass
+      const double plain_cosine = cosine(p.value().grad(), g), fused_cosine = cosine(h, g);
+      EXPECT_GT(plain_cosine, 0.98);
+      EXPECT_GT(fused_cosine, plain_cosine - 0.003) << "torch's bf16: " << plain_cosine;
+    }
+  }
+}
+
+TEST(Networks, FusedConvolutionRefusesWhatItCannotTake) {
+  if (!fused_conv_built()) GTEST_SKIP() << "built without oneDNN's headers";
+  FusedPair pair(false, 1);
+  const torch::Tensor x = pair.input(2);
+  auto& conv = *pair.fused->convs[0]->as<torch::nn::Conv2d>();
+  EXPECT_FALSE(fused_conv_applies(x.to(torch::kFloat), *pair.fused->stem));     // fp32 input
+  EXPECT_FALSE(fused_conv_applies(x.contiguous(), *pair.fused->stem));          // NCHW input
+  EXPECT_FALSE(fused_conv_applies(x, *Encoder(false, 9, 20, 20, 8, 1)->stem));  // NCHW weight
+  const torch::Tensor map = pair.fused->stem->forward(x.to(torch::kFloat))
+                                .to(torch::kBFloat16)
+                                .contiguous(torch::MemoryFormat::ChannelsLast);
+  EXPECT_NO_THROW(fused_conv(map, conv, map, true));
+  try {
+    fused_conv(map, conv, map.narrow(0, 0, 1).contiguous(torch::MemoryFormat::ChannelsLast), true);
+    ADD_FAILURE() << "a residual of another shape was taken";
+  } catch (const c10::Error& error) {
+    EXPECT_NE(std::string(error.what()).find("residual"), std::string::npos) << error.what();
+  }
+  EXPECT_THROW(fused_conv(map.contiguous(), conv, torch::Tensor(), true), c10::Error);
 }
 
 // The fc reads an NHWC map in (h, w, c) order with its columns permuted:

@@ -57,6 +57,11 @@ struct AgentConfig {
   /// auto: with bf16 in the pixel modes (sac_state stays fp32). In fp32
   /// they run on one BLAS thread (blas_threads).
   std::string bf16_mlp = "auto";
+  /// The encoders' ReLU and residual sums inside oneDNN's convolutions (one
+  /// pass over each activation map instead of two or three): auto | true |
+  /// false; auto: with bf16 and channels_last, where the library was built
+  /// with oneDNN's headers.
+  std::string fused_conv = "auto";
   std::string device = "cpu";  ///< cpu | cuda
   int threads = 2;             ///< intra-op threads on CPU
   int blas_threads = 1;        ///< OpenBLAS's own thread pool (see set_blas_threads)
@@ -64,6 +69,7 @@ struct AgentConfig {
   bool use_bf16() const;
   bool use_channels_last() const;
   bool use_bf16_mlp() const;
+  bool use_fused_conv() const;
   bool pixels() const { return mode != "sac_state"; }
   bool tsc() const { return mode == "rltsc"; }
   /// curl mode: CURL's plain encoder and W on features; others: residual + heads.
