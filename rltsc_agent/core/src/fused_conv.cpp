@@ -74,17 +74,17 @@ ConvPrimitive make_primitive(const ConvShape& s) {
   if (s.relu) ops.append_eltwise(1.0f, dnnl::algorithm::eltwise_relu, 0.0f, 0.0f);
   dnnl::primitive_attr attr;
   attr.set_post_ops(ops);
-  const dnnl::convolution_forward::desc desc(dnnl::prop_kind::forward_training,
-                                             dnnl::algorithm::convolution_direct, src, any_weight, bias, dst,
-                                             {s.stride, s.stride}, {s.padding, s.padding}, {s.padding, s.padding});
+  const dnnl::convolution_forward::desc desc(
+      dnnl::prop_kind::forward_training, dnnl::algorithm::convolution_direct, src, any_weight, bias, dst,
+      {s.stride, s.stride}, {s.padding, s.padding}, {s.padding, s.padding});
   ConvPrimitive p{dnnl::convolution_forward::primitive_desc(desc, attr, cpu_engine()), {}, {}, false, {}};
   p.convolution = dnnl::convolution_forward(p.descriptor);
   p.weight_in_torch_layout =
       memory::desc({s.filters, s.channels, s.kernel, s.kernel}, bf16, memory::format_tag::ohwi);
   p.reorders_weight = p.descriptor.weights_desc() != p.weight_in_torch_layout;
   if (p.reorders_weight) {
-    p.weight_reorder = dnnl::reorder(dnnl::reorder::primitive_desc(cpu_engine(), p.weight_in_torch_layout,
-                                                                   cpu_engine(), p.descriptor.weights_desc()));
+    p.weight_reorder = dnnl::reorder(dnnl::reorder::primitive_desc(
+        cpu_engine(), p.weight_in_torch_layout, cpu_engine(), p.descriptor.weights_desc()));
   }
   return p;
 }
@@ -99,14 +99,15 @@ ConvPrimitive& primitive_for(const ConvShape& shape) {
 void* data(const torch::Tensor& tensor) { return const_cast<void*>(tensor.data_ptr()); }
 
 // The forward in oneDNN; `weight` and `bias` already bf16 (OHWI, [O]).
-torch::Tensor run_convolution(const torch::Tensor& input, const torch::Tensor& weight, const torch::Tensor& bias,
-                              const torch::Tensor& residual, int64_t stride, int64_t padding, bool relu) {
-  const ConvShape shape{input.size(0),  input.size(1),       input.size(2), input.size(3), weight.size(0),
-                        weight.size(2), stride,              padding,       residual.defined(), relu};
+torch::Tensor run_convolution(const torch::Tensor& input, const torch::Tensor& weight,
+                              const torch::Tensor& bias, const torch::Tensor& residual, int64_t stride,
+                              int64_t padding, bool relu) {
+  const ConvShape shape{input.size(0),  input.size(1), input.size(2), input.size(3),      weight.size(0),
+                        weight.size(2), stride,        padding,       residual.defined(), relu};
   ConvPrimitive& p = primitive_for(shape);
-  torch::Tensor output = torch::empty({shape.batch, shape.filters, shape.out_size(shape.height),
-                                       shape.out_size(shape.width)},
-                                      input.options().memory_format(torch::MemoryFormat::ChannelsLast));
+  torch::Tensor output =
+      torch::empty({shape.batch, shape.filters, shape.out_size(shape.height), shape.out_size(shape.width)},
+                   input.options().memory_format(torch::MemoryFormat::ChannelsLast));
   TORCH_CHECK(!residual.defined() || residual.sizes() == output.sizes(), "fused_conv: a residual of ",
               residual.sizes(), " for an output of ", output.sizes());
   thread_local dnnl::stream stream(cpu_engine());
@@ -138,8 +139,8 @@ struct FusedConvolution : torch::autograd::Function<FusedConvolution> {
     const torch::Tensor low_weight = weight.to(torch::kBFloat16);
     const torch::Tensor low_bias = bias.to(torch::kBFloat16);
     const bool has_residual = residual.numel() > 0;
-    torch::Tensor output =
-        run_convolution(input, low_weight, low_bias, has_residual ? residual : torch::Tensor(), stride, padding, relu);
+    torch::Tensor output = run_convolution(input, low_weight, low_bias,
+                                           has_residual ? residual : torch::Tensor(), stride, padding, relu);
     context->save_for_backward({input, low_weight, relu ? output : torch::Tensor()});
     context->saved_data["stride"] = stride;
     context->saved_data["padding"] = padding;
@@ -186,9 +187,10 @@ bool fused_conv_applies(const torch::Tensor& input, const torch::nn::Conv2dImpl&
          even_padding(options) >= 0;
 }
 
-torch::Tensor fused_conv(const torch::Tensor& input, torch::nn::Conv2dImpl& conv, const torch::Tensor& residual,
-                         bool relu) {
-  TORCH_CHECK(fused_conv_applies(input, conv), "fused_conv: needs a CPU bf16 NHWC input and an NHWC fp32 weight");
+torch::Tensor fused_conv(const torch::Tensor& input, torch::nn::Conv2dImpl& conv,
+                         const torch::Tensor& residual, bool relu) {
+  TORCH_CHECK(fused_conv_applies(input, conv),
+              "fused_conv: needs a CPU bf16 NHWC input and an NHWC fp32 weight");
   const int64_t stride = conv.options.stride()->at(0);
   const int64_t padding = even_padding(conv.options);
   if (residual.defined()) {

@@ -26,7 +26,7 @@ bool fused_conv_applies(const torch::Tensor& input, const torch::nn::Conv2dImpl&
 /// casts them. `residual`: undefined, or the output's shape and layout.
 /// Values: ReLU alone is torch's bit for bit; with a residual the sum is
 /// rounded to bf16 once (torch rounds the convolution, then the sum).
-torch::Tensor fused_conv(const torch::Tensor& input, torch::nn::Conv2dImpl& conv, const torch::Tensor& residual,
-                         bool relu);
+torch::Tensor fused_conv(const torch::Tensor& input, torch::nn::Conv2dImpl& conv,
+                         const torch::Tensor& residual, bool relu);
 
 }  // namespace rltsc_agent
