@@ -1,13 +1,54 @@
 #include "rltsc_sim/physics.h"
 
+#include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <sstream>
 #include <stdexcept>
 #include <system_error>
 
 #include "rltsc_sim/quote_input.h"
 
 namespace rltsc_sim {
+
+namespace {
+
+// MuJoCo compiles a geom of any size, but its collision search slows
+// without bound as sizes grow (fuzz_mjcf: a cylinder 1e88 m long held one
+// reset past 20 s in libccd). No scene of these tasks is near 1 km across.
+constexpr double kMaxExtentMetres = 1e3;
+
+// The first geom or body placed or sized beyond kMaxExtentMetres (or not
+// finite), as an error message; empty when there is none.
+std::string oversized_part(const mjModel* m) {
+  auto beyond = [](const mjtNum* values, int count) {
+    for (int k = 0; k < count; ++k) {
+      if (!(std::abs(values[k]) <= kMaxExtentMetres)) return values[k];
+    }
+    return mjtNum{0};
+  };
+  auto describe = [&](mjtObj type, int id, const char* kind, const char* what, mjtNum value) {
+    const char* name = mj_id2name(m, type, id);
+    std::ostringstream text;
+    text << kind << " " << (name ? "'" + std::string(name) + "'" : "#" + std::to_string(id)) << " has a "
+         << what << " of " << value << " m (at most " << kMaxExtentMetres << " m)";
+    return text.str();
+  };
+  for (int g = 0; g < m->ngeom; ++g) {
+    if (const mjtNum v = beyond(m->geom_size + 3 * g, 3)) return describe(mjOBJ_GEOM, g, "geom", "size", v);
+    if (const mjtNum v = beyond(m->geom_pos + 3 * g, 3))
+      return describe(mjOBJ_GEOM, g, "geom", "position", v);
+    if (const mjtNum v = beyond(m->geom_rbound + g, 1))
+      return describe(mjOBJ_GEOM, g, "geom", "bounding radius", v);
+  }
+  for (int b = 0; b < m->nbody; ++b) {
+    if (const mjtNum v = beyond(m->body_pos + 3 * b, 3))
+      return describe(mjOBJ_BODY, b, "body", "position", v);
+  }
+  return "";
+}
+
+}  // namespace
 
 Physics::Physics(const std::string& mjcf_path) : path_(mjcf_path) {
   // MuJoCo calls a file it cannot open an "XML parse error": name the real cause.
@@ -28,6 +69,10 @@ Physics::Physics(const std::string& mjcf_path) : path_(mjcf_path) {
   model_ = mj_loadXML(mjcf_path.c_str(), nullptr, error, sizeof(error));
   if (!model_) {
     throw std::runtime_error("cannot load MJCF '" + mjcf_path + "': " + error);
+  }
+  if (const std::string oversized = oversized_part(model_); !oversized.empty()) {
+    mj_deleteModel(model_);
+    throw std::runtime_error("MJCF '" + mjcf_path + "': " + oversized);
   }
   data_ = mj_makeData(model_);
   if (!data_) {

@@ -306,6 +306,26 @@ TEST(Environment, AResetWithNoContactFreeStartGivesUp) {
   }
 }
 
+// Found by fuzz_mjcf: a finger_spin cylinder 1e88 m long held a reset past
+// 20 s in MuJoCo's collision search. A scene part beyond 1 km is refused by
+// name before any step.
+TEST(Environment, AModelWithAPartBeyondAKilometreIsRefusedByName) {
+  EnvironmentConfig config = state_only("finger_spin");
+  config.mjcf_path =
+      model_variant("finger.xml", "fromto=\"0 -.045 0 0 .045 0\"", "fromto=\"0 -.045 0 0 .045 1e88\"");
+  std::string error = error_of(config);
+  EXPECT_NE(error.find("geom 'spinner_decoration' has a size of"), std::string::npos) << error;
+  EXPECT_NE(error.find("(at most 1000 m)"), std::string::npos) << error;
+  config.mjcf_path = model_variant("finger.xml", "<body name=\"spinner\" pos=\".2 0 .4\">",
+                                   "<body name=\"spinner\" pos=\"2e3 0 .4\">");
+  error = error_of(config);
+  EXPECT_NE(error.find("body 'spinner' has a position of 2000 m"), std::string::npos) << error;
+  // The real models load.
+  for (const char* task : {"finger_spin", "cartpole_swingup", "walker_walk"}) {
+    EXPECT_NO_THROW(Environment env(state_only(task))) << task;
+  }
+}
+
 // Found by fuzz_mjcf: a cheetah whose rooty joint was garbled into text
 // loaded with 8 joints and gave a 15-value state to a 17-value task.
 TEST(Environment, AModelWhoseStateIsNotTheTasksSizeIsRefused) {
