@@ -92,39 +92,32 @@ torch::Tensor EncoderImpl::input(const torch::Tensor& pixels) const {
 }
 
 torch::Tensor EncoderImpl::conv_features(const torch::Tensor& input) {
-  if (fused_convolutions && fused_conv_applies(input, *stem)) return fused_conv_features(input);
-  // ReLU and the residual sum write into the convolution's fresh output (a
+  const bool fused = fused_convolutions && fused_conv_applies(input, *stem);
+  // relu?(conv(x) + residual?): in one oneDNN convolution where fused, else
+  // the sum and ReLU write into the convolution's fresh output (a
   // convolution's backward needs its input, not its output): no extra
   // 128x32x42x42 buffers, with or without a graph.
-  torch::Tensor x = stem(input);
-  if (curl_layout) {
-    x.relu_();
-    for (auto& module : *convs) x = module->as<nn::Conv2d>()->forward(x).relu_();
-  } else {
-    for (size_t i = 0; i + 1 < convs->size(); i += 2) {
-      const torch::Tensor inner = convs[i]->as<nn::Conv2d>()->forward(x).relu_();
-      x = convs[i + 1]->as<nn::Conv2d>()->forward(inner).add_(x);
-    }
-    x.relu_();
-  }
-  return x;
-}
-
-torch::Tensor EncoderImpl::fused_conv_features(const torch::Tensor& input) {
+  auto layer = [fused](nn::Conv2dImpl& conv, const torch::Tensor& x, const torch::Tensor& residual,
+                       bool relu) {
+    if (fused && (relu || residual.defined())) return fused_conv(x, conv, residual, relu);
+    torch::Tensor y = conv.forward(x);
+    if (residual.defined()) y.add_(residual);
+    return relu ? y.relu_() : y;
+  };
   auto conv = [this](size_t i) -> nn::Conv2dImpl& { return *convs[i]->as<nn::Conv2d>(); };
   const torch::Tensor none;
   if (curl_layout) {
-    torch::Tensor x = fused_conv(input, *stem, none, true);
-    for (size_t i = 0; i < convs->size(); ++i) x = fused_conv(x, conv(i), none, true);
+    torch::Tensor x = layer(*stem, input, none, true);
+    for (size_t i = 0; i < convs->size(); ++i) x = layer(conv(i), x, none, true);
     return x;
   }
   // The final ReLU goes with the last block's sum (with the stem when there
   // are no blocks).
   const size_t blocks = convs->size() / 2;
-  torch::Tensor x = blocks == 0 ? fused_conv(input, *stem, none, true) : stem(input);
+  torch::Tensor x = layer(*stem, input, none, blocks == 0);
   for (size_t b = 0; b < blocks; ++b) {
-    const torch::Tensor inner = fused_conv(x, conv(2 * b), none, true);
-    x = fused_conv(inner, conv(2 * b + 1), x, b + 1 == blocks);
+    const torch::Tensor inner = layer(conv(2 * b), x, none, true);
+    x = layer(conv(2 * b + 1), inner, x, b + 1 == blocks);
   }
   return x;
 }

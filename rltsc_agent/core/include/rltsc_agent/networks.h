@@ -90,10 +90,6 @@ struct EncoderImpl : torch::nn::Module {
   torch::Tensor forward_input(const torch::Tensor& input);
   /// The convolutions on an input, [B, 32, H', W'] in the input's layout.
   torch::Tensor conv_features(const torch::Tensor& input);
-  /// The same with ReLU and the residual sums inside oneDNN's convolutions
-  /// (fused_conv.h): what conv_features runs on a CPU bf16 NHWC input where
-  /// the library was built with oneDNN's headers.
-  torch::Tensor fused_conv_features(const torch::Tensor& input);
 
   bool curl_layout;
   torch::nn::Conv2d stem{nullptr};
@@ -104,8 +100,8 @@ struct EncoderImpl : torch::nn::Module {
   int64_t chunk = 0;           ///< >0: encode the batch in chunks of this size
   bool bf16 = false;           ///< CPU bf16 autocast for the convolutions
   bool channels_last = false;  ///< NHWC activations and weights (see use_channels_last)
-  /// ReLU and the residual sums inside the convolutions where they can be
-  /// (fused_conv_features; the config's fused_conv)
+  /// ReLU and the residual sums inside oneDNN's convolutions where they can
+  /// be (fused_conv.h; the config's fused_conv)
   bool fused_convolutions = false;
   NhwcColumnsCache fc_columns;
 
