@@ -55,6 +55,7 @@ add_library(rltsc_agent_core STATIC
   src/deployment.cpp
   src/trainer.cpp
   src/fused_conv.cpp
+  src/update_sections.cpp
 )
 set_target_properties(rltsc_agent_core PROPERTIES POSITION_INDEPENDENT_CODE ON)
 # Adam's per-element sqrt vectorises only where it need not set errno (its argument is never negative).

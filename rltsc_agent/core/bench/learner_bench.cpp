@@ -3,7 +3,9 @@
 // update does (counted from the layer shapes), the GFLOP/s achieved, and
 // the ratio to a large matrix product's GFLOP/s measured right before and
 // right after those updates.
-//   rltsc_learner_bench [updates=N] [modes=rltsc,curl,...] [batches=128,512] [key=value ...]
+// With sections=1, each row is followed by the same number of updates again
+// timed part by part (SectionTimer): where an update's time goes.
+//   rltsc_learner_bench [updates=N] [modes=rltsc,curl,...] [batches=128,512] [sections=1] [key=value ...]
 
 #include <sys/resource.h>
 #include <torch/cuda.h>
@@ -15,6 +17,7 @@
 #include "rltsc_agent/augmentation.h"
 #include "rltsc_agent/learner.h"
 #include "rltsc_agent/optimizer.h"
+#include "rltsc_agent/update_sections.h"
 
 namespace {
 
@@ -206,12 +209,40 @@ Batch random_batch(const ObservationSpec& spec, int size, bool pixels) {
   return batch;
 }
 
+// `updates` more updates timed part by part; per update, each part's own
+// time (less the parts inside it), its time with them, and its share of the
+// update's wall time. On a GPU the parts time their launches, not the kernels.
+void print_sections(Learner& learner, const Batch& batch, int updates, const torch::Device& device) {
+  double wall = 0;
+  SectionTimer timer;
+  for (int i = 0; i < updates; ++i) {
+    const auto start = Clock::now();
+    learner.update(batch);
+    synchronize(device);
+    wall += seconds_since(start);
+  }
+  const double per = 1e3 / updates;
+  std::printf("%-20s %-26s %9s %9s %7s %6s\n", "", "part (ms an update)", "self", "total", "share", "calls");
+  double top_level = 0;
+  for (const SectionTimer::Section& s : timer.sections()) {
+    if (s.depth == 0) top_level += s.total_s;
+    const std::string name = std::string(2 * s.depth, ' ') + s.name;
+    std::printf("%-20s %-26s %9.1f %9.1f %6.1f%% %6.2f\n", "", name.c_str(), s.self_s * per, s.total_s * per,
+                100 * s.self_s / wall, static_cast<double>(s.calls) / updates);
+  }
+  std::printf("%-20s %-26s %9.1f %9s %6.1f%%\n", "", "outside the parts", (wall - top_level) * per, "",
+              100 * (wall - top_level) / wall);
+  std::printf("%-20s %-26s %9s %9.1f\n", "", "update", "", wall * per);
+  std::fflush(stdout);
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
   int updates = 6;
   std::vector<std::string> modes{"rltsc", "rltsc_no_tsc", "curl", "sac_state"};
   std::vector<int> batches{128, 512};
+  bool sections = false;
   ResolvedConfig base;
   try {
     for (int i = 1; i < argc; ++i) {
@@ -222,7 +253,11 @@ int main(int argc, char** argv) {
         updates = std::stoi(value);
       else if (key == "modes")
         modes = split(value);
-      else if (key == "batches") {
+      else if (key == "sections") {
+        if (value != "0" && value != "1")
+          throw std::invalid_argument("sections: 0 or 1, got '" + value + "'");
+        sections = value == "1";
+      } else if (key == "batches") {
         batches.clear();
         for (auto& b : split(value)) batches.push_back(std::stoi(b));
       } else
@@ -276,6 +311,7 @@ int main(int argc, char** argv) {
         std::printf("%-13s %6d %11.2f %12.1f %9.1f %9.3f %9.3f %8d\n", mode.c_str(), batch_size, rate, gflop,
                     gflop * rate, gflop * rate / sgemm, gflop * rate / bf16, warm_ups);
         std::fflush(stdout);
+        if (sections) print_sections(learner, batch, updates, device);
         if (batch_size == batches.front() && !device.is_cuda()) {
           int64_t values = 0;
           const auto [torch_ms, fused_ms] = adam_ms_per_update(stepped_parameters(learner, config), values);

@@ -1,5 +1,6 @@
 #include "rltsc_agent/learner.h"
 
+#include <ATen/record_function.h>
 #include <dlfcn.h>
 #include <malloc.h>
 
@@ -219,6 +220,7 @@ torch::Tensor Learner::policy_input(const Encodings& h) {
 }
 
 AugmentedBatch Learner::augment(const Batch& batch) {
+  RECORD_USER_SCOPE("augment");
   AugmentedBatch views;
   views.action = batch.action.to(device_);
   views.reward = batch.reward.to(device_);
@@ -241,6 +243,7 @@ AugmentedBatch Learner::augment(const Batch& batch) {
 }
 
 Learner::Encodings Learner::encode(const AugmentedBatch& views) {
+  RECORD_USER_SCOPE("encode");
   Encodings h;
   const EncoderOutput student = encode_student_view(views.obs_student);
   h.student = student.feature;
@@ -256,6 +259,7 @@ Learner::Encodings Learner::encode(const AugmentedBatch& views) {
 }
 
 torch::Tensor Learner::td_target(const AugmentedBatch& views) {
+  RECORD_USER_SCOPE("td_target");
   torch::NoGradGuard no_grad;
   // a' ~ pi(. | o'_s): the actor reads the current student.
   const EncoderOutput next_student = encode_student_view(views.next_obs_student);
@@ -288,6 +292,7 @@ TwinQ Learner::critic_estimates(const Encodings& h, const torch::Tensor& action)
 }
 
 torch::Tensor Learner::critic_loss(const Encodings& h, const AugmentedBatch& views, UpdateMetrics& m) {
+  RECORD_USER_SCOPE("critic_loss");
   const torch::Tensor y = td_target(views);
   const auto [q1, q2] = critic_estimates(h, views.action);
   const torch::Tensor loss = torch::mse_loss(q1, y) + torch::mse_loss(q2, y);
@@ -297,6 +302,7 @@ torch::Tensor Learner::critic_loss(const Encodings& h, const AugmentedBatch& vie
 }
 
 torch::Tensor Learner::contrastive_loss(const Encodings& h, UpdateMetrics& m) {
+  RECORD_USER_SCOPE("contrastive_loss");
   const bool low = config_.use_bf16_mlp();
   torch::Tensor query = h.student, key;
   {
@@ -314,6 +320,7 @@ torch::Tensor Learner::contrastive_loss(const Encodings& h, UpdateMetrics& m) {
 }
 
 void Learner::step_representation(const torch::Tensor& critic_loss, const torch::Tensor& contrastive_loss) {
+  RECORD_USER_SCOPE("step_representation");
   if (!contrastive_opt_) {  // joint: one step on the sum
     const torch::Tensor total = !contrastive_loss.defined() ? critic_loss
                                 : !critic_loss.defined()    ? contrastive_loss
@@ -347,6 +354,7 @@ void Learner::step_representation(const torch::Tensor& critic_loss, const torch:
 }
 
 void Learner::update_actor_and_alpha(const Encodings& h, UpdateMetrics& m) {
+  RECORD_USER_SCOPE("update_actor_and_alpha");
   const torch::Tensor critic_feature = h.student.detach();
   const PolicyOutput policy = actor->forward(policy_input(h), normal_noise(critic_feature.size(0)));
   const auto [q1, q2] = critic->forward(critic_feature, policy.action);
@@ -366,6 +374,7 @@ void Learner::update_actor_and_alpha(const Encodings& h, UpdateMetrics& m) {
 }
 
 void Learner::update_targets() {
+  RECORD_USER_SCOPE("update_targets");
   soft_update(*target_critic, *critic, config_.critic_tau);
   if (!config_.pixels()) return;
   const double rate = 1.0 - config_.encoder_momentum;  // v_t <- m v_t + (1 - m) v_s
@@ -377,6 +386,8 @@ void Learner::update_targets() {
   }
 }
 
+// Each part below opens a RecordFunction user scope named after itself, so
+// that SectionTimer (update_sections.h) can tell where an update goes.
 UpdateMetrics Learner::update(const Batch& batch) {
   ++update_count_;
   UpdateMetrics m;

@@ -1,12 +1,15 @@
 #include <dlfcn.h>
 #include <gtest/gtest.h>
 
+#include <chrono>
 #include <cstdlib>
 #include <fstream>
 #include <string>
+#include <tuple>
 
 #include "rltsc_agent/learner.h"
 #include "rltsc_agent/optimizer.h"
+#include "rltsc_agent/update_sections.h"
 
 namespace rltsc_agent {
 namespace {
@@ -545,6 +548,57 @@ TEST(Learner, MismatchedOrCorruptCheckpointIsRefusedAndNothingChanges) {
   EXPECT_THROW(pixels.load(corrupt), std::runtime_error);
   EXPECT_THROW(pixels.load("/nonexistent/learner.pt"), std::runtime_error);
   EXPECT_TRUE(same(snapshot(*pixels.actor), before));
+}
+
+// The timer sees every part of an update once an update (the actor's and
+// the targets' every second one), td_target inside critic_loss, with self
+// times that are the totals less the nested parts, and parts that add up to
+// no more than the updates' wall time. Updates outside a timer's life are
+// not counted.
+TEST(Learner, SectionTimerSeesEveryPartOfAnUpdateInItsPlace) {
+  AgentConfig c = tiny("rltsc");
+  c.actor_update_every = 2;
+  c.target_update_every = 2;
+  Learner learner(c, tiny_spec(), 1);
+  const Batch batch = tiny_batch(3);
+  learner.update(batch);
+  std::vector<SectionTimer::Section> seen;
+  double wall = 0;
+  {
+    SectionTimer timer;
+    EXPECT_THROW(SectionTimer second, std::logic_error);
+    const auto start = std::chrono::steady_clock::now();
+    for (int i = 0; i < 4; ++i) learner.update(batch);
+    wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    seen = timer.sections();
+  }
+  learner.update(batch);
+  const std::vector<std::tuple<std::string, int, long>> expected{{"augment", 0, 4},
+                                                                 {"encode", 0, 4},
+                                                                 {"critic_loss", 0, 4},
+                                                                 {"td_target", 1, 4},
+                                                                 {"contrastive_loss", 0, 4},
+                                                                 {"step_representation", 0, 4},
+                                                                 {"update_actor_and_alpha", 0, 2},
+                                                                 {"update_targets", 0, 2}};
+  ASSERT_EQ(seen.size(), expected.size());
+  double top_level = 0;
+  for (size_t i = 0; i < expected.size(); ++i) {
+    EXPECT_EQ(seen[i].name, std::get<0>(expected[i]));
+    EXPECT_EQ(seen[i].depth, std::get<1>(expected[i])) << seen[i].name;
+    EXPECT_EQ(seen[i].calls, std::get<2>(expected[i])) << seen[i].name;
+    EXPECT_GT(seen[i].self_s, 0) << seen[i].name;
+    if (seen[i].depth == 0) top_level += seen[i].total_s;
+  }
+  for (size_t i : {0, 1, 4, 5, 6, 7}) EXPECT_DOUBLE_EQ(seen[i].self_s, seen[i].total_s) << seen[i].name;
+  EXPECT_NEAR(seen[2].self_s, seen[2].total_s - seen[3].total_s, 1e-9);
+  EXPECT_DOUBLE_EQ(seen[3].self_s, seen[3].total_s);
+  EXPECT_LE(top_level, wall);
+  // A new timer starts from nothing.
+  SectionTimer again;
+  learner.update(batch);
+  ASSERT_FALSE(again.sections().empty());
+  EXPECT_EQ(again.sections()[0].calls, 1);
 }
 
 }  // namespace

@@ -1,0 +1,52 @@
+#pragma once
+
+// Where an update's time goes, part by part: Learner::update marks each of
+// its parts (augment, encode, critic_loss with td_target inside it,
+// contrastive_loss, step_representation, update_actor_and_alpha,
+// update_targets) as a torch RecordFunction user scope. While a
+// SectionTimer lives, it times those scopes on its thread. Torch's own ops
+// are not recorded: the timer costs a few microseconds an update, not the
+// profiler's 5x.
+
+#include <chrono>
+#include <cstdint>
+#include <string>
+#include <vector>
+
+namespace rltsc_agent {
+
+class SectionTimer {
+ public:
+  struct Section {
+    std::string name;
+    int depth = 0;  ///< 0: called by the update; 1: inside a depth-0 part
+    long calls = 0;
+    double total_s = 0;  ///< wall time inside it, nested parts included
+    double self_s = 0;   ///< total_s less its nested parts
+  };
+
+  /// Starts timing this thread's user scopes. One timer a thread at a time.
+  SectionTimer();
+  ~SectionTimer();
+  SectionTimer(const SectionTimer&) = delete;
+  SectionTimer& operator=(const SectionTimer&) = delete;
+
+  /// The parts seen so far, in the order each was first entered.
+  const std::vector<Section>& sections() const { return sections_; }
+
+  // Called by the scope callbacks.
+  void enter(const char* name);
+  void leave();
+
+ private:
+  struct Open {
+    size_t section;
+    std::chrono::steady_clock::time_point start;
+    double nested_s;
+  };
+  std::vector<Section> sections_;
+  std::vector<Open> open_;
+  std::uint64_t callback_;
+};
+
+}  // namespace rltsc_agent
