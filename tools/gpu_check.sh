@@ -30,7 +30,8 @@
 #     libtorch (torch.utils.cmake_prefix_path), rendering with EGL, with both
 #     cores' unit tests;
 #  3. runs the learner bench on the GPU at batch 128 and 512 (rltsc, curl),
-#     beside the GPU's own fp32/bf16 8192^3 product rates;
+#     beside the GPU's own fp32/bf16 8192^3 product rates, each row with
+#     its update timed part by part (sections=1);
 #  4. renders every task with EGL through rltsc_rollout and prints frames/s;
 #  5. trains rltsc on cartpole_swingup with device=cuda for 20k environment
 #     steps (or MIN minutes, whichever ends first) and prints updates/s;
@@ -114,7 +115,7 @@ run() {
 
   # 3. learner bench on the GPU
   if [ -x "$build/rltsc_learner_bench" ]; then
-    step bench bench "$build/rltsc_learner_bench" device=cuda updates=30 batches=128,512 modes=rltsc,curl
+    step bench bench "$build/rltsc_learner_bench" device=cuda updates=30 batches=128,512 modes=rltsc,curl sections=1
     grep -vE '^== ' "$out/bench.log" | tee -a "$summary"
   fi
 

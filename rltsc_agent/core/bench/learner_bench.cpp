@@ -211,10 +211,11 @@ Batch random_batch(const ObservationSpec& spec, int size, bool pixels) {
 
 // `updates` more updates timed part by part; per update, each part's own
 // time (less the parts inside it), its time with them, and its share of the
-// update's wall time. On a GPU the parts time their launches, not the kernels.
+// update's wall time. On a GPU each part waits for its kernels.
 void print_sections(Learner& learner, const Batch& batch, int updates, const torch::Device& device) {
   double wall = 0;
-  SectionTimer timer;
+  SectionTimer timer(device.is_cuda() ? std::function<void()>([&device] { synchronize(device); })
+                                      : std::function<void()>());
   for (int i = 0; i < updates; ++i) {
     const auto start = Clock::now();
     learner.update(batch);

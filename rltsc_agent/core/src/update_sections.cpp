@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <stdexcept>
+#include <utility>
 
 namespace rltsc_agent {
 
@@ -22,7 +23,7 @@ void on_leave(const at::RecordFunction&, at::ObserverContext*) {
 
 }  // namespace
 
-SectionTimer::SectionTimer() {
+SectionTimer::SectionTimer(std::function<void()> wait) : wait_(std::move(wait)) {
   if (active_timer != nullptr) throw std::logic_error("SectionTimer: this thread already has one");
   active_timer = this;
   callback_ = at::addThreadLocalCallback(
@@ -42,11 +43,13 @@ void SectionTimer::enter(const char* name) {
     sections_.push_back(Section{name, depth});
     found = sections_.end() - 1;
   }
+  if (wait_) wait_();
   open_.push_back(Open{static_cast<size_t>(found - sections_.begin()), std::chrono::steady_clock::now(), 0});
 }
 
 void SectionTimer::leave() {
   if (open_.empty()) return;  // a scope entered before this timer started
+  if (wait_) wait_();
   const Open open = open_.back();
   open_.pop_back();
   const double total = std::chrono::duration<double>(std::chrono::steady_clock::now() - open.start).count();

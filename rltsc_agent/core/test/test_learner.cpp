@@ -601,5 +601,21 @@ TEST(Learner, SectionTimerSeesEveryPartOfAnUpdateInItsPlace) {
   EXPECT_EQ(again.sections()[0].calls, 1);
 }
 
+// Given a wait (a GPU's synchronize), the timer runs it before each reading
+// of the clock: at every part's start and end.
+TEST(Learner, SectionTimerWaitsBeforeEachReadingOfTheClock) {
+  AgentConfig c = tiny("rltsc");
+  c.actor_update_every = 2;
+  c.target_update_every = 2;
+  Learner learner(c, tiny_spec(), 1);
+  int waits = 0;
+  SectionTimer timer([&waits] { ++waits; });
+  learner.update(tiny_batch(3));  // the first: no actor or target update
+  long parts = 0;
+  for (const SectionTimer::Section& s : timer.sections()) parts += s.calls;
+  EXPECT_EQ(parts, 6);
+  EXPECT_EQ(waits, 2 * parts);
+}
+
 }  // namespace
 }  // namespace rltsc_agent

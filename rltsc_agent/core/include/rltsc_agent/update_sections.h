@@ -10,6 +10,7 @@
 
 #include <chrono>
 #include <cstdint>
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -26,7 +27,10 @@ class SectionTimer {
   };
 
   /// Starts timing this thread's user scopes. One timer a thread at a time.
-  SectionTimer();
+  /// `wait`, where given, runs before each reading of the clock: on a GPU,
+  /// a synchronize, so that a part is timed with its kernels and not just
+  /// their launches (at the price of the overlap between parts).
+  explicit SectionTimer(std::function<void()> wait = {});
   ~SectionTimer();
   SectionTimer(const SectionTimer&) = delete;
   SectionTimer& operator=(const SectionTimer&) = delete;
@@ -46,6 +50,7 @@ class SectionTimer {
   };
   std::vector<Section> sections_;
   std::vector<Open> open_;
+  std::function<void()> wait_;
   std::uint64_t callback_;
 };
 
