@@ -222,18 +222,7 @@ void print_sections(Learner& learner, const Batch& batch, int updates, const tor
     synchronize(device);
     wall += seconds_since(start);
   }
-  const double per = 1e3 / updates;
-  std::printf("%-20s %-26s %9s %9s %7s %6s\n", "", "part (ms an update)", "self", "total", "share", "calls");
-  double top_level = 0;
-  for (const SectionTimer::Section& s : timer.sections()) {
-    if (s.depth == 0) top_level += s.total_s;
-    const std::string name = std::string(2 * s.depth, ' ') + s.name;
-    std::printf("%-20s %-26s %9.1f %9.1f %6.1f%% %6.2f\n", "", name.c_str(), s.self_s * per, s.total_s * per,
-                100 * s.self_s / wall, static_cast<double>(s.calls) / updates);
-  }
-  std::printf("%-20s %-26s %9.1f %9s %6.1f%%\n", "", "outside the parts", (wall - top_level) * per, "",
-              100 * (wall - top_level) / wall);
-  std::printf("%-20s %-26s %9s %9.1f\n", "", "update", "", wall * per);
+  std::printf("%s", timer.table(wall, updates, 1e3, "part (ms an update)", std::string(21, ' ')).c_str());
   std::fflush(stdout);
 }
 

@@ -1,5 +1,7 @@
 #include "rltsc_agent/trainer.h"
 
+#include <ATen/record_function.h>
+
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
@@ -88,6 +90,7 @@ void Trainer::check_sources() const {
 }
 
 std::vector<double> Trainer::choose_action(const Stream& stream) {
+  RECORD_USER_SCOPE("choose_action");
   const int dim = eval_source_->spec().action_dim;
   std::vector<double> action(dim);
   if (run_.agent_steps < config_.agent.init_random_steps) {
@@ -111,6 +114,7 @@ void Trainer::start_episode(Stream& stream, std::optional<std::uint64_t> seed) {
 }
 
 Batch Trainer::sample_batch() {
+  RECORD_USER_SCOPE("sample_batch");
   const int batch_size = config_.agent.batch_size;
   if (streams_.size() == 1) return streams_.front().buffer->sample(batch_size, run_.rng);
   // Uniform over all stored transitions: streams in proportion to their sizes.
@@ -162,6 +166,7 @@ TrainerProgress Trainer::progress() const {
 }
 
 void Trainer::report_progress(double seconds) {
+  RECORD_USER_SCOPE("report_progress");
   if (reported_steps_ == run_.env_steps) return;  // an evaluation just reported this step
   reported_steps_ = run_.env_steps;
   elapsed_ = seconds;
@@ -171,6 +176,7 @@ void Trainer::report_progress(double seconds) {
 }
 
 void Trainer::run_evaluation() {
+  RECORD_USER_SCOPE("run_evaluation");
   run_.last_eval = evaluate();
   run_.last_eval_steps = run_.env_steps;
   log_->evaluation(run_.env_steps, run_.last_eval);
@@ -178,6 +184,7 @@ void Trainer::run_evaluation() {
 }
 
 void Trainer::record_step(Stream& stream, const std::vector<double>& action) {
+  RECORD_USER_SCOPE("record_step");
   stream.buffer->add_step(action, stream.step.reward, stream.step.discount,
                           stream.step.frame.empty() ? nullptr : stream.step.frame.rgb.data(),
                           stream.step.state);
@@ -199,7 +206,9 @@ void Trainer::agent_step() {
     const auto update_start = Clock::now();
     const int updates = config_.agent.updates_per_step * static_cast<int>(streams_.size());
     for (int u = 0; u < updates; ++u) {
-      run_.last_metrics = learner_->update(sample_batch());
+      const Batch batch = sample_batch();
+      RECORD_USER_SCOPE("update");  // the learner's own parts inside (update_sections.h)
+      run_.last_metrics = learner_->update(batch);
       ++run_.updates;
     }
     // Throughput of the updates themselves, not diluted by acting and evaluation.
@@ -209,7 +218,10 @@ void Trainer::agent_step() {
   std::vector<std::future<rltsc_sim::TimeStep>> steps;
   for (size_t s = 0; s < streams_.size(); ++s) {
     const auto policy = streams_.size() == 1 ? std::launch::deferred : std::launch::async;
-    steps.push_back(std::async(policy, [this, s, &actions] { return streams_[s].source->step(actions[s]); }));
+    steps.push_back(std::async(policy, [this, s, &actions] {
+      RECORD_USER_SCOPE("step_environment");  // timed where it runs on this thread (one stream)
+      return streams_[s].source->step(actions[s]);
+    }));
   }
   for (size_t s = 0; s < streams_.size(); ++s) {
     Stream& stream = streams_[s];
@@ -305,6 +317,7 @@ EvalResult Trainer::run() {
 }
 
 void Trainer::save_checkpoint(const std::string& dir) {
+  RECORD_USER_SCOPE("save_checkpoint");
   RunState state = run_;
   state.train_log_bytes = log_ ? log_->train_bytes() : 0;
   state.eval_log_bytes = log_ ? log_->eval_bytes() : 0;

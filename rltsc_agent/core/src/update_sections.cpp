@@ -3,6 +3,7 @@
 #include <ATen/record_function.h>
 
 #include <algorithm>
+#include <cstdio>
 #include <stdexcept>
 #include <utility>
 
@@ -58,6 +59,31 @@ void SectionTimer::leave() {
   section.total_s += total;
   section.self_s += total - open.nested_s;
   if (!open_.empty()) open_.back().nested_s += total;
+}
+
+std::string SectionTimer::table(double wall_s, double per, double scale, const std::string& heading,
+                                const std::string& indent) const {
+  std::string out;
+  char line[256];
+  auto add = [&](const char* format, auto... values) {
+    std::snprintf(line, sizeof line, format, values...);
+    out += indent + line + "\n";
+  };
+  const double unit = scale / per;
+  const double wall = wall_s > 0 ? wall_s : 1;
+  add("%-30s %9s %9s %7s %7s", heading.c_str(), "self", "total", "share", "calls");
+  double top_level = 0;
+  for (const Section& s : sections_) {
+    if (s.depth == 0) top_level += s.total_s;
+    const std::string name = std::string(2 * s.depth, ' ') + s.name;
+    // Calls an update (0.50: every second one), or plain counts.
+    add(per == 1 ? "%-30s %9.1f %9.1f %6.1f%% %7.0f" : "%-30s %9.1f %9.1f %6.1f%% %7.2f", name.c_str(),
+        s.self_s * unit, s.total_s * unit, 100 * s.self_s / wall, s.calls / per);
+  }
+  add("%-30s %9.1f %9s %6.1f%%", "outside the parts", (wall_s - top_level) * unit, "",
+      100 * (wall_s - top_level) / wall);
+  add("%-30s %9s %9.1f", "all", "", wall_s * unit);
+  return out;
 }
 
 }  // namespace rltsc_agent

@@ -4,9 +4,11 @@
 #include <filesystem>
 #include <fstream>
 #include <sstream>
+#include <tuple>
 
 #include "rltsc_agent/run_log.h"
 #include "rltsc_agent/trainer.h"
+#include "rltsc_agent/update_sections.h"
 
 namespace rltsc_agent {
 namespace {
@@ -68,6 +70,36 @@ TEST(Trainer, PixelRunUpdatesFromRenderedFrames) {
   trainer.run();
   // 300 agent steps, 150 random: 150 updates.
   EXPECT_EQ(trainer.learner().update_count(), 150);
+}
+
+// The trainer's parts, timed, each as often as the run does it (300 agent
+// steps, 150 of them random, evaluations at 0, 1200 and 2400), with the
+// learner's parts inside "update"; the table names every part.
+TEST(Trainer, SectionTimerSeesTheLoopsPartsAndTheUpdatesInside) {
+  const std::string dir = ::testing::TempDir() + "/trainer_sections";
+  std::filesystem::remove_all(dir);
+  Trainer trainer(tiny_run("rltsc", dir));
+  SectionTimer timer;
+  trainer.run();
+  auto find = [&](const std::string& name) -> const SectionTimer::Section* {
+    for (const SectionTimer::Section& s : timer.sections())
+      if (s.name == name) return &s;
+    return nullptr;
+  };
+  const std::vector<std::tuple<std::string, int, long>> expected{
+      {"run_evaluation", 0, 3}, {"choose_action", 0, 300}, {"step_environment", 0, 300},
+      {"record_step", 0, 300},  {"sample_batch", 0, 150},  {"update", 0, 150},
+      {"augment", 1, 150},      {"td_target", 2, 150}};
+  for (const auto& [name, depth, calls] : expected) {
+    const SectionTimer::Section* s = find(name);
+    ASSERT_NE(s, nullptr) << name;
+    EXPECT_EQ(s->depth, depth) << name;
+    EXPECT_EQ(s->calls, calls) << name;
+  }
+  EXPECT_NE(find("report_progress"), nullptr);
+  const std::string table = timer.table(1.0, 1, 1, "part (s)");
+  for (const SectionTimer::Section& s : timer.sections()) EXPECT_NE(table.find(s.name), std::string::npos);
+  EXPECT_NE(table.find("outside the parts"), std::string::npos);
 }
 
 TEST(Trainer, SameSeedSameRun) {

@@ -1,13 +1,16 @@
 // rltsc_train: trains any mode on any task in process (no ROS).
-//   rltsc_train [--config-dir DIR] [--check] key=value ...
+//   rltsc_train [--config-dir DIR] [--check] [--sections] key=value ...
 // e.g. rltsc_train task=cartpole_swingup mode=sac_state env_steps=100000 output_dir=runs/sac
 
+#include <chrono>
 #include <csignal>
 #include <cstdio>
+#include <memory>
 #include <string>
 #include <vector>
 
 #include "rltsc_agent/trainer.h"
+#include "rltsc_agent/update_sections.h"
 
 namespace {
 
@@ -25,19 +28,22 @@ void stop_training(int signal) {
 int main(int argc, char** argv) {
   std::string config_dir;  // --config-dir, else found in try below (a failed search is an error message)
   std::vector<std::string> overrides;
-  bool check_only = false;
+  bool check_only = false, sections = false;
   for (int i = 1; i < argc; ++i) {
     const std::string arg = argv[i];
     if (arg == "--help" || arg == "-h") {
       std::printf(
-          "usage: rltsc_train [--config-dir DIR] [--check] key=value ...\n"
+          "usage: rltsc_train [--config-dir DIR] [--check] [--sections] key=value ...\n"
           "keys: see config/defaults.yaml (mode, task, seed, env_steps, device,\n"
           "      output_dir, eval_every, batch_size, tsc.teacher_grad, ...)\n"
-          "--check: resolve and validate the settings, print them, train nothing\n");
+          "--check: resolve and validate the settings, print them, train nothing\n"
+          "--sections: at the end, print where this session's time went, part by part\n");
       return 0;
     }
     if (arg == "--check") {
       check_only = true;
+    } else if (arg == "--sections") {
+      sections = true;
     } else if (arg == "--config-dir" && i + 1 < argc) {
       config_dir = argv[++i];
     } else {
@@ -55,8 +61,16 @@ int main(int argc, char** argv) {
     running_trainer = &trainer;
     std::signal(SIGINT, stop_training);
     std::signal(SIGTERM, stop_training);
+    const auto start = std::chrono::steady_clock::now();
+    std::unique_ptr<rltsc_agent::SectionTimer> timer;
+    if (sections) timer = std::make_unique<rltsc_agent::SectionTimer>();
     const auto result = trainer.run();
     running_trainer = nullptr;
+    if (timer) {
+      const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+      std::printf("where this session's time went:\n%s",
+                  timer->table(wall, 1, 1, "part (s over the session)", "  ").c_str());
+    }
     if (trainer.stop_requested()) {
       std::printf("resume with: rltsc_train resume=%s/checkpoint (and the same settings)\n",
                   config.train.output_dir.c_str());

@@ -3,9 +3,11 @@
 // Where an update's time goes, part by part: Learner::update marks each of
 // its parts (augment, encode, critic_loss with td_target inside it,
 // contrastive_loss, step_representation, update_actor_and_alpha,
-// update_targets) as a torch RecordFunction user scope. While a
-// SectionTimer lives, it times those scopes on its thread. Torch's own ops
-// are not recorded: the timer costs a few microseconds an update, not the
+// update_targets) as a torch RecordFunction user scope, and the Trainer its
+// own (choose_action, sample_batch, update, step_environment, record_step,
+// run_evaluation, save_checkpoint, report_progress). While a SectionTimer
+// lives, it times those scopes on its thread. Torch's own ops are not
+// recorded: the timer costs a few microseconds an update, not the
 // profiler's 5x.
 
 #include <chrono>
@@ -37,6 +39,14 @@ class SectionTimer {
 
   /// The parts seen so far, in the order each was first entered.
   const std::vector<Section>& sections() const { return sections_; }
+
+  /// The parts as a table, one line each (nested parts indented), then the
+  /// time outside the depth-0 parts and `wall_s` itself: each part's self
+  /// and total time times `scale` / `per` (1e3 and the update count: ms an
+  /// update), its share of `wall_s`, its calls / `per`. `heading` names the
+  /// unit; every line starts with `indent`.
+  std::string table(double wall_s, double per, double scale, const std::string& heading,
+                    const std::string& indent = "") const;
 
   // Called by the scope callbacks.
   void enter(const char* name);
