@@ -32,6 +32,7 @@ encoder_chunk: 0
 bf16: auto
 channels_last: auto
 bf16_mlp: auto
+fused_conv: false
 device: cpu
 threads: 2
 blas_threads: 1
@@ -44,4 +45,4 @@ checkpoint_every: 5000
 seed: 1
 output_dir: /work/main/runs/rltsc_ball_in_cup_catch_b128_s1
 log_every: 1000
-resume: ""
+resume: /work/main/runs/rltsc_ball_in_cup_catch_b128_s1/checkpoint
