@@ -2,9 +2,12 @@
 //   rltsc_train [--config-dir DIR] [--check] [--sections] key=value ...
 // e.g. rltsc_train task=cartpole_swingup mode=sac_state env_steps=100000 output_dir=runs/sac
 
+#include <torch/cuda.h>
+
 #include <chrono>
 #include <csignal>
 #include <cstdio>
+#include <functional>
 #include <memory>
 #include <string>
 #include <vector>
@@ -63,7 +66,12 @@ int main(int argc, char** argv) {
     std::signal(SIGTERM, stop_training);
     const auto start = std::chrono::steady_clock::now();
     std::unique_ptr<rltsc_agent::SectionTimer> timer;
-    if (sections) timer = std::make_unique<rltsc_agent::SectionTimer>();
+    if (sections) {
+      // On a GPU each part waits for its kernels, as in rltsc_learner_bench.
+      const bool cuda = torch::Device(config.agent.device).is_cuda();
+      timer = std::make_unique<rltsc_agent::SectionTimer>(
+          cuda ? std::function<void()>([] { torch::cuda::synchronize(); }) : std::function<void()>());
+    }
     const auto result = trainer.run();
     running_trainer = nullptr;
     if (timer) {

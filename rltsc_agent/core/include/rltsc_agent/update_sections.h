@@ -22,7 +22,7 @@ class SectionTimer {
  public:
   struct Section {
     std::string name;
-    int depth = 0;  ///< 0: called by the update; 1: inside a depth-0 part
+    int depth = 0;  ///< 0: entered outside any other part; n: inside a part of depth n - 1
     long calls = 0;
     double total_s = 0;  ///< wall time inside it, nested parts included
     double self_s = 0;   ///< total_s less its nested parts
