@@ -55,6 +55,7 @@ add_library(rltsc_agent_core STATIC
   src/deployment.cpp
   src/trainer.cpp
   src/fused_conv.cpp
+  src/conv_weight_grad.cpp
   src/update_sections.cpp
 )
 set_target_properties(rltsc_agent_core PROPERTIES POSITION_INDEPENDENT_CODE ON)
@@ -127,6 +128,7 @@ set(RLTSC_AGENT_CORE_TEST_SOURCES
   ${CMAKE_CURRENT_SOURCE_DIR}/test/test_replay_buffer.cpp
   ${CMAKE_CURRENT_SOURCE_DIR}/test/test_augmentation.cpp
   ${CMAKE_CURRENT_SOURCE_DIR}/test/test_networks.cpp
+  ${CMAKE_CURRENT_SOURCE_DIR}/test/test_conv_weight_grad.cpp
   ${CMAKE_CURRENT_SOURCE_DIR}/test/test_learner.cpp
   ${CMAKE_CURRENT_SOURCE_DIR}/test/test_optimizer.cpp
   ${CMAKE_CURRENT_SOURCE_DIR}/test/test_trainer.cpp

@@ -10,6 +10,8 @@
 #include <tuple>
 #include <unordered_map>
 
+#include "rltsc_agent/conv_weight_grad.h"
+
 namespace rltsc_agent {
 
 #ifdef RLTSC_HAVE_DNNL
@@ -159,9 +161,18 @@ struct FusedConvolution : torch::autograd::Function<FusedConvolution> {
     torch::Tensor grad = grads[0];
     if (context->saved_data["relu"].toBool()) grad = at::threshold_backward(grad, output, 0);
     const bool input_grad = context->saved_data["input_grad"].toBool();
-    const auto [grad_input, grad_weight, grad_bias] = at::convolution_backward(
+    const int64_t kernel = low_weight.size(2);
+    grad = grad.contiguous(torch::MemoryFormat::ChannelsLast);
+    // The weight's and bias's gradients in the core's own loop where it runs
+    // (conv_weight_grad.h: oneDNN 2.6's is the slowest kernel of an update),
+    // fp32 as the parameters are; the input's in oneDNN.
+    const bool own_weight_grad = conv_weight_grad_applies(input, grad, kernel, stride, padding);
+    auto [grad_input, grad_weight, grad_bias] = at::convolution_backward(
         grad, input, low_weight, at::OptionalIntArrayRef(low_weight.size(0)), {stride, stride},
-        {padding, padding}, {1, 1}, false, {0, 0}, 1, {input_grad, true, true});
+        {padding, padding}, {1, 1}, false, {0, 0}, 1, {input_grad, !own_weight_grad, !own_weight_grad});
+    if (own_weight_grad) {
+      std::tie(grad_weight, grad_bias) = conv_weight_grad(input, grad, kernel, stride, padding);
+    }
     // Back to the fp32 parameters, as autocast's casts pass their gradients.
     return {grad_input,
             grad_weight.to(torch::kFloat),

@@ -93,13 +93,14 @@ torch::Tensor EncoderImpl::input(const torch::Tensor& pixels) const {
 
 torch::Tensor EncoderImpl::conv_features(const torch::Tensor& input) {
   const bool fused = fused_convolutions && fused_conv_applies(input, *stem);
-  // relu?(conv(x) + residual?): in one oneDNN convolution where fused, else
+  // relu?(conv(x) + residual?): in one oneDNN convolution where fused (the
+  // residual encoder's stem too, for the weight gradient's own loop), else
   // the sum and ReLU write into the convolution's fresh output (a
   // convolution's backward needs its input, not its output): no extra
   // 128x32x42x42 buffers, with or without a graph.
   auto layer = [fused](nn::Conv2dImpl& conv, const torch::Tensor& x, const torch::Tensor& residual,
                        bool relu) {
-    if (fused && (relu || residual.defined())) return fused_conv(x, conv, residual, relu);
+    if (fused) return fused_conv(x, conv, residual, relu);
     torch::Tensor y = conv.forward(x);
     if (residual.defined()) y.add_(residual);
     return relu ? y.relu_() : y;

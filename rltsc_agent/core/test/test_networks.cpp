@@ -3,6 +3,7 @@
 #include <cmath>
 
 #include "rltsc_agent/augmentation.h"
+#include "rltsc_agent/conv_weight_grad.h"
 #include "rltsc_agent/fused_conv.h"
 #include "rltsc_agent/networks.h"
 
@@ -108,8 +109,11 @@ struct FusedPair {
 };
 
 // With ReLU alone (CURL's stack: every convolution is followed by one) the
-// fused encoder is torch's ops bit for bit, values and gradients: ReLU of
-// the rounded value is the rounded ReLU, and the backward is the same ops.
+// fused encoder is torch's ops bit for bit, values and data gradients: ReLU
+// of the rounded value is the rounded ReLU, and the backward is the same ops.
+// The convolutions' weight and bias gradients come from the core's own loop
+// where it runs (conv_weight_grad.h): fp32 sums where torch rounds its to
+// bf16, so within a bf16 step of torch's.
 TEST(Networks, FusedConvolutionsWithReluAloneAreTorchsOpsBitForBit) {
   if (!fused_conv_built()) GTEST_SKIP() << "built without oneDNN's headers";
   FusedPair pair(true, 0);
@@ -129,7 +133,14 @@ TEST(Networks, FusedConvolutionsWithReluAloneAreTorchsOpsBitForBit) {
     SCOPED_TRACE(p.key());
     ASSERT_TRUE(fused[p.key()].grad().defined());
     EXPECT_GT(p.value().grad().abs().max().item<float>(), 0.0f);
-    EXPECT_TRUE(torch::equal(fused[p.key()].grad(), p.value().grad()));
+    const bool convolution =
+        p.key().find("fc.") == std::string::npos && p.key().find("norm.") == std::string::npos;
+    if (convolution && conv_weight_grad_runs_here()) {
+      EXPECT_FALSE(torch::equal(fused[p.key()].grad(), p.value().grad()));  // fp32, not rounded
+      EXPECT_TRUE(torch::allclose(fused[p.key()].grad(), p.value().grad(), 1.0 / 128, 1e-6));
+    } else {
+      EXPECT_TRUE(torch::equal(fused[p.key()].grad(), p.value().grad()));
+    }
     EXPECT_EQ(fused[p.key()].grad().strides(), p.value().strides());  // FusedAdam's one pass
   }
 }
