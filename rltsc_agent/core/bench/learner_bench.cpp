@@ -15,6 +15,7 @@
 #include <sstream>
 
 #include "rltsc_agent/augmentation.h"
+#include "rltsc_agent/conv_weight_grad.h"
 #include "rltsc_agent/learner.h"
 #include "rltsc_agent/optimizer.h"
 #include "rltsc_agent/update_sections.h"
@@ -172,6 +173,51 @@ std::pair<double, double> adam_ms_per_update(const std::vector<StepSet>& sets, i
   return {torch_ms, fused_ms};
 }
 
+// Milliseconds of the weight and bias gradients of one encoder backward
+// (every convolution, at this batch, bf16 channels-last maps as the update
+// has them), torch's convolution backward (oneDNN) and conv_weight_grad:
+// each the best of 3 rounds after a warm-up, alternating.
+std::pair<double, double> weight_grad_ms(EncoderImpl& encoder, int64_t batch, int64_t channels,
+                                         int64_t height, int64_t width) {
+  torch::NoGradGuard no_grad;
+  struct Layer {
+    torch::Tensor input, grad_output, low_weight;
+    int64_t kernel, stride, padding;
+  };
+  std::vector<Layer> layers;
+  auto low = [](const torch::Tensor& t) {
+    return t.to(torch::kBFloat16).contiguous(torch::MemoryFormat::ChannelsLast);
+  };
+  torch::Tensor x = torch::rand({batch, channels, height, width});
+  std::vector<torch::nn::Conv2dImpl*> convs{encoder.stem.get()};
+  for (auto& module : *encoder.convs) convs.push_back(module->as<torch::nn::Conv2d>());
+  for (torch::nn::Conv2dImpl* conv : convs) {
+    const torch::Tensor y = conv->forward(x.to(torch::kFloat).contiguous());
+    const int64_t kernel = conv->weight.size(2), stride = conv->options.stride()->at(0);
+    // The padding that gives this output size (the options hold it in a variant).
+    const int64_t padding = std::max<int64_t>(0, ((y.size(2) - 1) * stride + kernel - x.size(2) + 1) / 2);
+    layers.push_back({low(x), low(torch::randn_like(y) * 1e-2), low(conv->weight), kernel, stride, padding});
+    x = torch::relu(y);
+  }
+  for (const Layer& l : layers) {
+    if (!conv_weight_grad_applies(l.input, l.grad_output, l.kernel, l.stride, l.padding)) return {0, 0};
+  }
+  double best_torch = 1e9, best_own = 1e9;
+  for (int round = 0; round < 4; ++round) {  // the first warms up
+    auto start = Clock::now();
+    for (const Layer& l : layers) {
+      at::convolution_backward(l.grad_output, l.input, l.low_weight,
+                               at::OptionalIntArrayRef(l.low_weight.size(0)), {l.stride, l.stride},
+                               {l.padding, l.padding}, {1, 1}, false, {0, 0}, 1, {false, true, true});
+    }
+    if (round > 0) best_torch = std::min(best_torch, seconds_since(start) * 1e3);
+    start = Clock::now();
+    for (const Layer& l : layers) conv_weight_grad(l.input, l.grad_output, l.kernel, l.stride, l.padding);
+    if (round > 0) best_own = std::min(best_own, seconds_since(start) * 1e3);
+  }
+  return {best_torch, best_own};
+}
+
 long minor_page_faults() {
   rusage usage{};
   getrusage(RUSAGE_SELF, &usage);
@@ -308,6 +354,17 @@ int main(int argc, char** argv) {
           std::printf(
               "%-13s %6s Adam steps an update (%.1f M values): torch's %.1f ms, FusedAdam %.1f ms (%.2fx)\n",
               "", "", values / 1e6, torch_ms, fused_ms, torch_ms / fused_ms);
+          if (config.pixels() && conv_weight_grad_runs_here()) {
+            const auto [onednn_ms, own_ms] =
+                weight_grad_ms(*learner.student_encoder, batch_size, spec.channels, spec.height, spec.width);
+            if (own_ms > 0) {
+              std::printf(
+                  "%-13s %6s conv weight gradients of one encoder backward (%zu convolutions): torch's %.1f "
+                  "ms, "
+                  "conv_weight_grad %.1f ms (%.2fx)\n",
+                  "", "", learner.student_encoder->convs->size() + 1, onednn_ms, own_ms, onednn_ms / own_ms);
+            }
+          }
           std::fflush(stdout);
         }
       }

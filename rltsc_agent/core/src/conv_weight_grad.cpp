@@ -167,13 +167,16 @@ std::pair<torch::Tensor, torch::Tensor> conv_weight_grad(const torch::Tensor& in
   const int64_t taps = kernel * kernel, columns = taps * channels;
   const int64_t x_pair_size = padded_height * padded_width * channels,
                 dy_pair_size = out_height * out_width * kFilters;
-  // Both maps as pairs, the input zero-bordered so that no tap needs a bounds check.
-  const torch::Tensor x_pairs = torch::empty({pairs * x_pair_size}, torch::kInt32);
-  const torch::Tensor dy_pairs = torch::empty({pairs * dy_pair_size}, torch::kInt32);
+  // Both maps as pairs, the input zero-bordered so that no tap needs a bounds
+  // check; in buffers kept between calls (~30 MB at batch 128), since fresh
+  // ones of that size come from mmap, page by page.
+  thread_local std::vector<std::uint32_t> x_buffer, dy_buffer;
+  x_buffer.resize(std::max<size_t>(x_buffer.size(), pairs * x_pair_size));
+  dy_buffer.resize(std::max<size_t>(dy_buffer.size(), pairs * dy_pair_size));
   const auto* x = reinterpret_cast<const std::uint16_t*>(input.data_ptr());
   const auto* dy = reinterpret_cast<const std::uint16_t*>(grad_output.data_ptr());
-  auto* xp = reinterpret_cast<std::uint32_t*>(x_pairs.data_ptr());
-  auto* dyp = reinterpret_cast<std::uint32_t*>(dy_pairs.data_ptr());
+  std::uint32_t* xp = x_buffer.data();
+  std::uint32_t* dyp = dy_buffer.data();
   const int threads = std::max(1, at::get_num_threads());
   std::vector<float> bias_sums(static_cast<size_t>(threads) * kFilters, 0.0f);
   std::vector<float> weight_sums(static_cast<size_t>(threads) * columns * kFilters, 0.0f);
