@@ -9,6 +9,7 @@
 #include <sstream>
 #include <stdexcept>
 
+#include "rltsc_agent/conv_weight_grad.h"
 #include "rltsc_agent/fused_conv.h"
 #include "rltsc_sim/quote_input.h"
 #include "rltsc_sim/share_dir.h"
@@ -109,6 +110,7 @@ const std::vector<std::pair<std::string, Field>>& fields() {
       {"channels_last", field(a, &A::channels_last, "channels_last")},
       {"bf16_mlp", field(a, &A::bf16_mlp, "bf16_mlp")},
       {"fused_conv", field(a, &A::fused_conv, "fused_conv")},
+      {"conv_weight_grad", field(a, &A::conv_weight_grad, "conv_weight_grad")},
       {"device", field(a, &A::device, "device")},
       {"threads", field(a, &A::threads, "threads")},
       {"blas_threads", field(a, &A::blas_threads, "blas_threads")},
@@ -165,18 +167,27 @@ bool resolve_switch(const std::string& value, bool automatic) {
 
 }  // namespace
 
-bool cpu_has_native_bf16() {
-  static const bool native = [] {
+namespace {
+
+// The CPU's flags line of /proc/cpuinfo, with a space at each end.
+const std::string& cpu_flags() {
+  static const std::string flags = [] {
     std::ifstream cpuinfo("/proc/cpuinfo");
     for (std::string line; std::getline(cpuinfo, line);) {
-      if (line.rfind("flags", 0) != 0) continue;
-      line += ' ';
-      return line.find(" avx512_bf16 ") != std::string::npos || line.find(" amx_bf16 ") != std::string::npos;
+      if (line.rfind("flags", 0) == 0) return ' ' + line + ' ';
     }
-    return false;
+    return std::string();
   }();
-  return native;
+  return flags;
 }
+
+bool cpu_has_flag(const std::string& flag) { return cpu_flags().find(' ' + flag + ' ') != std::string::npos; }
+
+}  // namespace
+
+bool cpu_has_native_bf16() { return cpu_has_flag("avx512_bf16") || cpu_has_flag("amx_bf16"); }
+
+bool cpu_has_amx_bf16() { return cpu_has_flag("amx_bf16"); }
 
 bool AgentConfig::use_bf16() const { return resolve_switch(bf16, device == "cpu" && cpu_has_native_bf16()); }
 
@@ -191,13 +202,20 @@ bool AgentConfig::use_fused_conv() const {
   return resolve_switch(fused_conv, fused_conv_built() && use_bf16() && use_channels_last());
 }
 
+bool AgentConfig::use_conv_weight_grad() const {
+  return use_fused_conv() &&
+         resolve_switch(conv_weight_grad, conv_weight_grad_runs_here() && !cpu_has_amx_bf16());
+}
+
 std::string encoder_precision(const AgentConfig& config) {
   std::string text = config.use_bf16() ? "bf16 autocast" : "fp32";
   text += config.use_channels_last() ? ", channels-last" : ", NCHW";
   text += config.use_bf16_mlp() ? "; MLP hidden layers bf16" : "; MLPs fp32";
   if (config.use_fused_conv()) text += "; ReLU and sums fused into the convolutions";
+  if (config.use_conv_weight_grad()) text += "; their weight gradients in the core's loop";
   text += " (bf16=" + config.bf16 + ", channels_last=" + config.channels_last +
-          ", bf16_mlp=" + config.bf16_mlp + ", fused_conv=" + config.fused_conv + "; this CPU ";
+          ", bf16_mlp=" + config.bf16_mlp + ", fused_conv=" + config.fused_conv +
+          ", conv_weight_grad=" + config.conv_weight_grad + "; this CPU ";
   text += cpu_has_native_bf16() ? "has" : "has no";
   return text + " native bf16)";
 }
@@ -238,6 +256,15 @@ void AgentConfig::validate() const {
         use_bf16() && use_channels_last(),
         "fused_conv=true needs the bf16 channels-last encoders (bf16, channels_last), which this config does "
         "not use");
+  }
+  require(is_switch(conv_weight_grad),
+          "conv_weight_grad must be auto, true or false, not '" + conv_weight_grad + "'");
+  if (conv_weight_grad == "true") {
+    require(conv_weight_grad_runs_here(),
+            "conv_weight_grad=true: this CPU has no AVX512-BF16; use auto or false");
+    require(use_fused_conv(),
+            "conv_weight_grad=true needs the fused convolutions (fused_conv), which this config "
+            "does not use");
   }
   require(log_std_min < log_std_max, "log_std_min must be below log_std_max");
   require(init_temperature > 0, "init_temperature must be positive");
@@ -328,7 +355,8 @@ std::vector<std::pair<std::string, std::string>> legacy_defaults() {
   return {{"actor_head", "shared"},
           {"contrastive_step", "joint"},
           {"bf16_mlp", "false"},
-          {"fused_conv", "false"}};
+          {"fused_conv", "false"},
+          {"conv_weight_grad", "false"}};
 }
 
 std::string to_yaml(const ResolvedConfig& config) {

@@ -136,7 +136,8 @@ torch::Tensor run_convolution(const torch::Tensor& input, const torch::Tensor& w
 struct FusedConvolution : torch::autograd::Function<FusedConvolution> {
   static torch::Tensor forward(torch::autograd::AutogradContext* context, const torch::Tensor& input,
                                const torch::Tensor& weight, const torch::Tensor& bias,
-                               const torch::Tensor& residual, int64_t stride, int64_t padding, bool relu) {
+                               const torch::Tensor& residual, int64_t stride, int64_t padding, bool relu,
+                               bool own_weight_grad) {
     // As autocast casts them for a bf16 convolution.
     const torch::Tensor low_weight = weight.to(torch::kBFloat16);
     const torch::Tensor low_bias = bias.to(torch::kBFloat16);
@@ -149,6 +150,7 @@ struct FusedConvolution : torch::autograd::Function<FusedConvolution> {
     context->saved_data["relu"] = relu;
     context->saved_data["residual"] = has_residual;
     context->saved_data["input_grad"] = input.requires_grad();
+    context->saved_data["own_weight_grad"] = own_weight_grad;
     return output;
   }
 
@@ -163,10 +165,11 @@ struct FusedConvolution : torch::autograd::Function<FusedConvolution> {
     const bool input_grad = context->saved_data["input_grad"].toBool();
     const int64_t kernel = low_weight.size(2);
     grad = grad.contiguous(torch::MemoryFormat::ChannelsLast);
-    // The weight's and bias's gradients in the core's own loop where it runs
-    // (conv_weight_grad.h: oneDNN 2.6's is the slowest kernel of an update),
-    // fp32 as the parameters are; the input's in oneDNN.
-    const bool own_weight_grad = conv_weight_grad_applies(input, grad, kernel, stride, padding);
+    // The weight's and bias's gradients in the core's own loop where asked
+    // and it runs (conv_weight_grad.h: oneDNN 2.6's is the slowest kernel of
+    // an update), fp32 as the parameters are; the input's in oneDNN.
+    const bool own_weight_grad = context->saved_data["own_weight_grad"].toBool() &&
+                                 conv_weight_grad_applies(input, grad, kernel, stride, padding);
     auto [grad_input, grad_weight, grad_bias] = at::convolution_backward(
         grad, input, low_weight, at::OptionalIntArrayRef(low_weight.size(0)), {stride, stride},
         {padding, padding}, {1, 1}, false, {0, 0}, 1, {input_grad, !own_weight_grad, !own_weight_grad});
@@ -178,6 +181,7 @@ struct FusedConvolution : torch::autograd::Function<FusedConvolution> {
             grad_weight.to(torch::kFloat),
             grad_bias.to(torch::kFloat),
             context->saved_data["residual"].toBool() ? grad : torch::Tensor(),
+            torch::Tensor(),
             torch::Tensor(),
             torch::Tensor(),
             torch::Tensor()};
@@ -199,7 +203,7 @@ bool fused_conv_applies(const torch::Tensor& input, const torch::nn::Conv2dImpl&
 }
 
 torch::Tensor fused_conv(const torch::Tensor& input, torch::nn::Conv2dImpl& conv,
-                         const torch::Tensor& residual, bool relu) {
+                         const torch::Tensor& residual, bool relu, bool own_weight_grad) {
   TORCH_CHECK(fused_conv_applies(input, conv),
               "fused_conv: needs a CPU bf16 NHWC input and an NHWC fp32 weight");
   const int64_t stride = conv.options.stride()->at(0);
@@ -211,7 +215,7 @@ torch::Tensor fused_conv(const torch::Tensor& input, torch::nn::Conv2dImpl& conv
   // libtorch 1.13's Function::apply takes no undefined tensor: an empty one
   // stands for "no residual".
   const torch::Tensor sum = residual.defined() ? residual : torch::empty({0}, input.options());
-  return FusedConvolution::apply(input, conv.weight, conv.bias, sum, stride, padding, relu);
+  return FusedConvolution::apply(input, conv.weight, conv.bias, sum, stride, padding, relu, own_weight_grad);
 }
 
 #else  // built without oneDNN's headers: the encoder keeps torch's ops
@@ -220,7 +224,7 @@ bool fused_conv_built() { return false; }
 
 bool fused_conv_applies(const torch::Tensor&, const torch::nn::Conv2dImpl&) { return false; }
 
-torch::Tensor fused_conv(const torch::Tensor&, torch::nn::Conv2dImpl&, const torch::Tensor&, bool) {
+torch::Tensor fused_conv(const torch::Tensor&, torch::nn::Conv2dImpl&, const torch::Tensor&, bool, bool) {
   TORCH_CHECK(false, "fused_conv: this build has no oneDNN headers (libdnnl-dev)");
 }
 

@@ -114,6 +114,7 @@ Learner::Learner(const AgentConfig& config, const ObservationSpec& spec, std::ui
       e->chunk = config.encoder_chunk;
       e->bf16 = config.use_bf16();
       e->fused_convolutions = config.use_fused_conv();
+      e->own_weight_gradients = config.use_conv_weight_grad();
       initialize_weights(*e);
       if (config.use_channels_last()) e->use_channels_last();
       return e;

@@ -98,9 +98,9 @@ torch::Tensor EncoderImpl::conv_features(const torch::Tensor& input) {
   // the sum and ReLU write into the convolution's fresh output (a
   // convolution's backward needs its input, not its output): no extra
   // 128x32x42x42 buffers, with or without a graph.
-  auto layer = [fused](nn::Conv2dImpl& conv, const torch::Tensor& x, const torch::Tensor& residual,
-                       bool relu) {
-    if (fused) return fused_conv(x, conv, residual, relu);
+  auto layer = [fused, this](nn::Conv2dImpl& conv, const torch::Tensor& x, const torch::Tensor& residual,
+                             bool relu) {
+    if (fused) return fused_conv(x, conv, residual, relu, own_weight_gradients);
     torch::Tensor y = conv.forward(x);
     if (residual.defined()) y.add_(residual);
     return relu ? y.relu_() : y;

@@ -4,6 +4,7 @@
 #include <fstream>
 
 #include "rltsc_agent/config.h"
+#include "rltsc_agent/conv_weight_grad.h"
 #include "rltsc_agent/fused_conv.h"
 #include "rltsc_sim/task.h"
 
@@ -170,6 +171,34 @@ TEST(Config, FusedConvFollowsTheBf16ChannelsLastEncodersWhereBuilt) {
   }
 }
 
+TEST(Config, ConvWeightGradFollowsTheFusedConvolutionsOnAnAvx512Bf16CpuWithoutAmx) {
+  const auto dir = default_config_dir();
+  EXPECT_EQ(resolve_config(dir, {}).agent.conv_weight_grad, "auto");
+  const bool here = conv_weight_grad_runs_here() && !cpu_has_amx_bf16();
+  EXPECT_EQ(resolve_config(dir, {"bf16=true"}).agent.use_conv_weight_grad(), fused_conv_built() && here);
+  EXPECT_FALSE(resolve_config(dir, {"bf16=true", "conv_weight_grad=false"}).agent.use_conv_weight_grad());
+  EXPECT_FALSE(resolve_config(dir, {"bf16=true", "fused_conv=false"}).agent.use_conv_weight_grad());
+  EXPECT_FALSE(resolve_config(dir, {"bf16=false"}).agent.use_conv_weight_grad());
+  EXPECT_THROW(resolve_config(dir, {"conv_weight_grad=fast"}), std::invalid_argument);
+  auto refusal = [&](std::vector<std::string> settings) {
+    try {
+      resolve_config(dir, settings);
+    } catch (const std::invalid_argument& error) {
+      return std::string(error.what());
+    }
+    return std::string();
+  };
+  if (!conv_weight_grad_runs_here()) {
+    EXPECT_NE(refusal({"conv_weight_grad=true", "bf16=true"}).find("AVX512-BF16"), std::string::npos);
+    return;
+  }
+  EXPECT_NE(refusal({"conv_weight_grad=true", "bf16=true", "fused_conv=false"}).find("fused_conv"),
+            std::string::npos);
+  if (fused_conv_built()) {  // true also where auto would not (an AMX CPU)
+    EXPECT_TRUE(resolve_config(dir, {"conv_weight_grad=true", "bf16=true"}).agent.use_conv_weight_grad());
+  }
+}
+
 // A run started before a default changed goes on as it started: the
 // resumed config is the run's config.yaml (keys it lacks at their legacy
 // values), with only the settings given on top.
@@ -180,7 +209,8 @@ TEST(Config, ResumeGoesOnWithTheRunsOwnConfig) {
   std::ofstream(run / "checkpoint" / "learner.pt") << "only its presence is checked here";
   auto started = resolve_config(default_config_dir(), {"critic_lr=0.002", "task=walker_walk", "seed=3"});
   std::string yaml = to_yaml(started);
-  for (const std::string key : {"bf16_mlp:", "fused_conv:"}) {  // written before these existed
+  for (const std::string key :
+       {"bf16_mlp:", "fused_conv:", "conv_weight_grad:"}) {  // written before these existed
     const auto line = yaml.find(key);
     ASSERT_NE(line, std::string::npos) << key;
     yaml.erase(line, yaml.find('\n', line) + 1 - line);
@@ -194,6 +224,7 @@ TEST(Config, ResumeGoesOnWithTheRunsOwnConfig) {
   EXPECT_EQ(resumed.train.seed, 3);
   EXPECT_EQ(resumed.agent.bf16_mlp, "false");  // what the run had
   EXPECT_EQ(resumed.agent.fused_conv, "false");
+  EXPECT_EQ(resumed.agent.conv_weight_grad, "false");
   EXPECT_EQ(resumed.agent.threads, 1);  // given now
   EXPECT_EQ(resumed.train.resume, (run / "checkpoint").string());
   EXPECT_THROW(resolve_config(default_config_dir(), {"resume=" + (run / "nothing").string()}),

@@ -402,17 +402,25 @@ TEST(Learner, EveryModeUpdatesWithFiniteLosses) {
   }
 }
 
+// With the weight gradients from the core's loop (auto, where this CPU runs
+// it) and from oneDNN's.
 TEST(Learner, Bf16ChannelsLastUpdateStaysCloseToFp32) {
-  AgentConfig fast = tiny("rltsc");
-  fast.bf16 = fast.channels_last = "true";
-  Learner reference(tiny("rltsc"), tiny_spec(), 21), low(fast, tiny_spec(), 21);
-  for (int i = 0; i < 2; ++i) {
-    const Batch batch = tiny_batch(30 + i);
-    const UpdateMetrics a = reference.update(batch), b = low.update(batch);
-    EXPECT_TRUE(std::isfinite(b.critic_loss) && std::isfinite(b.contrastive_loss));
-    EXPECT_NEAR(b.critic_loss, a.critic_loss, 0.05 * std::abs(a.critic_loss) + 1e-3) << "update " << i;
-    EXPECT_NEAR(b.contrastive_loss, a.contrastive_loss, 0.05 * std::abs(a.contrastive_loss))
-        << "update " << i;
+  for (const std::string own : {"auto", "false"}) {
+    SCOPED_TRACE("conv_weight_grad=" + own);
+    AgentConfig fast = tiny("rltsc");
+    fast.bf16 = fast.channels_last = "true";
+    fast.conv_weight_grad = own;
+    Learner reference(tiny("rltsc"), tiny_spec(), 21), low(fast, tiny_spec(), 21);
+    EXPECT_EQ(low.student_encoder->own_weight_gradients, fast.use_conv_weight_grad());
+    EXPECT_EQ(low.teacher_encoder->own_weight_gradients, fast.use_conv_weight_grad());
+    for (int i = 0; i < 2; ++i) {
+      const Batch batch = tiny_batch(30 + i);
+      const UpdateMetrics a = reference.update(batch), b = low.update(batch);
+      EXPECT_TRUE(std::isfinite(b.critic_loss) && std::isfinite(b.contrastive_loss));
+      EXPECT_NEAR(b.critic_loss, a.critic_loss, 0.05 * std::abs(a.critic_loss) + 1e-3) << "update " << i;
+      EXPECT_NEAR(b.contrastive_loss, a.contrastive_loss, 0.05 * std::abs(a.contrastive_loss))
+          << "update " << i;
+    }
   }
 }
 

@@ -101,6 +101,7 @@ struct FusedPair {
       }
     }
     fused->fused_convolutions = true;
+    fused->own_weight_gradients = true;  // where the CPU runs it (conv_weight_grad_runs_here)
   }
   torch::Tensor input(int64_t batch) const {
     const auto pixels = torch::randint(0, 256, {batch, 9, 20, 20}, torch::kUInt8);

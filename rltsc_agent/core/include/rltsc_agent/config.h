@@ -62,6 +62,11 @@ struct AgentConfig {
   /// false; auto: with bf16 and channels_last, where the library was built
   /// with oneDNN's headers.
   std::string fused_conv = "auto";
+  /// The fused convolutions' weight and bias gradients in the core's own
+  /// AVX512-BF16 loop (conv_weight_grad.h), fp32, instead of oneDNN's:
+  /// auto | true | false; auto: with fused_conv on a CPU with AVX512-BF16 and
+  /// without AMX (where oneDNN has AMX kernels for them; not measured here).
+  std::string conv_weight_grad = "auto";
   std::string device = "cpu";  ///< cpu | cuda
   int threads = 2;             ///< intra-op threads on CPU
   int blas_threads = 1;        ///< OpenBLAS's own thread pool (see set_blas_threads)
@@ -70,6 +75,7 @@ struct AgentConfig {
   bool use_channels_last() const;
   bool use_bf16_mlp() const;
   bool use_fused_conv() const;
+  bool use_conv_weight_grad() const;
   bool pixels() const { return mode != "sac_state"; }
   bool tsc() const { return mode == "rltsc"; }
   /// curl mode: CURL's plain encoder and W on features; others: residual + heads.
@@ -86,6 +92,9 @@ struct AgentConfig {
 /// Whether this CPU has bf16 arithmetic in hardware (AVX512-BF16 or AMX),
 /// from the kernel's CPU flags.
 bool cpu_has_native_bf16();
+
+/// Whether the CPU has AMX tiles for bf16 (/proc/cpuinfo's amx_bf16).
+bool cpu_has_amx_bf16();
 
 /// "bf16 autocast, channels-last (bf16=auto, CPU has native bf16)" or
 /// "fp32 (...)": what bf16 / channels_last resolve to, for logs.

@@ -21,13 +21,14 @@ bool fused_conv_applies(const torch::Tensor& input, const torch::nn::Conv2dImpl&
 
 /// relu?(conv(input) + residual?) in one oneDNN convolution, with autograd:
 /// the backward is torch's convolution backward (what autocast's bf16
-/// convolution runs) after ReLU's mask for the input's gradient, and
-/// conv_weight_grad (conv_weight_grad.h) for the weight's and bias's where it
-/// applies (else torch's too); it passes the gradient on to the residual. The convolution's weight and bias are cast to bf16 as autocast
+/// convolution runs) after ReLU's mask for the input's gradient, and for the
+/// weight's and bias's too, or, with `own_weight_grad`, conv_weight_grad
+/// (conv_weight_grad.h) where it applies; it passes the gradient on to the
+/// residual. The convolution's weight and bias are cast to bf16 as autocast
 /// casts them. `residual`: undefined, or the output's shape and layout.
 /// Values: ReLU alone is torch's bit for bit; with a residual the sum is
 /// rounded to bf16 once (torch rounds the convolution, then the sum).
 torch::Tensor fused_conv(const torch::Tensor& input, torch::nn::Conv2dImpl& conv,
-                         const torch::Tensor& residual, bool relu);
+                         const torch::Tensor& residual, bool relu, bool own_weight_grad = false);
 
 }  // namespace rltsc_agent

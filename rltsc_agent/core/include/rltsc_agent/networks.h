@@ -103,6 +103,9 @@ struct EncoderImpl : torch::nn::Module {
   /// ReLU and the residual sums inside oneDNN's convolutions where they can
   /// be (fused_conv.h; the config's fused_conv)
   bool fused_convolutions = false;
+  /// Their weight gradients in the core's own loop where it applies
+  /// (conv_weight_grad.h; the config's conv_weight_grad)
+  bool own_weight_gradients = false;
   NhwcColumnsCache fc_columns;
 
   /// Stores the conv weights as NHWC and runs activations NHWC: oneDNN's
