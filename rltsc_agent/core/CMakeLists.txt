@@ -102,12 +102,17 @@ if(rltsc_agent_core_has_parent)
   get_target_property(yaml-cpp_LIBRARIES yaml-cpp LOCATION)
   set(yaml-cpp_INCLUDE_DIRS ${YAML_CPP_INCLUDE_DIR})
   set(RLTSC_AGENT_CORE_DEPENDS Torch yaml-cpp PARENT_SCOPE)
-  # What the package's config links the imported core with besides those.
+  # What the package's config links the imported core with besides those:
+  # oneDNN for the fused convolutions, OpenMP's runtime for the core's own
+  # parallel loops (a static library's users link what its objects call).
+  set(rltsc_extra_links "")
   if(rltsc_with_dnnl)
-    set(RLTSC_AGENT_CORE_EXTRA_LINKS ${RLTSC_DNNL_LIBRARY} PARENT_SCOPE)
-  else()
-    set(RLTSC_AGENT_CORE_EXTRA_LINKS "" PARENT_SCOPE)
+    list(APPEND rltsc_extra_links ${RLTSC_DNNL_LIBRARY})
   endif()
+  if(OpenMP_CXX_FOUND)
+    list(APPEND rltsc_extra_links ${OpenMP_CXX_LIBRARIES})
+  endif()
+  set(RLTSC_AGENT_CORE_EXTRA_LINKS "${rltsc_extra_links}" PARENT_SCOPE)
   foreach(dep Torch yaml-cpp)
     set(${dep}_INCLUDE_DIRS "${${dep}_INCLUDE_DIRS}" PARENT_SCOPE)
     set(${dep}_LIBRARIES "${${dep}_LIBRARIES}" PARENT_SCOPE)
