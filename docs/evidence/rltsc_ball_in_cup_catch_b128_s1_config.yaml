@@ -33,6 +33,7 @@ bf16: auto
 channels_last: auto
 bf16_mlp: auto
 fused_conv: false
+conv_weight_grad: false
 device: cpu
 threads: 2
 blas_threads: 1
