@@ -358,11 +358,11 @@ int main(int argc, char** argv) {
             const auto [onednn_ms, own_ms] =
                 weight_grad_ms(*learner.student_encoder, batch_size, spec.channels, spec.height, spec.width);
             if (own_ms > 0) {
+              const size_t convolutions = learner.student_encoder->convs->size() + 1;
               std::printf(
-                  "%-13s %6s conv weight gradients of one encoder backward (%zu convolutions): torch's %.1f "
-                  "ms, "
-                  "conv_weight_grad %.1f ms (%.2fx)\n",
-                  "", "", learner.student_encoder->convs->size() + 1, onednn_ms, own_ms, onednn_ms / own_ms);
+                  "%-13s %6s conv weight gradients of one encoder backward (%zu convolutions): "
+                  "torch's %.1f ms, conv_weight_grad %.1f ms (%.2fx)\n",
+                  "", "", convolutions, onednn_ms, own_ms, onednn_ms / own_ms);
             }
           }
           std::fflush(stdout);

@@ -165,10 +165,6 @@ bool resolve_switch(const std::string& value, bool automatic) {
   return value == "auto" ? automatic : bool_from_text(value).value_or(false);
 }
 
-}  // namespace
-
-namespace {
-
 // The CPU's flags line of /proc/cpuinfo, with a space at each end.
 const std::string& cpu_flags() {
   static const std::string flags = [] {

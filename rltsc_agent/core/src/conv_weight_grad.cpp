@@ -42,16 +42,29 @@ bool cpu_runs_kernel() {
   return supported;
 }
 
+// vpermt2w's indices that interleave two vectors of 32 values (a's at 0-31,
+// b's at 32-63): the first 16 pairs, and the last 16.
+struct PairIndex {
+  alignas(64) std::uint16_t low[32]{};
+  alignas(64) std::uint16_t high[32]{};
+};
+
+constexpr PairIndex make_pair_index() {
+  PairIndex index;
+  for (int i = 0; i < 16; ++i) {
+    index.low[2 * i] = i, index.low[2 * i + 1] = 32 + i;
+    index.high[2 * i] = 16 + i, index.high[2 * i + 1] = 48 + i;
+  }
+  return index;
+}
+
+constexpr PairIndex kPairIndex = make_pair_index();
+
 // out[i] = a[i] | b[i] << 16: the pair (image 2m, image 2m+1) of each value;
 // b null (an odd batch's last image) pairs with zero.
 RLTSC_AVX512_BF16 void interleave(const std::uint16_t* a, const std::uint16_t* b, std::uint32_t* out,
                                   int64_t count) {
-  alignas(64) std::uint16_t low_index[32], high_index[32];
-  for (int i = 0; i < 16; ++i) {
-    low_index[2 * i] = i, low_index[2 * i + 1] = 32 + i;
-    high_index[2 * i] = 16 + i, high_index[2 * i + 1] = 48 + i;
-  }
-  const __m512i low = _mm512_load_si512(low_index), high = _mm512_load_si512(high_index);
+  const __m512i low = _mm512_load_si512(kPairIndex.low), high = _mm512_load_si512(kPairIndex.high);
   int64_t i = 0;
   for (; i + 32 <= count; i += 32) {
     const __m512i first = _mm512_loadu_si512(a + i);

@@ -164,12 +164,12 @@ struct FusedConvolution : torch::autograd::Function<FusedConvolution> {
     if (context->saved_data["relu"].toBool()) grad = at::threshold_backward(grad, output, 0);
     const bool input_grad = context->saved_data["input_grad"].toBool();
     const int64_t kernel = low_weight.size(2);
-    grad = grad.contiguous(torch::MemoryFormat::ChannelsLast);
     // The weight's and bias's gradients in the core's own loop where asked
     // and it runs (conv_weight_grad.h: oneDNN 2.6's is the slowest kernel of
     // an update), fp32 as the parameters are; the input's in oneDNN.
-    const bool own_weight_grad = context->saved_data["own_weight_grad"].toBool() &&
-                                 conv_weight_grad_applies(input, grad, kernel, stride, padding);
+    const bool asked = context->saved_data["own_weight_grad"].toBool();
+    if (asked) grad = grad.contiguous(torch::MemoryFormat::ChannelsLast);  // the loop reads NHWC
+    const bool own_weight_grad = asked && conv_weight_grad_applies(input, grad, kernel, stride, padding);
     auto [grad_input, grad_weight, grad_bias] = at::convolution_backward(
         grad, input, low_weight, at::OptionalIntArrayRef(low_weight.size(0)), {stride, stride},
         {padding, padding}, {1, 1}, false, {0, 0}, 1, {input_grad, !own_weight_grad, !own_weight_grad});

@@ -143,6 +143,16 @@ TEST(Config, Bf16MlpFollowsBf16InThePixelModesOnly) {
   EXPECT_THROW(resolve_config(default_config_dir(), {"bf16_mlp=half"}), std::invalid_argument);
 }
 
+// What resolve_config refuses these settings with ("" where it takes them).
+std::string refusal(const std::string& dir, const std::vector<std::string>& settings) {
+  try {
+    resolve_config(dir, settings);
+  } catch (const std::invalid_argument& error) {
+    return error.what();
+  }
+  return "";
+}
+
 TEST(Config, FusedConvFollowsTheBf16ChannelsLastEncodersWhereBuilt) {
   const auto dir = default_config_dir();
   EXPECT_EQ(resolve_config(dir, {}).agent.fused_conv, "auto");
@@ -153,21 +163,13 @@ TEST(Config, FusedConvFollowsTheBf16ChannelsLastEncodersWhereBuilt) {
   EXPECT_FALSE(resolve_config(dir, {"device=cuda"}).agent.use_fused_conv());
   EXPECT_THROW(resolve_config(dir, {"fused_conv=yes"}), std::invalid_argument);
   // true where it cannot run says why.
-  auto refusal = [&](std::vector<std::string> settings) {
-    try {
-      resolve_config(dir, settings);
-    } catch (const std::invalid_argument& error) {
-      return std::string(error.what());
-    }
-    return std::string();
-  };
-  EXPECT_NE(refusal({"fused_conv=true", "bf16=false"}).find("fused_conv=true"), std::string::npos);
+  EXPECT_NE(refusal(dir, {"fused_conv=true", "bf16=false"}).find("fused_conv=true"), std::string::npos);
   if (fused_conv_built()) {
     EXPECT_TRUE(resolve_config(dir, {"fused_conv=true", "bf16=true"}).agent.use_fused_conv());
-    EXPECT_NE(refusal({"fused_conv=true", "bf16=true", "channels_last=false"}).find("channels_last"),
+    EXPECT_NE(refusal(dir, {"fused_conv=true", "bf16=true", "channels_last=false"}).find("channels_last"),
               std::string::npos);
   } else {
-    EXPECT_NE(refusal({"fused_conv=true", "bf16=true"}).find("libdnnl-dev"), std::string::npos);
+    EXPECT_NE(refusal(dir, {"fused_conv=true", "bf16=true"}).find("libdnnl-dev"), std::string::npos);
   }
 }
 
@@ -180,19 +182,11 @@ TEST(Config, ConvWeightGradFollowsTheFusedConvolutionsOnAnAvx512Bf16CpuWithoutAm
   EXPECT_FALSE(resolve_config(dir, {"bf16=true", "fused_conv=false"}).agent.use_conv_weight_grad());
   EXPECT_FALSE(resolve_config(dir, {"bf16=false"}).agent.use_conv_weight_grad());
   EXPECT_THROW(resolve_config(dir, {"conv_weight_grad=fast"}), std::invalid_argument);
-  auto refusal = [&](std::vector<std::string> settings) {
-    try {
-      resolve_config(dir, settings);
-    } catch (const std::invalid_argument& error) {
-      return std::string(error.what());
-    }
-    return std::string();
-  };
   if (!conv_weight_grad_runs_here()) {
-    EXPECT_NE(refusal({"conv_weight_grad=true", "bf16=true"}).find("AVX512-BF16"), std::string::npos);
+    EXPECT_NE(refusal(dir, {"conv_weight_grad=true", "bf16=true"}).find("AVX512-BF16"), std::string::npos);
     return;
   }
-  EXPECT_NE(refusal({"conv_weight_grad=true", "bf16=true", "fused_conv=false"}).find("fused_conv"),
+  EXPECT_NE(refusal(dir, {"conv_weight_grad=true", "bf16=true", "fused_conv=false"}).find("fused_conv"),
             std::string::npos);
   if (fused_conv_built()) {  // true also where auto would not (an AMX CPU)
     EXPECT_TRUE(resolve_config(dir, {"conv_weight_grad=true", "bf16=true"}).agent.use_conv_weight_grad());
