@@ -12,7 +12,9 @@
 # machine: runs/ is not in git); so is one that a trainer is writing into
 # already (another list's, or one started by hand). When a run ends
 # (finished or stopped), its config.yaml, eval.csv and train.csv are copied
-# to docs/evidence/NAME_*.
+# to docs/evidence/NAME_*. A fresh start over published logs of an earlier
+# attempt (its checkpoint gone with another machine) first moves those aside
+# as docs/evidence/NAME_attemptN_*, so that no curve is lost.
 # Given NAMEs, only those lines run (a NAME the list lacks is an error).
 # key=value words on the command line
 # go after each run's own settings and win over them: for what belongs to
@@ -100,6 +102,29 @@ published_steps() {  # published_steps NAME: env steps of its last published eva
   last_row "$PUBLISH/$1_eval.csv" | cut -d, -f1
 }
 
+next_attempt() {  # next_attempt NAME: the first N with no published NAME_attemptN_* yet
+  local n=1
+  while compgen -G "$PUBLISH/$1_attempt${n}_*" >/dev/null; do n=$((n + 1)); done
+  echo "$n"
+}
+
+keep_earlier_attempt() {  # keep_earlier_attempt NAME: moves published logs aside before a fresh start
+  # A fresh start publishes under the same name when it stops; without this an
+  # earlier attempt's longer logs (its checkpoint lost with a machine) would be
+  # overwritten by a shorter curve.
+  local name="$1" n file reached found=0
+  for file in config.yaml eval.csv train.csv; do
+    [ -f "$PUBLISH/${name}_${file}" ] && found=1
+  done
+  [ "$found" -eq 1 ] || return 0
+  reached="$(published_steps "$name")"
+  n="$(next_attempt "$name")"
+  for file in config.yaml eval.csv train.csv; do
+    if [ -f "$PUBLISH/${name}_${file}" ]; then mv "$PUBLISH/${name}_${file}" "$PUBLISH/${name}_attempt${n}_${file}"; fi
+  done
+  echo "evidence: $name's earlier published logs (to ${reached:-no evaluation} env steps) kept as ${name}_attempt${n}_*"
+}
+
 finished_elsewhere() {  # finished_elsewhere NAME SETTINGS: no checkpoint here, published logs complete
   local dir="$RUNS/$1" target published
   target="$(target_steps "$2")"
@@ -130,7 +155,7 @@ describe() {  # describe NAME SETTINGS: the status line of one run
   elif [ -d "$dir" ]; then
     state="stopped without a checkpoint (starts afresh)"
   elif [ -n "$published" ]; then
-    state="not started here: published logs reach $published / ${target:-?} env steps, their checkpoint is not on this machine (starts afresh)"
+    state="not started here: published logs reach $published / ${target:-?} env steps, their checkpoint is not on this machine (starts afresh, keeping them as ${name}_attempt$(next_attempt "$name")_*)"
   else
     state="not started"
   fi
@@ -169,7 +194,11 @@ main() {
       continue
     fi
     resume=()
-    [ -f "$dir/checkpoint/trainer.state" ] && resume=(resume="$dir/checkpoint")
+    if [ -f "$dir/checkpoint/trainer.state" ]; then
+      resume=(resume="$dir/checkpoint")
+    else
+      keep_earlier_attempt "$name"
+    fi
     mkdir -p "$dir"
     echo "evidence: $name ${resume[*]:-(fresh)}${extra[*]:+ ${extra[*]}} $(date -Is)" | tee -a "$dir.log"
     # shellcheck disable=SC2086  # settings are words by design

@@ -129,13 +129,18 @@ class EvidenceTest(unittest.TestCase):
         done = self.publish_eval("done", "0,1.5,0.5,1\n2000,812.25,8.75,1\n")
         with open(done) as f:
             done_text = f.read()
-        self.publish_eval("partial", "0,1.5,0.5,1\n1000,40.0,2.0,1\n")
+        earlier = self.publish_eval("partial", "0,1.5,0.5,1\n1000,40.0,2.0,1\n")
+        with open(earlier) as f:
+            earlier_text = f.read()
+        # attempt 1 was published already (an earlier machine's restart): this one is attempt 2
+        self.publish_eval("partial_attempt1", "0,2.5,0.5,1\n")
         run_list = self.write_list(["done %s seed=1 env_steps=2000 eval_every=1000" % TINY,
                                     "partial %s seed=2 env_steps=2000 eval_every=1000" % TINY])
         status = self.status(run_list)
         self.assertEqual(status["done"], "finished on another machine (published logs): 812.2 +- 8.8 at 2000")
         self.assertEqual(status["partial"], "not started here: published logs reach 1000 / 2000 env steps, "
-                                            "their checkpoint is not on this machine (starts afresh)")
+                                            "their checkpoint is not on this machine (starts afresh, keeping "
+                                            "them as partial_attempt2_*)")
         result = self.evidence(run_list)
         self.assertEqual(result.returncode, 0, result.stdout)
         self.assertIn("evidence: done finished on another machine (published logs reach 2000 env steps), skipped",
@@ -143,6 +148,11 @@ class EvidenceTest(unittest.TestCase):
         self.assertFalse(os.path.exists(os.path.join(self.runs, "done")))
         with open(done) as f:
             self.assertEqual(f.read(), done_text, "a skipped run's published logs changed")
+        self.assertIn("evidence: partial's earlier published logs (to 1000 env steps) kept as partial_attempt2_*",
+                      result.stdout)
+        with open(os.path.join(self.publish, "partial_attempt2_eval.csv")) as f:
+            self.assertEqual(f.read(), earlier_text, "the earlier attempt's curve was not kept as it was")
+        self.assertEqual(rows(os.path.join(self.publish, "partial_attempt1_eval.csv"))[-1]["eval_mean"], "2.5")
         self.assertIn("evidence: partial (fresh)", result.stdout)
         self.assertTrue(os.path.isfile(os.path.join(self.runs, "partial", "learner.pt")))
         published = rows(os.path.join(self.publish, "partial_eval.csv"))
