@@ -24,7 +24,8 @@
 #
 # status: one line per run, without touching it: finished (its last
 # evaluation), running (its process, progress and last evaluation),
-# stopped with a checkpoint (where it would resume), or not started.
+# stopped with a checkpoint (where it would resume), or not started; then
+# the last evaluation of each earlier attempt published as NAME_attemptN_*.
 #
 # The trainer: $RLTSC_TRAIN, else rltsc_train of the sourced workspaces,
 # else this tree's build/. A copy of rltsc_train kept outside a workspace
@@ -108,6 +109,15 @@ next_attempt() {  # next_attempt NAME: the first N with no published NAME_attemp
   echo "$n"
 }
 
+earlier_attempts() {  # earlier_attempts NAME: "; earlier attempts: ..." for status, or nothing
+  local n=1 list=""
+  while compgen -G "$PUBLISH/${1}_attempt${n}_*" >/dev/null; do
+    list+="${list:+, }attempt$n $(evaluation_of "$PUBLISH/${1}_attempt${n}_eval.csv")"
+    n=$((n + 1))
+  done
+  [ -z "$list" ] || echo "; earlier attempts (published as ${1}_attemptN_*): $list"
+}
+
 keep_earlier_attempt() {  # keep_earlier_attempt NAME: moves published logs aside before a fresh start
   # A fresh start publishes under the same name when it stops; without this an
   # earlier attempt's longer logs (its checkpoint lost with a machine) would be
@@ -159,7 +169,7 @@ describe() {  # describe NAME SETTINGS: the status line of one run
   else
     state="not started"
   fi
-  printf '%-40s %s\n' "$name" "$state"
+  printf '%-40s %s%s\n' "$name" "$state" "$(earlier_attempts "$name")"
 }
 
 # Everything above defines; main runs once bash has read the whole file, so

@@ -140,7 +140,8 @@ class EvidenceTest(unittest.TestCase):
         self.assertEqual(status["done"], "finished on another machine (published logs): 812.2 +- 8.8 at 2000")
         self.assertEqual(status["partial"], "not started here: published logs reach 1000 / 2000 env steps, "
                                             "their checkpoint is not on this machine (starts afresh, keeping "
-                                            "them as partial_attempt2_*)")
+                                            "them as partial_attempt2_*); earlier attempts (published as "
+                                            "partial_attemptN_*): attempt1 2.5 +- 0.5 at 0")
         result = self.evidence(run_list)
         self.assertEqual(result.returncode, 0, result.stdout)
         self.assertIn("evidence: done finished on another machine (published logs reach 2000 env steps), skipped",
@@ -157,7 +158,10 @@ class EvidenceTest(unittest.TestCase):
         self.assertTrue(os.path.isfile(os.path.join(self.runs, "partial", "learner.pt")))
         published = rows(os.path.join(self.publish, "partial_eval.csv"))
         self.assertEqual(int(published[-1]["env_steps"]), 2000)
-        self.assertTrue(self.status(run_list)["partial"].startswith("finished: "))
+        after = self.status(run_list)["partial"]
+        self.assertTrue(after.startswith("finished: "), after)
+        self.assertTrue(after.endswith("; earlier attempts (published as partial_attemptN_*): "
+                                       "attempt1 2.5 +- 0.5 at 0, attempt2 40.0 +- 2.0 at 1000"), after)
 
     def test_the_published_tables_match_their_logs(self):
         # Every table row of docs/evidence.md that names a run: its bold final figure, its
