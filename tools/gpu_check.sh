@@ -167,14 +167,22 @@ api_check() {
   local include="$work/root/usr/include"
   local version
   version="$(sed -n 's/^#define TORCH_VERSION_\(MAJOR\|MINOR\|PATCH\) //p' \
-    "$include/torch/csrc/api/include/torch/version.h" | paste -sd.)"
-  echo "gpu_check: rltsc_agent/core against libtorch $version ($suite's headers)"
-  export GPU_CHECK_INCLUDE="$include" GPU_CHECK_ERRORS="$work/errors" GPU_CHECK_ROOT="$ROOT"
+    "$include/torch/csrc/api/include/torch/version.h" "$include/torch/headeronly/version.h" 2>/dev/null |
+    head -n 3 | paste -sd.)"
+  # The standard the headers ask for, as the core's CMake picks it
+  # (cmake/torch_cxx_standard.cmake): C++20 from PyTorch 2.12 on.
+  local standard
+  standard="$(sed -n 's/^#error C++\([0-9]*\) or later compatible compiler is required to use ATen.*/\1/p' \
+    "$include/ATen/ATen.h" | head -n 1)"
+  [ "${standard:-0}" -ge 17 ] 2>/dev/null || standard=17
+  echo "gpu_check: rltsc_agent/core against libtorch $version ($suite's headers), C++$standard"
+  export GPU_CHECK_INCLUDE="$include" GPU_CHECK_ERRORS="$work/errors" GPU_CHECK_ROOT="$ROOT" \
+    GPU_CHECK_STD="gnu++$standard"
   # The flags of the catkin build, with the newer headers in place of /usr/include/torch.
   find "$ROOT"/rltsc_agent/core/{src,tools,bench,test} -name '*.cpp' | sort |
     xargs -P "$(nproc)" -I{} bash -c '
       f="$1"
-      if g++ -fsyntax-only -std=gnu++17 -fopenmp -D_GLIBCXX_USE_CXX11_ABI=1 -DNDEBUG -Wall -Wextra \
+      if g++ -fsyntax-only -std="$GPU_CHECK_STD" -fopenmp -D_GLIBCXX_USE_CXX11_ABI=1 -DNDEBUG -Wall -Wextra \
           -DRLTSC_AGENT_TEST_DATA_DIR="\"x\"" -I "$GPU_CHECK_ROOT/rltsc_agent/core/include" \
           -I "$GPU_CHECK_ROOT/rltsc_sim/core/include" -isystem /usr/include/libqhull_r \
           -isystem "$GPU_CHECK_INCLUDE" -isystem "$GPU_CHECK_INCLUDE/torch/csrc/api/include" "$f" \

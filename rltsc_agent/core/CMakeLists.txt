@@ -13,6 +13,8 @@ if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
 endif()
 
 find_package(Torch REQUIRED)
+include(${CMAKE_CURRENT_SOURCE_DIR}/cmake/torch_cxx_standard.cmake)
+rltsc_torch_cxx_standard(rltsc_torch_cxx ${TORCH_INCLUDE_DIRS})
 find_package(yaml-cpp REQUIRED)
 # ATen's at::parallel_for is inline: without OpenMP at compile time it runs
 # its loop on one thread, whatever torch::set_num_threads says. GCC's
@@ -62,6 +64,8 @@ set_target_properties(rltsc_agent_core PROPERTIES POSITION_INDEPENDENT_CODE ON)
 # Adam's per-element sqrt vectorises only where it need not set errno (its argument is never negative).
 set_source_files_properties(src/optimizer.cpp PROPERTIES COMPILE_OPTIONS -fno-math-errno)
 target_include_directories(rltsc_agent_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+# PUBLIC: whatever includes the core's headers includes libtorch's too.
+target_compile_features(rltsc_agent_core PUBLIC cxx_std_${rltsc_torch_cxx})
 target_compile_options(rltsc_agent_core PRIVATE -Wall -Wextra)
 # The config folder is found at run time like the models (find_share_dir).
 file(MAKE_DIRECTORY ${CMAKE_BINARY_DIR}/share/rltsc_agent)
@@ -113,6 +117,7 @@ if(rltsc_agent_core_has_parent)
     list(APPEND rltsc_extra_links ${OpenMP_CXX_LIBRARIES})
   endif()
   set(RLTSC_AGENT_CORE_EXTRA_LINKS "${rltsc_extra_links}" PARENT_SCOPE)
+  set(RLTSC_AGENT_CORE_CXX_STANDARD ${rltsc_torch_cxx} PARENT_SCOPE)
   foreach(dep Torch yaml-cpp)
     set(${dep}_INCLUDE_DIRS "${${dep}_INCLUDE_DIRS}" PARENT_SCOPE)
     set(${dep}_LIBRARIES "${${dep}_LIBRARIES}" PARENT_SCOPE)
