@@ -3,6 +3,7 @@
 #
 #   tools/evidence.sh docs/evidence/state_sac.runs [NAME ...] [key=value ...]
 #   tools/evidence.sh status docs/evidence/state_sac.runs [NAME ...]
+#   tools/evidence.sh publish docs/evidence/state_sac.runs [NAME ...]
 #
 # Each line of a run list is "NAME key=value ..." (rltsc_train settings;
 # '#' starts a comment). A run trains into runs/NAME and logs to
@@ -27,6 +28,11 @@
 # stopped with a checkpoint (where it would resume), or not started; then
 # the last evaluation of each earlier attempt published as NAME_attemptN_*.
 #
+# publish: copies the logs of each run that has any here to docs/evidence/
+# now, running or not (whole rows only), so that a long run's curve so far
+# can be committed without stopping it; never over published logs that
+# reach further (another machine's attempt).
+#
 # The trainer: $RLTSC_TRAIN, else rltsc_train of the sourced workspaces,
 # else this tree's build/. A copy of rltsc_train kept outside a workspace
 # (to pin a long run's binary while the tree is rebuilt) finds the configs
@@ -47,10 +53,10 @@ find_trainer() {  # $RLTSC_TRAIN, then the sourced workspaces, then this tree's 
 TRAIN="$(find_trainer)"
 RUNS="${RLTSC_EVIDENCE_RUNS:-$ROOT/runs}"
 PUBLISH="${RLTSC_EVIDENCE_PUBLISH:-$ROOT/docs/evidence}"
-usage="usage: tools/evidence.sh [status] RUNLIST [NAME ...] [key=value ...]"
+usage="usage: tools/evidence.sh [status|publish] RUNLIST [NAME ...] [key=value ...]"
 action=run
-if [ "${1:-}" = status ]; then
-  action=status
+if [ "${1:-}" = status ] || [ "${1:-}" = publish ]; then
+  action="$1"
   shift
 fi
 [ $# -ge 1 ] || { echo "$usage" >&2; exit 2; }
@@ -63,7 +69,7 @@ extra=()  # key=value settings from the command line, after each run's own
 for word in "$@"; do
   if [[ "$word" == *=* ]]; then extra+=("$word"); else picks+=("$word"); fi
 done
-[ "$action" = status ] && [ ${#extra[@]} -gt 0 ] && { echo "evidence: status takes no settings (${extra[*]})" >&2; exit 2; }
+[ "$action" != run ] && [ ${#extra[@]} -gt 0 ] && { echo "evidence: $action takes no settings (${extra[*]})" >&2; exit 2; }
 selected() {  # selected NAME: whether the command line picks this run
   [ ${#picks[@]} -eq 0 ] || [[ " ${picks[*]} " == *" $1 "* ]]
 }
@@ -77,11 +83,20 @@ for pick in "${picks[@]}"; do
   exit 2
 done
 
+copy_whole_lines() {  # copy_whole_lines FROM TO: FROM as it is now, without a row still being written
+  local snapshot="$2.partial"
+  cp "$1" "$snapshot"
+  if [ -s "$snapshot" ] && [ -n "$(tail -c 1 "$snapshot")" ]; then
+    head -n -1 "$snapshot" >"$snapshot.trimmed" && mv "$snapshot.trimmed" "$snapshot"
+  fi
+  mv "$snapshot" "$2"
+}
+
 publish() {  # copies a run's logs beside the evidence, under its name
   local name="$1" dir="$RUNS/$1"
   mkdir -p "$PUBLISH"
   for file in config.yaml eval.csv train.csv; do
-    [ -f "$dir/$file" ] && cp "$dir/$file" "$PUBLISH/${name}_${file}"
+    if [ -f "$dir/$file" ]; then copy_whole_lines "$dir/$file" "$PUBLISH/${name}_${file}"; fi
   done
   return 0
 }
@@ -97,6 +112,29 @@ target_steps() {  # target_steps SETTINGS: the run's env_steps (its last setting
 
 evaluation_of() {  # evaluation_of EVAL_CSV: "mean +- std at steps" of its last row, or nothing
   last_row "$1" | awk -F, '{printf "%.1f +- %.1f at %d", $2, $3, $1}'
+}
+
+last_train_steps() {  # last_train_steps TRAIN_CSV: env steps of its last whole row, or nothing
+  [ -f "$1" ] || return 0
+  local rows
+  if [ -n "$(tail -c 1 "$1")" ]; then rows="$(head -n -1 "$1")"; else rows="$(cat "$1")"; fi
+  [ "$(wc -l <<<"$rows")" -gt 1 ] && tail -n 1 <<<"$rows" | cut -d, -f1
+  return 0
+}
+
+publish_now() {  # publish_now NAME: the publish action, for a run in any state
+  local name="$1" dir="$RUNS/$1" here there
+  here="$(last_train_steps "$dir/train.csv")"
+  there="$(last_train_steps "$PUBLISH/${name}_train.csv")"
+  if [ -z "$here" ]; then
+    echo "evidence: $name has no logs here, nothing published"
+  elif [ -n "$there" ] && [ "$there" -gt "$here" ]; then
+    # another machine's attempt, or an older copy of runs/: never a shorter curve over a longer one
+    echo "evidence: $name not published: docs' ${name}_train.csv reaches $there env steps, the logs here $here"
+  else
+    publish "$name"
+    echo "evidence: $name published (logged to $here env steps)"
+  fi
 }
 
 published_steps() {  # published_steps NAME: env steps of its last published evaluation, or nothing
@@ -184,6 +222,10 @@ main() {
     selected "$name" || continue
     if [ "$action" = status ]; then
       describe "$name" "$settings"
+      continue
+    fi
+    if [ "$action" = publish ]; then
+      publish_now "$name"
       continue
     fi
     dir="$RUNS/$name"

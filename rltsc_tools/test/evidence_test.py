@@ -86,6 +86,16 @@ class EvidenceTest(unittest.TestCase):
             self.assertEqual(second.returncode, 0, second.stdout)
             self.assertRegex(second.stdout, r"evidence: long is running in another process \(pid \d+\), skipped")
             self.assertIsNone(process.poll(), "the first list ended when a second one started")
+            # Its curve so far, published while it runs: whole rows, a prefix of the run's own.
+            published = self.evidence("publish", run_list, timeout=60)
+            self.assertEqual(published.returncode, 0, published.stdout)
+            self.assertRegex(published.stdout, r"^evidence: long published \(logged to \d+ env steps\)\n$")
+            with open(os.path.join(self.publish, "long_train.csv")) as f:
+                copied = f.read()
+            with open(os.path.join(run, "train.csv")) as f:
+                self.assertTrue(f.read().startswith(copied))
+            self.assertTrue(copied.endswith("\n") and copied.count("\n") >= 2, copied)
+            self.assertIsNone(process.poll(), "publishing stopped the run")
             process.send_signal(signal.SIGINT)  # Ctrl-C to the script alone
             output, _ = process.communicate(timeout=120)
         finally:
@@ -142,6 +152,9 @@ class EvidenceTest(unittest.TestCase):
                                             "their checkpoint is not on this machine (starts afresh, keeping "
                                             "them as partial_attempt2_*); earlier attempts (published as "
                                             "partial_attemptN_*): attempt1 2.5 +- 0.5 at 0")
+        nothing = self.evidence("publish", run_list)
+        self.assertEqual(nothing.stdout, "evidence: done has no logs here, nothing published\n"
+                                         "evidence: partial has no logs here, nothing published\n")
         result = self.evidence(run_list)
         self.assertEqual(result.returncode, 0, result.stdout)
         self.assertIn("evidence: done finished on another machine (published logs reach 2000 env steps), skipped",
@@ -158,6 +171,24 @@ class EvidenceTest(unittest.TestCase):
         self.assertTrue(os.path.isfile(os.path.join(self.runs, "partial", "learner.pt")))
         published = rows(os.path.join(self.publish, "partial_eval.csv"))
         self.assertEqual(int(published[-1]["env_steps"]), 2000)
+        # a row the trainer is still writing is left out
+        with open(os.path.join(self.runs, "partial", "train.csv"), "a") as f:
+            f.write("2500,9,1.")
+        self.assertEqual(self.evidence("publish", run_list, "partial").stdout,
+                         "evidence: partial published (logged to 2000 env steps)\n")
+        published_train = rows(os.path.join(self.publish, "partial_train.csv"))
+        self.assertEqual(published_train[-1]["env_steps"], "2000")
+        # publish never puts a shorter curve over one that reaches further
+        longer = os.path.join(self.publish, "partial_train.csv")
+        with open(longer, "a") as f:
+            f.write("5000,9,1.0,0,0,0,0,0\n")
+        with open(longer) as f:
+            longer_text = f.read()
+        refused = self.evidence("publish", run_list, "partial")
+        self.assertEqual(refused.stdout, "evidence: partial not published: docs' partial_train.csv reaches 5000 "
+                                         "env steps, the logs here 2000\n")
+        with open(longer) as f:
+            self.assertEqual(f.read(), longer_text)
         after = self.status(run_list)["partial"]
         self.assertTrue(after.startswith("finished: "), after)
         self.assertTrue(after.endswith("; earlier attempts (published as partial_attemptN_*): "
@@ -197,10 +228,13 @@ class EvidenceTest(unittest.TestCase):
     def test_bad_input(self):
         result = self.evidence()
         self.assertEqual(result.returncode, 2)
-        self.assertIn("usage: tools/evidence.sh [status] RUNLIST", result.stdout)
+        self.assertIn("usage: tools/evidence.sh [status|publish] RUNLIST", result.stdout)
         result = self.evidence("status", self.write_list(["one %s env_steps=1000" % TINY]), "threads=2")
         self.assertEqual(result.returncode, 2)
         self.assertIn("evidence: status takes no settings (threads=2)", result.stdout)
+        result = self.evidence("publish", self.write_list(["one %s env_steps=1000" % TINY]), "threads=2")
+        self.assertEqual(result.returncode, 2)
+        self.assertIn("evidence: publish takes no settings (threads=2)", result.stdout)
         # A NAME the list lacks (a typo, or a second list where one is taken) is refused, named.
         one = self.write_list(["one %s env_steps=1000" % TINY])
         for args in ((one, "onne"), ("status", one, "onne"), ("status", one, one)):
