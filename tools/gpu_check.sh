@@ -14,9 +14,11 @@
 #                                       translation unit of rltsc_agent/core
 #                                       compiled (syntax only) against the
 #                                       libtorch headers of a newer Debian
-#                                       (SUITE, default trixie: libtorch 2.6),
-#                                       since the GPU machine's PyTorch is 2.x
-#                                       and Debian 12's libtorch is 1.13
+#                                       (SUITE, default trixie: libtorch 2.6;
+#                                       sid: 2.14, C++20), at the standard
+#                                       those headers ask for, since the GPU
+#                                       machine's PyTorch is 2.11 and Debian
+#                                       12's libtorch is 1.13
 #
 # What run does, in this order (the device tool's calls last at most 10
 # minutes: the figures first, the tests last), each step logged to one of
@@ -203,5 +205,5 @@ case "${1:-}" in
   prepare) prepare ;;
   run) shift; run "$@" ;;
   api-check) shift; api_check "$@" ;;
-  *) sed -n '2,38p' "$0"; exit 2 ;;
+  *) sed -n '2,41p' "$0"; exit 2 ;;
 esac
