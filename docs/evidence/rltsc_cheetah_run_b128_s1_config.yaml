@@ -46,4 +46,4 @@ checkpoint_every: 5000
 seed: 1
 output_dir: /work/main/runs/rltsc_cheetah_run_b128_s1
 log_every: 1000
-resume: ""
+resume: /work/main/runs/rltsc_cheetah_run_b128_s1/checkpoint
