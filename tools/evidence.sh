@@ -83,13 +83,14 @@ for pick in "${picks[@]}"; do
   exit 2
 done
 
+whole_rows() {  # whole_rows FILE: its lines, less a last one still being written (no newline yet)
+  if [ -n "$(tail -c 1 "$1")" ]; then head -n -1 "$1"; else cat "$1"; fi
+}
+
 copy_whole_lines() {  # copy_whole_lines FROM TO: FROM as it is now, without a row still being written
   local snapshot="$2.partial"
   cp "$1" "$snapshot"
-  if [ -s "$snapshot" ] && [ -n "$(tail -c 1 "$snapshot")" ]; then
-    head -n -1 "$snapshot" >"$snapshot.trimmed" && mv "$snapshot.trimmed" "$snapshot"
-  fi
-  mv "$snapshot" "$2"
+  whole_rows "$snapshot" >"$snapshot.whole" && mv "$snapshot.whole" "$2" && rm -f "$snapshot"
 }
 
 publish() {  # copies a run's logs beside the evidence, under its name
@@ -117,7 +118,7 @@ evaluation_of() {  # evaluation_of EVAL_CSV: "mean +- std at steps" of its last 
 last_train_steps() {  # last_train_steps TRAIN_CSV: env steps of its last whole row, or nothing
   [ -f "$1" ] || return 0
   local rows
-  if [ -n "$(tail -c 1 "$1")" ]; then rows="$(head -n -1 "$1")"; else rows="$(cat "$1")"; fi
+  rows="$(whole_rows "$1")"
   [ "$(wc -l <<<"$rows")" -gt 1 ] && tail -n 1 <<<"$rows" | cut -d, -f1
   return 0
 }
@@ -148,10 +149,10 @@ next_attempt() {  # next_attempt NAME: the first N with no published NAME_attemp
 }
 
 earlier_attempts() {  # earlier_attempts NAME: "; earlier attempts: ..." for status, or nothing
-  local n=1 list=""
-  while compgen -G "$PUBLISH/${1}_attempt${n}_*" >/dev/null; do
+  local n last list=""
+  last=$(($(next_attempt "$1") - 1))
+  for ((n = 1; n <= last; n++)); do
     list+="${list:+, }attempt$n $(evaluation_of "$PUBLISH/${1}_attempt${n}_eval.csv")"
-    n=$((n + 1))
   done
   [ -z "$list" ] || echo "; earlier attempts (published as ${1}_attemptN_*): $list"
 }
