@@ -170,10 +170,20 @@ mkdir -p "$BUILD"
 case "$cmd" in
   build) build ;;
   train)
+    # A short session by default; the user's args come later and win, and a
+    # settings:= of theirs merges with these settings key by key.
+    quickstart_settings="batch_size=128 eval_episodes=5"
+    args=()
+    for arg in "$@"; do
+      case "$arg" in
+        settings:=*) quickstart_settings+=" ${arg#settings:=}" ;;  # later keys win in the agent
+        *) args+=("$arg") ;;
+      esac
+      [ "$arg" = "rviz:=true" ] && install_packages "${VIZ_PACKAGES[@]}"
+    done
     build; source_workspace
-    # A short session by default; the user's args come later and win.
     exec roslaunch "$ROOT/launch/train.launch" task:=cartpole_swingup mode:=rltsc env_steps:=10000 \
-      settings:="batch_size=128 eval_episodes=5" output_dir:="$ROOT/runs/quickstart" "$@" ;;
+      output_dir:="$ROOT/runs/quickstart" "${args[@]}" settings:="$quickstart_settings" ;;
   train-local)
     build
     exec "$BUILD/devel/lib/rltsc_agent/rltsc_train" task=cartpole_swingup mode=rltsc \

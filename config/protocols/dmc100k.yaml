@@ -14,6 +14,5 @@ settings:
   checkpoint_every: 10000
 slurm:
   time: "1-00:00:00"
-  cpus_per_task: 8
-  gpus: 1
+  cpus_per_task: 8             # CPU nodes; for GPU nodes add gpus: 1 and settings device: cuda
   signal_lead_s: 600

@@ -10,6 +10,7 @@ budget:
   eval_every: 10000
   report_at: [500000]
 settings:
+  device: cuda                # the GPU Slurm gives each run (gpus below); docs/gpu.md
   eval_episodes: 10
   checkpoint_every: 10000
 slurm:

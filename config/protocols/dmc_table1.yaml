@@ -12,6 +12,7 @@ budget:
   eval_every: 10000
   report_at: [100000, 500000]
 settings:                     # rltsc_train keys (config/defaults.yaml), every run
+  device: cuda                # the GPU Slurm gives each run (gpus below); docs/gpu.md
   eval_episodes: 10
   checkpoint_every: 10000
 slurm:

@@ -225,6 +225,43 @@ class EvidenceTest(unittest.TestCase):
             checked += 1
         self.assertGreaterEqual(checked, 15)
 
+    def test_the_readme_results_match_the_logs(self):
+        # The README's results table: each bold final figure is the 100k evaluation of a published
+        # run of that row's task and the column's mode, and each "N at Kk" a run's evaluation at K.
+        published = os.path.join(ROOT, "docs", "evidence")
+        runs = {}  # (task, mode) -> [{env_steps: (mean, std)}, ...]
+        for name in os.listdir(published):
+            if name.endswith("_config.yaml"):
+                with open(os.path.join(published, name)) as f:
+                    config = yaml.safe_load(f)
+                evaluations = rows(os.path.join(published, name[:-len("_config.yaml")] + "_eval.csv"))
+                runs.setdefault((config["task"], config["mode"]), []).append(
+                    {int(r["env_steps"]): (float(r["eval_mean"]), float(r["eval_std"])) for r in evaluations})
+        with open(os.path.join(ROOT, "README.md")) as f:
+            text = f.read()
+        results = text[text.index("## Results"):]
+        table = results[results.index("| task |"):].split("\n\n")[0]
+        header = [cell.strip() for cell in table.splitlines()[0].strip("|").split("|")]
+        columns = {header.index("State-SAC here (batch 512)"): "sac_state", header.index("rltsc here (batch 128)"): "rltsc"}
+        checked = 0
+        for line in table.splitlines()[2:]:
+            cells = [cell.strip() for cell in line.strip().strip("|").split("|")]
+            task = cells[0].strip("`")
+            for column, mode in columns.items():
+                for mean, std in re.findall(r"\*\*([\d.]+) ± ([\d.]+)\*\*", cells[column]):
+                    finals = [curve[100000] for curve in runs.get((task, mode), []) if 100000 in curve]
+                    self.assertTrue(any(abs(m - float(mean)) < 0.051 and abs(d - float(std)) < 0.051
+                                        for m, d in finals), "%s %s: %s ± %s is no run's 100k figure %s"
+                                    % (task, mode, mean, std, finals))
+                    checked += 1
+                for mean, steps in re.findall(r"([\d.]+) at (\d+)k", cells[column]):
+                    at = [curve[int(steps) * 1000][0] for curve in runs.get((task, mode), [])
+                          if int(steps) * 1000 in curve]
+                    self.assertTrue(any(abs(m - float(mean)) < 0.051 for m in at),
+                                    "%s %s: %s at %sk is no run's evaluation %s" % (task, mode, mean, steps, at))
+                    checked += 1
+        self.assertGreaterEqual(checked, 11)
+
     def test_bad_input(self):
         result = self.evidence()
         self.assertEqual(result.returncode, 2)

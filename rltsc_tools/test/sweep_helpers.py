@@ -67,6 +67,7 @@ def eval_at(run_dir, step):
 
 
 def mean_std_text(values):
+    """Mean and sample standard deviation (n - 1), as rltsc_plot and rltsc_sweep report seeds."""
     mean = sum(values) / len(values)
-    std = (sum((v - mean) ** 2 for v in values) / len(values)) ** 0.5
+    std = (sum((v - mean) ** 2 for v in values) / (len(values) - 1)) ** 0.5
     return "%.1f ± %.1f" % (mean, std)

@@ -8,8 +8,9 @@ import tempfile
 import unittest
 
 import rostest
+import yaml
 
-from sweep_helpers import (SWEEP, check_complete_logs, eval_at, last_step, mean_std_text, sweep, wait_for,
+from sweep_helpers import (ROOT, SWEEP, check_complete_logs, eval_at, last_step, mean_std_text, sweep, wait_for,
                            write_protocol)
 
 
@@ -170,6 +171,27 @@ budget: {env_steps: 500000, eval_every: 250000}
         self.refused("tasks: [cartpole_swingup]\nmodes: [sac_state]\nseeds: 1\n"
                      "budget: {env_steps: 2000, eval_every: 1000}\n", "sbatch is not on PATH", env=env,
                      command="submit")
+
+    def test_a_gpu_request_with_a_cpu_device_is_refused(self):
+        body = ("tasks: [cartpole_swingup]\nmodes: [sac_state, rltsc]\nseeds: 1\n"
+                "budget: {env_steps: 2000, eval_every: 1000}\nslurm: {gpus: 1}\n")
+        # Both modes on the CPU of a GPU node: refused, naming the runs and the fix.
+        self.refused(body, "slurm asks for gpus: 1 but device is cpu for cartpole_swingup/rltsc, "
+                     "cartpole_swingup/sac_state", "--dry-run", command="submit")
+        # One mode on cuda is not enough; the other still names itself.
+        self.refused(body.replace("slurm:", "mode_settings: {rltsc: {device: cuda}}\nslurm:"),
+                     "device is cpu for cartpole_swingup/sac_state (", "--dry-run", command="submit")
+        # The command line's --gpus counts too.
+        self.refused(body.replace("slurm: {gpus: 1}", "slurm: {}"), "slurm asks for gpus: 2", "--gpus", "2",
+                     "--dry-run", command="submit")
+
+    def test_the_shipped_gpu_protocols_train_on_the_gpu(self):
+        protocols = os.path.join(ROOT, "config", "protocols")
+        for name in sorted(os.listdir(protocols)):
+            with open(os.path.join(protocols, name)) as f:
+                protocol = yaml.safe_load(f)
+            if (protocol.get("slurm") or {}).get("gpus"):
+                self.assertEqual((protocol.get("settings") or {}).get("device"), "cuda", name)
 
     def test_a_folder_of_another_protocol_is_refused(self):
         body = "tasks: [cartpole_swingup]\nmodes: [sac_state]\nseeds: 1\nbudget: {env_steps: 1000, eval_every: 1000}\n"

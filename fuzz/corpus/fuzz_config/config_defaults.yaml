@@ -1,4 +1,4 @@
-# Common defaults of the learner and trainer (shared/spec/rltsc-algorithm.md).
+# Every key of the learner and trainer, with its default (docs/learner.md).
 # Per-mode files in modes/, then per-task files in tasks/ override these;
 # command-line key=value overrides all.
 mode: rltsc            # curl | rltsc_no_tsc | rltsc | sac_state

@@ -6,7 +6,7 @@
 
 namespace rltsc_agent {
 
-/// Every switch of the learning algorithm (shared/spec/rltsc-algorithm.md),
+/// Every switch of the learning algorithm (docs/learner.md),
 /// with the spec's defaults. YAML keys are the field names, dotted where the
 /// spec groups them (tsc.teacher_grad, aug.subpixel).
 struct AgentConfig {

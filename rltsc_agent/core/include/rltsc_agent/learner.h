@@ -64,7 +64,7 @@ using TwinQ = std::pair<torch::Tensor, torch::Tensor>;
 /// Used for the current critic's q_j and for the target critic's V'_j.
 TwinQ teacher_student_average(const TwinQ& on_student, const TwinQ& on_teacher);
 
-/// TSC-SAC (and its ablation modes) as in shared/spec/rltsc-algorithm.md.
+/// TSC-SAC (and its ablation modes) as docs/learner.md describes them.
 ///
 /// Optimisers:
 /// - contrastive_step=separate (CURL): `critic` (critic heads, student
