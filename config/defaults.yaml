@@ -36,6 +36,10 @@ aug:                  # modes/curl.yaml overrides these for curl mode
   pad: 4              # pixels of replicate padding, also the shift range
 actor_head: own               # own (CURL: Linear+LayerNorm of its own on the detached conv output) | shared
 contrastive_step: separate    # separate (CURL: an Adam for the TD loss, one for InfoNCE) | joint
+# one_pass: one forward pass serves the critic and InfoNCE | curl (curl mode:
+# CURL's order, fresh passes for the actor and InfoNCE, InfoNCE stepped by two Adams)
+update_order: one_pass
+log_prob_squash: exact        # the policy's tanh correction: exact | curl (CURL's log(relu(1 - tanh^2) + 1e-6))
 
 # --- where and how fast it runs (no effect on what is computed, beyond rounding)
 device: cpu           # cpu | cuda | cuda:N (docs/gpu.md)

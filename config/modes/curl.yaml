@@ -5,3 +5,7 @@
 aug:
   subpixel: false
   pad: 8
+# CURL's update step for step (docs/learner.md): its order of steps and its
+# two Adams on InfoNCE, and its tanh correction of the log-probability.
+update_order: curl
+log_prob_squash: curl

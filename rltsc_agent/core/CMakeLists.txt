@@ -59,6 +59,7 @@ add_library(rltsc_agent_core STATIC
   src/fused_conv.cpp
   src/conv_weight_grad.cpp
   src/update_sections.cpp
+  src/peer_check.cpp
 )
 set_target_properties(rltsc_agent_core PROPERTIES POSITION_INDEPENDENT_CODE ON)
 # Adam's per-element sqrt vectorises only where it need not set errno (its argument is never negative).
@@ -130,6 +131,12 @@ target_link_libraries(rltsc_train PRIVATE rltsc_agent_core)
 add_executable(rltsc_play tools/play.cpp)
 target_link_libraries(rltsc_play PRIVATE rltsc_agent_core)
 
+add_executable(rltsc_peer_dump tools/peer_dump.cpp)
+target_link_libraries(rltsc_peer_dump PRIVATE rltsc_agent_core)
+
+add_executable(rltsc_precision_check tools/precision_check.cpp)
+target_link_libraries(rltsc_precision_check PRIVATE rltsc_agent_core)
+
 add_executable(rltsc_learner_bench bench/learner_bench.cpp)
 target_link_libraries(rltsc_learner_bench PRIVATE rltsc_agent_core)
 
@@ -144,7 +151,8 @@ set(RLTSC_AGENT_CORE_TEST_SOURCES
   ${CMAKE_CURRENT_SOURCE_DIR}/test/test_trainer.cpp
   ${CMAKE_CURRENT_SOURCE_DIR}/test/test_checkpoint.cpp
   ${CMAKE_CURRENT_SOURCE_DIR}/test/test_offline_evaluation.cpp
-  ${CMAKE_CURRENT_SOURCE_DIR}/test/test_deployment.cpp)
+  ${CMAKE_CURRENT_SOURCE_DIR}/test/test_deployment.cpp
+  ${CMAKE_CURRENT_SOURCE_DIR}/test/test_peer_check.cpp)
 # Checked-in files the tests read (a checkpoint of an earlier version).
 set(RLTSC_AGENT_CORE_TEST_DEFINITIONS RLTSC_AGENT_TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/test/data")
 if(rltsc_agent_core_has_parent)

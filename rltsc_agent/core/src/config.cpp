@@ -105,6 +105,8 @@ const std::vector<std::pair<std::string, Field>>& fields() {
       {"aug.pad", field(a, &A::aug_pad, "aug.pad")},
       {"actor_head", field(a, &A::actor_head, "actor_head")},
       {"contrastive_step", field(a, &A::contrastive_step, "contrastive_step")},
+      {"update_order", field(a, &A::update_order, "update_order")},
+      {"log_prob_squash", field(a, &A::log_prob_squash, "log_prob_squash")},
       {"encoder_chunk", field(a, &A::encoder_chunk, "encoder_chunk")},
       {"bf16", field(a, &A::bf16, "bf16")},
       {"channels_last", field(a, &A::channels_last, "channels_last")},
@@ -229,6 +231,13 @@ void AgentConfig::validate() const {
           "actor_head must be own or shared, not '" + actor_head + "'");
   require(contrastive_step == "separate" || contrastive_step == "joint",
           "contrastive_step must be separate or joint, not '" + contrastive_step + "'");
+  require(update_order == "one_pass" || update_order == "curl",
+          "update_order must be one_pass or curl, not '" + update_order + "'");
+  require(
+      update_order != "curl" || (mode == "curl" && actor_head == "own" && contrastive_step == "separate"),
+      "update_order=curl is CURL's update: it needs mode=curl, actor_head=own and contrastive_step=separate");
+  require(log_prob_squash == "exact" || log_prob_squash == "curl",
+          "log_prob_squash must be exact or curl, not '" + log_prob_squash + "'");
   require(device == "cpu" || device.rfind("cuda", 0) == 0, "device must be cpu or cuda[:N]");
   require(batch_size > 1, "batch_size must be > 1 (InfoNCE needs negatives)");
   require(replay_capacity > batch_size, "replay_capacity must exceed batch_size");
@@ -348,11 +357,9 @@ ResolvedConfig resolve_config(const std::string& config_dir, const std::vector<s
 }
 
 std::vector<std::pair<std::string, std::string>> legacy_defaults() {
-  return {{"actor_head", "shared"},
-          {"contrastive_step", "joint"},
-          {"bf16_mlp", "false"},
-          {"fused_conv", "false"},
-          {"conv_weight_grad", "false"}};
+  return {{"actor_head", "shared"},    {"contrastive_step", "joint"}, {"bf16_mlp", "false"},
+          {"fused_conv", "false"},     {"conv_weight_grad", "false"}, {"update_order", "one_pass"},
+          {"log_prob_squash", "exact"}};
 }
 
 std::string to_yaml(const ResolvedConfig& config) {

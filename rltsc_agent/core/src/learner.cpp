@@ -150,6 +150,7 @@ Learner::Learner(const AgentConfig& config, const ObservationSpec& spec, std::ui
                                            config.log_std_min, config.log_std_max));
   initialize_weights(*actor);
   critic->bf16 = target_critic->bf16 = actor->bf16 = config.use_bf16_mlp();
+  actor->curl_log_prob = config.log_prob_squash == "curl";
   if (config.actor_has_own_head()) {
     actor_head = m.register_module("actor_head",
                                    FeatureHead(student_encoder->flat_dim, feature_dim, config.use_bf16()));
@@ -183,6 +184,10 @@ void Learner::build_optimizers() {
     append(contrastive_parameters_, contrastive_group);
     contrastive_opt_ =
         std::make_unique<FusedAdam>(contrastive_parameters_, AdamOptions(config_.contrastive_lr));
+    if (config_.curl_update_order()) {  // CURL's encoder_optimizer, beside its cpc_optimizer
+      curl_encoder_opt_ =
+          std::make_unique<FusedAdam>(student_encoder->parameters(), AdamOptions(config_.contrastive_lr));
+    }
   } else {
     std::vector<OptimizerParamGroup> groups;
     groups.emplace_back(critic_group, std::make_unique<AdamOptions>(config_.critic_lr));
@@ -198,8 +203,10 @@ void Learner::build_optimizers() {
                                            AdamOptions(config_.alpha_lr).betas({config_.alpha_beta1, 0.999}));
 }
 
-torch::Tensor Learner::normal_noise(int64_t rows) {
-  return torch::randn({rows, spec_.action_dim}, generator_).to(device_);
+torch::Tensor Learner::normal_noise(int64_t rows, const char* what) {
+  torch::Tensor noise = torch::randn({rows, spec_.action_dim}, generator_).to(device_);
+  if (on_draw) on_draw(what, noise);
+  return noise;
 }
 
 EncoderOutput Learner::encode_student(const torch::Tensor& obs) {
@@ -240,6 +247,12 @@ AugmentedBatch Learner::augment(const Batch& batch) {
   views.obs_teacher = random_shift(obs, pad, subpixel, generator_, format);
   views.next_obs_student = random_shift(next, pad, subpixel, generator_, format);
   if (config_.tsc()) views.next_obs_teacher = random_shift(next, pad, subpixel, generator_, format);
+  if (on_draw) {
+    on_draw("obs_student", views.obs_student);
+    on_draw("obs_teacher", views.obs_teacher);
+    on_draw("next_obs_student", views.next_obs_student);
+    if (config_.tsc()) on_draw("next_obs_teacher", views.next_obs_teacher);
+  }
   return views;
 }
 
@@ -264,8 +277,8 @@ torch::Tensor Learner::td_target(const AugmentedBatch& views) {
   torch::NoGradGuard no_grad;
   // a' ~ pi(. | o'_s): the actor reads the current student.
   const EncoderOutput next_student = encode_student_view(views.next_obs_student);
-  const PolicyOutput next =
-      actor->forward(policy_input(next_student), normal_noise(next_student.feature.size(0)));
+  const PolicyOutput next = actor->forward(policy_input(next_student),
+                                           normal_noise(next_student.feature.size(0), "td_target_noise"));
   // The target critic reads o'_s through the current student, its EMA copy,
   // or in curl mode the EMA key encoder (CURL's critic_target.encoder).
   const bool ema = config_.tsc_target_encoders == "ema_copy";
@@ -302,7 +315,7 @@ torch::Tensor Learner::critic_loss(const Encodings& h, const AugmentedBatch& vie
   return loss;
 }
 
-torch::Tensor Learner::contrastive_loss(const Encodings& h, UpdateMetrics& m) {
+torch::Tensor Learner::contrastive_loss(const Encodings& h, UpdateMetrics& m, torch::Tensor* logits_out) {
   RECORD_USER_SCOPE("contrastive_loss");
   const bool low = config_.use_bf16_mlp();
   torch::Tensor query = h.student, key;
@@ -313,6 +326,7 @@ torch::Tensor Learner::contrastive_loss(const Encodings& h, UpdateMetrics& m) {
   if (projection) query = mlp_forward(prediction, mlp_forward(projection, query, low), low);
   torch::Tensor logits = query.mm(bilinear_w.mm(key.t()));
   logits = logits - std::get<0>(logits.max(1, true));
+  if (logits_out) *logits_out = logits.detach();
   const torch::Tensor labels =
       torch::arange(logits.size(0), torch::TensorOptions().dtype(torch::kLong).device(device_));
   const torch::Tensor loss = torch::cross_entropy_loss(logits, labels);
@@ -354,23 +368,31 @@ void Learner::step_representation(const torch::Tensor& critic_loss, const torch:
   }
 }
 
+Learner::PolicyLosses Learner::actor_and_alpha_losses(const Encodings& h) {
+  const torch::Tensor critic_feature = h.student.detach();
+  const PolicyOutput policy =
+      actor->forward(policy_input(h), normal_noise(critic_feature.size(0), "actor_noise"));
+  const auto [q1, q2] = critic->forward(critic_feature, policy.action);
+  PolicyLosses losses;
+  losses.actor = (alpha().detach() * policy.log_prob - torch::min(q1, q2)).mean();
+  losses.alpha = (alpha() * (-policy.log_prob - target_entropy_).detach()).mean();
+  losses.log_prob = policy.log_prob;
+  return losses;
+}
+
 void Learner::update_actor_and_alpha(const Encodings& h, UpdateMetrics& m) {
   RECORD_USER_SCOPE("update_actor_and_alpha");
-  const torch::Tensor critic_feature = h.student.detach();
-  const PolicyOutput policy = actor->forward(policy_input(h), normal_noise(critic_feature.size(0)));
-  const auto [q1, q2] = critic->forward(critic_feature, policy.action);
-  const torch::Tensor actor_loss = (alpha().detach() * policy.log_prob - torch::min(q1, q2)).mean();
+  const PolicyLosses losses = actor_and_alpha_losses(h);
   clear_gradients(*actor_opt_);
   // J_pi steps the actor only: its backward stops short of the critic's weights.
-  actor_loss.backward({}, c10::nullopt, false, actor_opt_->param_groups()[0].params());
+  losses.actor.backward({}, c10::nullopt, false, actor_opt_->param_groups()[0].params());
   actor_opt_->step();
 
-  const torch::Tensor alpha_loss = (alpha() * (-policy.log_prob - target_entropy_).detach()).mean();
   clear_gradients(*alpha_opt_);
-  alpha_loss.backward();
+  losses.alpha.backward();
   alpha_opt_->step();
-  m.actor_loss = actor_loss.item<double>();
-  m.alpha_loss = alpha_loss.item<double>();
+  m.actor_loss = losses.actor.item<double>();
+  m.alpha_loss = losses.alpha.item<double>();
   m.actor_updated = true;
 }
 
@@ -391,6 +413,7 @@ void Learner::update_targets() {
 // that SectionTimer (update_sections.h) can tell where an update goes.
 UpdateMetrics Learner::update(const Batch& batch) {
   ++update_count_;
+  if (config_.curl_update_order()) return update_in_curls_order(batch);
   UpdateMetrics m;
   const AugmentedBatch views = augment(batch);
   const Encodings h = encode(views);
@@ -403,11 +426,68 @@ UpdateMetrics Learner::update(const Batch& batch) {
   return m;
 }
 
+Learner::Encodings Learner::fresh_student_encodings(const torch::Tensor& view) {
+  torch::NoGradGuard no_grad;  // the actor's loss reads them detached
+  const EncoderOutput student = encode_student_view(view);
+  Encodings h;
+  h.student = student.feature;
+  h.student_conv = student.conv;
+  return h;
+}
+
+void Learner::step_contrastive_as_curl(const torch::Tensor& contrastive_loss) {
+  RECORD_USER_SCOPE("step_representation");
+  clear_gradients(*contrastive_opt_);  // the student encoder's and W's
+  contrastive_loss.backward();
+  curl_encoder_opt_->step();  // CURL's encoder_optimizer: the encoder alone
+  contrastive_opt_->step();   // its cpc_optimizer: W and the encoder again, on the same gradient
+}
+
+// CURL's update (curl_sac.py's update()), step for step: each part reads the
+// weights the parts before it left. Its schedules run on its train.py's step
+// counter, whose first update comes at step init_steps (even): the actor and
+// the EMAs take part in the first update and every second one after it.
+UpdateMetrics Learner::update_in_curls_order(const Batch& batch) {
+  const int64_t curl_step = config_.init_random_steps + update_count_ - 1;
+  UpdateMetrics m;
+  const AugmentedBatch views = augment(batch);
+  Encodings h;
+  {
+    RECORD_USER_SCOPE("encode");
+    const EncoderOutput student = encode_student_view(views.obs_student);
+    h.student = student.feature;
+    h.student_conv = student.conv;
+  }
+  step_representation(critic_loss(h, views, m), torch::Tensor());
+  if (curl_step % config_.actor_update_every == 0) {
+    update_actor_and_alpha(fresh_student_encodings(views.obs_student), m);
+  }
+  if (curl_step % config_.target_update_every == 0) update_targets();
+  step_contrastive_as_curl(contrastive_loss(encode(views), m));  // the key through the updated EMA
+  m.alpha = alpha().item<double>();
+  return m;
+}
+
+std::map<std::string, torch::Tensor> Learner::named_parameters() const {
+  std::map<std::string, torch::Tensor> out;
+  for (const auto& item : modules_->named_parameters()) out[item.key()] = item.value();
+  return out;
+}
+
+std::vector<std::pair<std::string, const torch::optim::Adam*>> Learner::optimizers() const {
+  std::vector<std::pair<std::string, const torch::optim::Adam*>> out{{"critic", critic_opt_.get()}};
+  if (contrastive_opt_) out.emplace_back("contrastive", contrastive_opt_.get());
+  if (curl_encoder_opt_) out.emplace_back("curl_encoder", curl_encoder_opt_.get());
+  out.emplace_back("actor", actor_opt_.get());
+  out.emplace_back("alpha", alpha_opt_.get());
+  return out;
+}
+
 std::vector<float> Learner::act(const torch::Tensor& observation, bool deterministic) {
   torch::NoGradGuard no_grad;
   const torch::Tensor feature = policy_features(observation.unsqueeze(0));
-  const PolicyOutput out =
-      actor->forward(feature, deterministic ? torch::zeros({1, spec_.action_dim}, device_) : normal_noise(1));
+  const PolicyOutput out = actor->forward(
+      feature, deterministic ? torch::zeros({1, spec_.action_dim}, device_) : normal_noise(1, "act_noise"));
   const torch::Tensor action = (deterministic ? out.mean_action : out.action).to(torch::kCPU).contiguous();
   return std::vector<float>(action.data_ptr<float>(), action.data_ptr<float>() + spec_.action_dim);
 }
@@ -462,6 +542,11 @@ void Learner::save(const std::string& path) const {
     contrastive_opt_->save(contrastive_opt);
     archive.write("contrastive_opt", contrastive_opt);
   }
+  if (curl_encoder_opt_) {
+    torch::serialize::OutputArchive curl_encoder_opt;
+    curl_encoder_opt_->save(curl_encoder_opt);
+    archive.write("curl_encoder_opt", curl_encoder_opt);
+  }
   archive.write("actor_opt", actor_opt);
   archive.write("alpha_opt", alpha_opt);
   // Torch's own file writer aborts the process when a write fails (its
@@ -505,6 +590,11 @@ void Learner::load(const std::string& path) {
       archive.read("contrastive_opt", contrastive_opt);
       fresh.contrastive_opt_->load(contrastive_opt);
     }
+    if (fresh.curl_encoder_opt_) {
+      torch::serialize::InputArchive curl_encoder_opt;
+      archive.read("curl_encoder_opt", curl_encoder_opt);
+      fresh.curl_encoder_opt_->load(curl_encoder_opt);
+    }
     fresh.actor_opt_->load(actor_opt);
     fresh.alpha_opt_->load(alpha_opt);
     fresh.generator_.set_state(generator_state.to(torch::kCPU));
@@ -514,7 +604,9 @@ void Learner::load(const std::string& path) {
   } catch (const std::runtime_error& error) {
     throw std::runtime_error("checkpoint '" + path + "' does not fit: " + error.what());
   }
+  auto observer = std::move(on_draw);  // the caller's, not the fresh learner's (none)
   *this = std::move(fresh);
+  on_draw = std::move(observer);
 }
 
 }  // namespace rltsc_agent

@@ -305,13 +305,23 @@ torch::Tensor squashed_gaussian_log_prob(const torch::Tensor& u, const torch::Te
   return (gaussian - log_jacobian).sum(1, true);
 }
 
+torch::Tensor curl_squashed_gaussian_log_prob(const torch::Tensor& noise, const torch::Tensor& log_std,
+                                              const torch::Tensor& squashed_action) {
+  const torch::Tensor gaussian =
+      (-0.5 * noise.pow(2) - log_std).sum(1, true) - 0.5 * std::log(2.0 * M_PI) * noise.size(1);
+  return gaussian - torch::log(torch::relu(1.0 - squashed_action.pow(2)) + 1e-6).sum(1, true);
+}
+
 PolicyOutput ActorImpl::forward(const torch::Tensor& feature, const torch::Tensor& noise) {
   const auto chunks = mlp_forward(trunk, feature, bf16).chunk(2, 1);
   const torch::Tensor mu = chunks[0];
   const torch::Tensor log_std =
       log_std_min + 0.5 * (log_std_max - log_std_min) * (torch::tanh(chunks[1]) + 1.0);
   const torch::Tensor u = mu + noise * torch::exp(log_std);
-  return {torch::tanh(mu), torch::tanh(u), squashed_gaussian_log_prob(u, mu, log_std)};
+  const torch::Tensor action = torch::tanh(u);
+  if (curl_log_prob)
+    return {torch::tanh(mu), action, curl_squashed_gaussian_log_prob(noise, log_std, action)};
+  return {torch::tanh(mu), action, squashed_gaussian_log_prob(u, mu, log_std)};
 }
 
 void initialize_weights(torch::nn::Module& module) {

@@ -81,6 +81,32 @@ TEST(Config, CurlModeFileGivesCurlsIntegerShifts) {
   EXPECT_EQ(overridden.agent.aug_pad, 4);  // the command line still wins
 }
 
+TEST(Config, CurlModeRunsCurlsUpdateAndSacStateCurlsLogProb) {
+  const auto curl = resolve_config(default_config_dir(), {"mode=curl"});
+  EXPECT_EQ(curl.agent.update_order, "curl");
+  EXPECT_EQ(curl.agent.log_prob_squash, "curl");
+  const auto sac = resolve_config(default_config_dir(), {"mode=sac_state"});
+  EXPECT_EQ(sac.agent.update_order, "one_pass");
+  EXPECT_EQ(sac.agent.log_prob_squash, "curl");
+  const auto rltsc = resolve_config(default_config_dir(), {});
+  EXPECT_EQ(rltsc.agent.update_order, "one_pass");
+  EXPECT_EQ(rltsc.agent.log_prob_squash, "exact");
+  // CURL's order needs CURL's structure; bad values are named.
+  for (const auto& bad : std::vector<std::vector<std::string>>{{"update_order=curl"},
+                                                               {"mode=curl", "actor_head=shared"},
+                                                               {"mode=curl", "contrastive_step=joint"}}) {
+    try {
+      resolve_config(default_config_dir(), bad);
+      ADD_FAILURE() << bad.back() << " was accepted";
+    } catch (const std::invalid_argument& error) {
+      EXPECT_NE(std::string(error.what()).find("update_order=curl is CURL's update"), std::string::npos)
+          << error.what();
+    }
+  }
+  EXPECT_THROW(resolve_config(default_config_dir(), {"update_order=sideways"}), std::invalid_argument);
+  EXPECT_THROW(resolve_config(default_config_dir(), {"log_prob_squash=rough"}), std::invalid_argument);
+}
+
 TEST(Config, CheckpointRunWithoutLaterKeysGetsTheBehaviourOfItsTime) {
   namespace fs = std::filesystem;
   const fs::path run = fs::path(::testing::TempDir()) / "old_run";
@@ -90,6 +116,8 @@ TEST(Config, CheckpointRunWithoutLaterKeysGetsTheBehaviourOfItsTime) {
   const CheckpointRun old = checkpoint_run((run / "checkpoint").string());
   EXPECT_EQ(old.config.agent.actor_head, "shared");
   EXPECT_EQ(old.config.agent.contrastive_step, "joint");
+  EXPECT_EQ(old.config.agent.update_order, "one_pass");
+  EXPECT_EQ(old.config.agent.log_prob_squash, "exact");
   std::ofstream(run / "config.yaml") << "mode: rltsc\nactor_head: own\ncontrastive_step: separate\n";
   const CheckpointRun current = checkpoint_run((run / "checkpoint").string());
   EXPECT_EQ(current.config.agent.actor_head, "own");

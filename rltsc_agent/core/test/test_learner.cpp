@@ -402,6 +402,30 @@ TEST(Learner, EveryModeUpdatesWithFiniteLosses) {
   }
 }
 
+// update_order=curl keeps a third Adam (CURL's encoder_optimizer): a
+// checkpoint carries it, so a resumed learner takes the very next update
+// the uninterrupted one takes.
+TEST(Learner, CurlsOrderResumesWithItsSecondInfoNceAdam) {
+  AgentConfig curl = tiny("curl");
+  curl.update_order = "curl";
+  curl.log_prob_squash = "curl";
+  Learner learner(curl, tiny_spec(), 71);
+  UpdateMetrics first = learner.update(tiny_batch(72));
+  EXPECT_TRUE(first.actor_updated);  // CURL's first update at its even step runs the actor too
+  EXPECT_FALSE(learner.update(tiny_batch(73)).actor_updated);
+  const std::string path = ::testing::TempDir() + "/curl_order.pt";
+  learner.save(path);
+  Learner resumed(curl, tiny_spec(), 0);
+  resumed.load(path);
+  ASSERT_EQ(resumed.optimizers().size(), 5u);  // critic, contrastive, curl_encoder, actor, alpha
+  const Batch batch = tiny_batch(74);
+  const UpdateMetrics a = learner.update(batch), b = resumed.update(batch);
+  EXPECT_EQ(a.critic_loss, b.critic_loss);
+  EXPECT_EQ(a.contrastive_loss, b.contrastive_loss);
+  const auto after = learner.named_parameters(), resumed_after = resumed.named_parameters();
+  for (const auto& [name, value] : after) EXPECT_TRUE(torch::equal(value, resumed_after.at(name))) << name;
+}
+
 // With the weight gradients from the core's loop (auto, where this CPU runs
 // it) and from oneDNN's.
 TEST(Learner, Bf16ChannelsLastUpdateStaysCloseToFp32) {

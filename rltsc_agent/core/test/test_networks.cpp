@@ -37,6 +37,41 @@ TEST(Networks, LogProbSumsOverDimensionsAndStaysFiniteWhenSaturated) {
   EXPECT_TRUE(std::isfinite(joint.item<double>()));  // 1 - tanh(30)^2 underflows in float
 }
 
+TEST(Networks, CurlsLogProbIsItsFormulaAndSaturatesAtItsEpsilon) {
+  // One dimension, eps = 0.5, log_std = -0.4, u = 0.3 + 0.5 exp(-0.4) = 0.63516...:
+  // -eps^2/2 - log_std - log(2 pi)/2 - log(1 - tanh(u)^2 + 1e-6), by hand.
+  const double eps = 0.5, log_std = -0.4, u = 0.3 + eps * std::exp(log_std);
+  const double by_hand =
+      -0.125 + 0.4 - 0.5 * std::log(2 * M_PI) - std::log(1 - std::tanh(u) * std::tanh(u) + 1e-6);
+  const auto curl = curl_squashed_gaussian_log_prob(torch::tensor({{eps}}, torch::kDouble),
+                                                    torch::tensor({{log_std}}, torch::kDouble),
+                                                    torch::tanh(torch::tensor({{u}}, torch::kDouble)));
+  EXPECT_NEAR(curl.item<double>(), by_hand, 1e-12);
+  // Unsaturated, it is the exact density but for the 1e-6 inside the log.
+  const auto exact =
+      squashed_gaussian_log_prob(torch::tensor({{u}}, torch::kDouble), torch::tensor({{0.3}}, torch::kDouble),
+                                 torch::tensor({{log_std}}, torch::kDouble));
+  EXPECT_NEAR(curl.item<double>(), exact.item<double>(), 1e-5);
+  // Saturated (tanh rounds to 1), CURL's Jacobian term stops at -log(1e-6).
+  const auto saturated =
+      curl_squashed_gaussian_log_prob(torch::zeros({1, 1}), torch::zeros({1, 1}), torch::ones({1, 1}));
+  EXPECT_NEAR(saturated.item<double>(), -0.5 * std::log(2 * M_PI) - std::log(1e-6), 1e-3);
+}
+
+TEST(Networks, ActorUsesCurlsLogProbWhenAsked) {
+  torch::manual_seed(3);
+  Actor actor(4, 2, 16, -10, 2);
+  const torch::Tensor feature = torch::randn({5, 4}), noise = torch::randn({5, 2});
+  const PolicyOutput exact = actor->forward(feature, noise);
+  actor->curl_log_prob = true;
+  const PolicyOutput curl = actor->forward(feature, noise);
+  EXPECT_TRUE(torch::equal(exact.action, curl.action));
+  const auto chunks = actor->trunk->forward(feature).chunk(2, 1);
+  const torch::Tensor log_std = -10 + 0.5 * 12 * (torch::tanh(chunks[1]) + 1.0);
+  EXPECT_TRUE(torch::allclose(curl.log_prob, curl_squashed_gaussian_log_prob(noise, log_std, curl.action)));
+  EXPECT_FALSE(torch::equal(curl.log_prob, exact.log_prob));
+}
+
 TEST(Networks, EncoderSizesComeFromADummyForward) {
   Encoder curl(true, 9, 84, 84, 50, 0);
   EXPECT_EQ(curl->flat_dim, 35 * 35 * 32);

@@ -44,6 +44,15 @@ struct AgentConfig {
   /// separate: the TD loss and InfoNCE each step their own Adam (CURL);
   /// joint: one Adam step on J_Q + InfoNCE.
   std::string contrastive_step = "separate";
+  /// one_pass: one forward pass serves the critic and InfoNCE, the actor
+  /// reads its features; curl (curl mode only, CURL's update): critic step,
+  /// then the actor on a fresh pass, the EMAs, then InfoNCE on a fresh pass
+  /// with the key encoder just updated, stepped by two Adams (CURL's
+  /// encoder_optimizer and cpc_optimizer).
+  std::string update_order = "one_pass";
+  /// The policy's tanh correction: exact (2 (log 2 - u - softplus(-2u)))
+  /// or curl (CURL's log(relu(1 - tanh(u)^2) + 1e-6)).
+  std::string log_prob_squash = "exact";
   int encoder_chunk = 0;  ///< run encoders over batches in chunks (0: whole)
   /// CPU bf16 autocast for the encoders: auto | true | false. auto: on where
   /// the CPU computes bf16 natively (cpu_has_native_bf16), where it makes an
@@ -82,6 +91,7 @@ struct AgentConfig {
   bool curl_encoder() const { return mode == "curl"; }
   bool actor_has_own_head() const { return pixels() && actor_head == "own"; }
   bool separate_contrastive_step() const { return pixels() && contrastive_step == "separate"; }
+  bool curl_update_order() const { return update_order == "curl"; }
 
   /// std::invalid_argument unless mode is one of the four.
   void validate_mode() const;

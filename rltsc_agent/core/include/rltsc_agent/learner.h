@@ -2,8 +2,12 @@
 
 #include <torch/torch.h>
 
+#include <functional>
+#include <map>
 #include <memory>
 #include <string>
+#include <utility>
+#include <vector>
 
 #include "rltsc_agent/config.h"
 #include "rltsc_agent/networks.h"
@@ -119,13 +123,20 @@ class Learner {
   TwinQ critic_estimates(const Encodings& h, const torch::Tensor& action);
   /// J_Q = sum_j mean((q_j - y)^2).
   torch::Tensor critic_loss(const Encodings& h, const AugmentedBatch& views, UpdateMetrics& m);
-  torch::Tensor contrastive_loss(const Encodings& h, UpdateMetrics& m);
+  /// InfoNCE over the batch; `logits_out`, if given, receives the logits (row max subtracted).
+  torch::Tensor contrastive_loss(const Encodings& h, UpdateMetrics& m, torch::Tensor* logits_out = nullptr);
   /// Steps the critic and contrastive optimisers on J_Q and InfoNCE (either
   /// may be undefined: no gradient), separately or jointly per the config.
   void step_representation(const torch::Tensor& critic_loss, const torch::Tensor& contrastive_loss);
   /// The actor's input for the encodings of an update (detached from every
   /// encoder).
   torch::Tensor policy_input(const Encodings& h);
+  /// J_pi (the critic heads on the detached critic feature) and J_alpha,
+  /// with the policy's log-probabilities, no step.
+  struct PolicyLosses {
+    torch::Tensor actor, alpha, log_prob;
+  };
+  PolicyLosses actor_and_alpha_losses(const Encodings& h);
   void update_actor_and_alpha(const Encodings& h, UpdateMetrics& m);
   void update_targets();
 
@@ -140,6 +151,17 @@ class Learner {
   const torch::optim::Adam* contrastive_optimizer() const { return contrastive_opt_.get(); }
   /// The actor's (with its own head, if any).
   const torch::optim::Adam& actor_optimizer() const { return *actor_opt_; }
+  /// Every optimiser by name: critic, contrastive (if any), curl_encoder
+  /// (update_order=curl), actor, alpha.
+  std::vector<std::pair<std::string, const torch::optim::Adam*>> optimizers() const;
+  /// Every parameter by its checkpoint name (student_encoder.fc.weight, ...).
+  std::map<std::string, torch::Tensor> named_parameters() const;
+
+  /// Called with each random draw an update makes, by name, when set: the
+  /// views (obs_student, obs_teacher, next_obs_student, next_obs_teacher)
+  /// and the policy noise (td_target_noise, actor_noise; act_noise when
+  /// acting), so that a peer learner can be fed the same ones.
+  std::function<void(const std::string& what, const torch::Tensor& draw)> on_draw;
 
   /// Writes/reads networks, optimisers, counters and RNG state. load()
   /// reads everything into fresh objects first and throws
@@ -163,8 +185,14 @@ class Learner {
   /// The same for an augmented view, already in the encoder's input format.
   EncoderOutput encode_student_view(const torch::Tensor& view);
   torch::Tensor policy_input(const EncoderOutput& student);
-  torch::Tensor normal_noise(int64_t rows);
+  torch::Tensor normal_noise(int64_t rows, const char* what);
   void build_optimizers();
+  /// update_order=curl: CURL's update() (critic, actor on a fresh pass, EMAs,
+  /// InfoNCE on a fresh pass stepped by two Adams).
+  UpdateMetrics update_in_curls_order(const Batch& batch);
+  /// The student's encoding of a view after the critic's step, no gradient.
+  Encodings fresh_student_encodings(const torch::Tensor& view);
+  void step_contrastive_as_curl(const torch::Tensor& contrastive_loss);
 
   AgentConfig config_;
   ObservationSpec spec_;
@@ -173,7 +201,8 @@ class Learner {
   torch::Tensor log_alpha_;
   double target_entropy_;
   std::unique_ptr<torch::optim::Adam> critic_opt_, contrastive_opt_, actor_opt_, alpha_opt_;
-  std::vector<torch::Tensor> contrastive_parameters_;  // what contrastive_opt_ steps
+  std::unique_ptr<torch::optim::Adam> curl_encoder_opt_;  // update_order=curl only
+  std::vector<torch::Tensor> contrastive_parameters_;     // what contrastive_opt_ steps
   at::Generator generator_;
   std::int64_t update_count_ = 0;
 };

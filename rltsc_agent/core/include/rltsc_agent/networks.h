@@ -146,6 +146,8 @@ struct ActorImpl : torch::nn::Module {
   torch::nn::Sequential trunk{nullptr};
   double log_std_min, log_std_max;
   bool bf16 = false;  ///< hidden layers under bf16 autocast (mlp_forward)
+  /// log_prob by CURL's formula (curl_squashed_gaussian_log_prob), else the exact one.
+  bool curl_log_prob = false;
 };
 TORCH_MODULE(Actor);
 
@@ -154,6 +156,13 @@ TORCH_MODULE(Actor);
 /// exact and finite where 1 - tanh^2 underflows.
 torch::Tensor squashed_gaussian_log_prob(const torch::Tensor& u, const torch::Tensor& mu,
                                          const torch::Tensor& log_std);
+
+/// CURL's form of the same density: the Gaussian term on the noise itself,
+/// sum(-eps^2 / 2 - log_std) - (A / 2) log(2 pi), and the Jacobian term
+/// sum log(relu(1 - tanh(u)^2) + 1e-6), which saturates at log(1e-6) where
+/// tanh(u) rounds to +-1.
+torch::Tensor curl_squashed_gaussian_log_prob(const torch::Tensor& noise, const torch::Tensor& log_std,
+                                              const torch::Tensor& squashed_action);
 
 /// Orthogonal Linear weights, delta-orthogonal conv weights (ReLU gain),
 /// zero biases.
