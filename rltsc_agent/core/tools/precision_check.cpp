@@ -77,6 +77,15 @@ UpdateParts take_update(Learner& learner, const Batch& batch) {
   return parts;
 }
 
+// The run's settings in fp32 throughout, or with every bf16 path this CPU's
+// defaults take (bf16 encoders and MLPs, NHWC, the fused convolutions).
+ResolvedConfig with_precision(ResolvedConfig config, bool bf16) {
+  const std::string on = bf16 ? "true" : "false", automatic = bf16 ? "auto" : "false";
+  for (const std::string key : {"bf16", "bf16_mlp", "channels_last"}) apply_setting(config, key, on);
+  for (const std::string key : {"fused_conv", "conv_weight_grad"}) apply_setting(config, key, automatic);
+  return config;
+}
+
 double relative_difference(const torch::Tensor& low, const torch::Tensor& exact) {
   return (low - exact).abs().max().item<double>() / std::max(exact.abs().mean().item<double>(), 1e-12);
 }
@@ -107,23 +116,7 @@ int main(int argc, char** argv) {
   try {
     if (!cpu_has_native_bf16()) throw std::runtime_error("this CPU has no native bf16: nothing to compare");
     const CheckpointRun run = checkpoint_run(checkpoint);
-    ResolvedConfig exact = run.config, low = run.config;
-    for (const auto& [key, value] :
-         std::vector<std::pair<std::string, std::string>>{{"bf16", "false"},
-                                                          {"bf16_mlp", "false"},
-                                                          {"fused_conv", "false"},
-                                                          {"conv_weight_grad", "false"},
-                                                          {"channels_last", "false"}}) {
-      apply_setting(exact, key, value);
-    }
-    for (const auto& [key, value] :
-         std::vector<std::pair<std::string, std::string>>{{"bf16", "true"},
-                                                          {"bf16_mlp", "true"},
-                                                          {"fused_conv", "auto"},
-                                                          {"conv_weight_grad", "auto"},
-                                                          {"channels_last", "true"}}) {
-      apply_setting(low, key, value);
-    }
+    const ResolvedConfig exact = with_precision(run.config, false), low = with_precision(run.config, true);
     prepare_training_process(exact.agent);
     LocalEnvironment env(env_config(run.config));
     const ObservationSpec spec = observation_spec(env.spec(), run.config.agent.frame_stack);
