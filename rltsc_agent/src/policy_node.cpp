@@ -6,6 +6,7 @@
 //                    every image (state: every state message)          (timer)
 //   ~rate            Hz; 0: the trained rate, 1 / (control timestep x action repeat)   (0)
 //   ~max_image_age   s; an older newest observation is stale            (0.5)
+//   ~max_future      s; one stamped further ahead of the clock is not acted on (0.05)
 //   ~stale_action    zero | hold: what is sent while stale              (zero)
 //   ~fit             crop | stretch: how other image sizes become the input   (crop)
 //   ~input_width, ~input_height   the policy's frame size               (84, 84)
@@ -62,6 +63,7 @@ PolicyNodeConfig read_config(const ros::NodeHandle& params) {
   c.settings = {"device=" + params.param<std::string>("device", "cpu"),
                 "threads=" + std::to_string(params.param("threads", 1))};
   c.deployment.max_image_age = params.param("max_image_age", 0.5);
+  c.deployment.max_future = params.param("max_future", 0.05);
   c.deployment.stale_action = parse_stale_action(params.param<std::string>("stale_action", "zero"));
   c.deployment.input_width = params.param("input_width", 84);
   c.deployment.input_height = params.param("input_height", 84);
@@ -189,6 +191,12 @@ class PolicyNode {
       ROS_WARN_THROTTLE(1.0,
                         "rltsc_policy: newest observation is %.3f s old (max %.3f s): sending the %s action",
                         decision.observation_age, config_.deployment.max_image_age,
+                        config_.deployment.stale_action == StaleAction::kZero ? "zero" : "held");
+    } else if (decision.status == PolicyStatus::kAhead) {
+      ROS_WARN_THROTTLE(1.0,
+                        "rltsc_policy: newest observation is stamped %.3f s ahead of this clock (max %.3f s; "
+                        "clock skew or /clock gone back?): sending the %s action",
+                        -decision.observation_age, config_.deployment.max_future,
                         config_.deployment.stale_action == StaleAction::kZero ? "zero" : "held");
     }
     if (decision.status != PolicyStatus::kDisabled) {

@@ -20,6 +20,8 @@ const char* to_string(PolicyStatus status) {
       return "waiting for the first observation";
     case PolicyStatus::kStale:
       return "observation stale";
+    case PolicyStatus::kAhead:
+      return "observation stamped ahead of the clock";
     case PolicyStatus::kDisabled:
       return "disabled";
   }
@@ -46,6 +48,7 @@ DeployedPolicy::DeployedPolicy(const CheckpointRun& run, DeploymentConfig config
       task_spec_(task_spec_of(run.config)),
       frames_(run.config.agent.frame_stack) {
   if (!(config_.max_image_age > 0)) throw std::invalid_argument("max_image_age must be positive");
+  if (!(config_.max_future >= 0)) throw std::invalid_argument("max_future must be zero or positive");
   if (config_.input_width < 1 || config_.input_height < 1)
     throw std::invalid_argument("the policy's input size must be positive");
   rltsc_sim::EnvironmentSpec input = task_spec_;
@@ -110,8 +113,10 @@ PolicyDecision DeployedPolicy::act(double now) {
     decision.status = PolicyStatus::kDisabled;
     return decision;
   }
-  if (!have || decision.observation_age > config_.max_image_age) {
-    decision.status = have ? PolicyStatus::kStale : PolicyStatus::kWaiting;
+  // A stamp from the future is no fresher than an old one: its age is unknown.
+  const bool ahead = have && decision.observation_age < -config_.max_future;
+  if (!have || ahead || decision.observation_age > config_.max_image_age) {
+    decision.status = !have ? PolicyStatus::kWaiting : ahead ? PolicyStatus::kAhead : PolicyStatus::kStale;
     decision.action = stale_action();
     restart();
     return decision;

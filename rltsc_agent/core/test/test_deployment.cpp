@@ -120,6 +120,41 @@ TEST(DeployedPolicy, StaleObservationsGiveTheSafeActionAndActingResumesWithAFres
   }
 }
 
+// A frame stamped ahead of the clock (another host's clock, a /clock that
+// went back) is not fresh: beyond max_future the policy sends the stale
+// action; within it, it acts.
+TEST(DeployedPolicy, AFrameFromTheFutureIsNotActedOn) {
+  const CheckpointRun run = saved_run("rltsc", "future");
+  rltsc_sim::EnvironmentConfig env_config;
+  rltsc_sim::Environment env(env_config);
+  const rltsc_sim::Image frame = env.reset(1).frame;
+  for (const StaleAction mode : {StaleAction::kZero, StaleAction::kHold}) {
+    DeploymentConfig config;
+    config.max_future = 0.05;
+    config.stale_action = mode;
+    DeployedPolicy policy(run, config);
+    policy.observe_frame(frame, 10.0);
+    const PolicyDecision acting = policy.act(10.0);
+    ASSERT_EQ(acting.status, PolicyStatus::kActing);
+    policy.observe_frame(frame, 10.04);  // 0.04 s ahead: within max_future
+    EXPECT_EQ(policy.act(10.0).status, PolicyStatus::kActing);
+    policy.observe_frame(frame, 10.06);  // 0.06 s ahead: refused
+    const PolicyDecision ahead = policy.act(10.0);
+    EXPECT_EQ(ahead.status, PolicyStatus::kAhead);
+    EXPECT_NEAR(ahead.observation_age, -0.06, 1e-9);
+    EXPECT_EQ(ahead.action.size(), 1u);
+    if (mode == StaleAction::kZero) EXPECT_EQ(ahead.action, std::vector<double>{0.0});
+    EXPECT_STREQ(to_string(ahead.status), "observation stamped ahead of the clock");
+    // The clock catches up: acting again.
+    EXPECT_EQ(policy.act(10.07).status, PolicyStatus::kActing);
+  }
+  DeploymentConfig strict;
+  strict.max_future = 0;
+  DeployedPolicy policy(run, strict);
+  policy.observe_frame(frame, 5.001);
+  EXPECT_EQ(policy.act(5.0).status, PolicyStatus::kAhead);
+}
+
 TEST(DeployedPolicy, TheStackAdvancesOncePerActionAndRestartsOnRequest) {
   const CheckpointRun run = saved_run("rltsc", "stack");
   const auto reference = load_learner(run, true);
@@ -208,6 +243,9 @@ TEST(DeployedPolicy, BadObservationsAreRefusedByName) {
   DeploymentConfig zero_age;
   zero_age.max_image_age = 0;
   EXPECT_THROW(DeployedPolicy(saved_run("rltsc", "bad_age"), zero_age), std::invalid_argument);
+  DeploymentConfig negative_future;
+  negative_future.max_future = -0.1;
+  EXPECT_THROW(DeployedPolicy(saved_run("rltsc", "bad_future"), negative_future), std::invalid_argument);
   EXPECT_EQ(parse_stale_action("hold"), StaleAction::kHold);
   EXPECT_THROW(parse_stale_action("brake"), std::invalid_argument);
 }

@@ -26,6 +26,9 @@ StaleAction parse_stale_action(const std::string& name);  ///< "zero" | "hold"
 
 struct DeploymentConfig {
   double max_image_age = 0.5;  ///< s: older observations are stale
+  /// s: an observation stamped further ahead of the clock than this is not
+  /// acted on either (clock skew between hosts, a /clock that jumped back).
+  double max_future = 0.05;
   StaleAction stale_action = StaleAction::kZero;
   int input_width = 84;  ///< the frame size the policy was trained on (rltsc_train: 84)
   int input_height = 84;
@@ -35,6 +38,7 @@ enum class PolicyStatus {
   kActing,    ///< the action is the policy's, on a fresh observation
   kWaiting,   ///< no observation yet: the stale action
   kStale,     ///< the newest observation is older than max_image_age: the stale action
+  kAhead,     ///< the newest observation is stamped over max_future ahead of the clock: the stale action
   kDisabled,  ///< acting is switched off: no action
 };
 const char* to_string(PolicyStatus status);
