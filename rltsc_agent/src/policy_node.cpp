@@ -209,9 +209,16 @@ class PolicyNode {
   }
 
   bool on_enable(std_srvs::SetBool::Request& req, std_srvs::SetBool::Response& res) {
+    const bool was_enabled = policy_.enabled();
     policy_.set_enabled(req.data);
+    // A robot driver holds the newest command: the last one a disabled policy sends is "stop".
+    if (was_enabled && !req.data) {
+      std_msgs::Float64MultiArray stop;
+      stop.data.assign(policy_.task_spec().action_dim, 0.0);
+      command_pub_.publish(stop);
+    }
     res.success = true;
-    res.message = req.data ? "acting" : "disabled: no commands are published";
+    res.message = req.data ? "acting" : "disabled: one zero command sent, then no commands are published";
     ROS_INFO("rltsc_policy: %s", res.message.c_str());
     return true;
   }

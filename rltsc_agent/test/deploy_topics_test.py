@@ -130,11 +130,14 @@ class DeployTopicsTest(unittest.TestCase):
                 time.sleep(0.05)
             resumed = commands.since(time.time() - 0.2)
             self.assertTrue(resumed and all(a != (0.0,) for _, a in resumed), resumed)
-            # ~enable false: no commands at all; true: acting again
+            # ~enable false: one zero command ("stop"), then no commands at all; true: acting again
             enable = rospy.ServiceProxy("/deploy_c/policy/enable", SetBool)
             enable.wait_for_service(10)
+            disabling = time.time()
             self.assertTrue(enable(False).success)
             time.sleep(0.2)
+            last = commands.since(disabling)
+            self.assertTrue(last and last[-1][1] == (0.0,), last)
             off = time.time()
             for k in range(6):
                 pub.publish(image(84, 84, "rgb8", 3, 200 + k))
