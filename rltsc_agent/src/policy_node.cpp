@@ -22,11 +22,13 @@
 
 #include <diagnostic_updater/diagnostic_updater.h>
 #include <rltsc_msgs/EpisodeStart.h>
+#include <ros/callback_queue.h>
 #include <ros/ros.h>
 #include <std_msgs/Float64MultiArray.h>
 #include <std_srvs/SetBool.h>
 
 #include <chrono>
+#include <csignal>
 #include <deque>
 
 #include "rltsc_agent/deployment.h"
@@ -125,6 +127,13 @@ class PolicyNode {
              config_.deployment.stale_action == StaleAction::kZero ? "zero" : "held");
   }
 
+  /// On SIGINT or SIGTERM, before the node goes: the zero command, if acting.
+  void stop_for_shutdown() {
+    if (!policy_.enabled()) return;  // its zero went out when it was disabled
+    send_stop();
+    ROS_INFO("rltsc_policy: shutting down; sent the zero command");
+  }
+
  private:
   std::string run_mode_name() const { return policy_.run_config().agent.mode; }
   static std::string rate_text(double hz) {
@@ -208,15 +217,18 @@ class PolicyNode {
     statistics_.last = decision;
   }
 
+  /// A robot driver holds the newest command: the last one a policy that
+  /// stops acting (disabled, or shutting down) sends is "stop", all zeros.
+  void send_stop() {
+    std_msgs::Float64MultiArray stop;
+    stop.data.assign(policy_.task_spec().action_dim, 0.0);
+    command_pub_.publish(stop);
+  }
+
   bool on_enable(std_srvs::SetBool::Request& req, std_srvs::SetBool::Response& res) {
     const bool was_enabled = policy_.enabled();
     policy_.set_enabled(req.data);
-    // A robot driver holds the newest command: the last one a disabled policy sends is "stop".
-    if (was_enabled && !req.data) {
-      std_msgs::Float64MultiArray stop;
-      stop.data.assign(policy_.task_spec().action_dim, 0.0);
-      command_pub_.publish(stop);
-    }
+    if (was_enabled && !req.data) send_stop();
     res.success = true;
     res.message = req.data ? "acting" : "disabled: one zero command sent, then no commands are published";
     ROS_INFO("rltsc_policy: %s", res.message.c_str());
@@ -258,13 +270,28 @@ class PolicyNode {
 }  // namespace
 }  // namespace rltsc_agent
 
+namespace {
+volatile std::sig_atomic_t stop_signal = 0;
+void on_stop_signal(int signal) { stop_signal = signal; }
+}  // namespace
+
 int main(int argc, char** argv) {
-  ros::init(argc, argv, "policy");
+  // SIGINT and SIGTERM are the node's own: it sends its zero command before it goes.
+  ros::init(argc, argv, "policy", ros::init_options::NoSigintHandler);
+  std::signal(SIGINT, on_stop_signal);
+  std::signal(SIGTERM, on_stop_signal);
   ros::NodeHandle node;
   ros::NodeHandle params("~");
   try {
     rltsc_agent::PolicyNode policy(node, params, rltsc_agent::read_config(params));
-    ros::spin();
+    // As ros::spin(), each callback as soon as it is due, but a signal ends the loop.
+    while (ros::ok() && stop_signal == 0)
+      ros::getGlobalCallbackQueue()->callAvailable(ros::WallDuration(0.05));
+    if (stop_signal != 0) {
+      policy.stop_for_shutdown();
+      ros::WallDuration(0.2).sleep();  // its delivery, before the connections close
+    }
+    ros::shutdown();
   } catch (const std::exception& error) {
     ROS_FATAL("rltsc_policy_node: %s", error.what());
     return 1;

@@ -145,6 +145,16 @@ class DeployTopicsTest(unittest.TestCase):
             self.assertEqual(commands.since(off), [])
             enable(True)
             wait_for(lambda: len(commands.since(off)) > 0, 2.0, "commands after re-enabling")
+            # Stopped while acting (SIGTERM, as roslaunch's end or a kill sends): its last command is "stop".
+            for k in range(6):
+                pub.publish(image(84, 84, "rgb8", 3, 300 + k))
+                time.sleep(0.05)
+            self.assertNotEqual(commands.since(time.time() - 0.2)[-1][1], (0.0,))
+            stopping = time.time()
+            self.assertEqual(policy.stop(), 0, policy.output())
+            time.sleep(0.3)
+            last = commands.since(stopping)
+            self.assertTrue(last and last[-1][1] == (0.0,), last)
         finally:
             policy.stop()
 
