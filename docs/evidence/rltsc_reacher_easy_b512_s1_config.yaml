@@ -35,7 +35,7 @@ bf16_mlp: auto
 fused_conv: auto
 conv_weight_grad: auto
 device: cpu
-threads: 1
+threads: 2
 blas_threads: 1
 task: reacher_easy
 action_repeat: 4
@@ -46,4 +46,4 @@ checkpoint_every: 5000
 seed: 1
 output_dir: /work/main/runs/rltsc_reacher_easy_b512_s1
 log_every: 1000
-resume: ""
+resume: /work/main/runs/rltsc_reacher_easy_b512_s1/checkpoint
