@@ -7,6 +7,8 @@
 //   ~rate            Hz; 0: the trained rate, 1 / (control timestep x action repeat)   (0)
 //   ~max_image_age   s; an older newest observation is stale            (0.5)
 //   ~max_future      s; one stamped further ahead of the clock is not acted on (0.05)
+//   ~stamped_command topic of a stamped copy of each command (sensor_msgs/JointState:
+//                    actuator names, values in effort); empty: none  ("")
 //   ~stale_action    zero | hold: what is sent while stale              (zero)
 //   ~fit             crop | stretch: how other image sizes become the input   (crop)
 //   ~input_width, ~input_height   the policy's frame size               (84, 84)
@@ -24,6 +26,7 @@
 #include <rltsc_msgs/EpisodeStart.h>
 #include <ros/callback_queue.h>
 #include <ros/ros.h>
+#include <sensor_msgs/JointState.h>
 #include <std_msgs/Float64MultiArray.h>
 #include <std_srvs/SetBool.h>
 
@@ -45,6 +48,7 @@ struct PolicyNodeConfig {
   FitMode fit = FitMode::kCrop;
   bool enabled = true;
   double diagnostic_period = 1.0;
+  std::string stamped_command;  ///< topic of a stamped copy of each command; empty: none
   std::vector<std::string> settings;
   DeploymentConfig deployment;
 };
@@ -62,6 +66,7 @@ PolicyNodeConfig read_config(const ros::NodeHandle& params) {
   c.fit = parse_fit_mode(params.param<std::string>("fit", "crop"));
   c.enabled = params.param("enabled", true);
   c.diagnostic_period = params.param("diagnostic_period", 1.0);
+  c.stamped_command = params.param<std::string>("stamped_command", "");
   c.settings = {"device=" + params.param<std::string>("device", "cpu"),
                 "threads=" + std::to_string(params.param("threads", 1))};
   c.deployment.max_image_age = params.param("max_image_age", 0.5);
@@ -106,6 +111,9 @@ class PolicyNode {
         updater_(node, params) {
     policy_.set_enabled(config_.enabled);
     command_pub_ = node.advertise<std_msgs::Float64MultiArray>("command", 10);
+    if (!config_.stamped_command.empty()) {
+      stamped_pub_ = node.advertise<sensor_msgs::JointState>(config_.stamped_command, 10);
+    }
     if (policy_.pixels()) {
       observation_sub_ = node.subscribe("image", 2, &PolicyNode::on_image, this);
     } else {
@@ -208,21 +216,27 @@ class PolicyNode {
                         -decision.observation_age, config_.deployment.max_future,
                         config_.deployment.stale_action == StaleAction::kZero ? "zero" : "held");
     }
-    if (decision.status != PolicyStatus::kDisabled) {
-      std_msgs::Float64MultiArray command;
-      command.data = decision.action;
-      command_pub_.publish(command);
-    }
+    if (decision.status != PolicyStatus::kDisabled) publish_command(decision.action);
     statistics_.add(ms, decision.status != PolicyStatus::kDisabled);
     statistics_.last = decision;
   }
 
   /// A robot driver holds the newest command: the last one a policy that
   /// stops acting (disabled, or shutting down) sends is "stop", all zeros.
-  void send_stop() {
-    std_msgs::Float64MultiArray stop;
-    stop.data.assign(policy_.task_spec().action_dim, 0.0);
-    command_pub_.publish(stop);
+  void send_stop() { publish_command(std::vector<double>(policy_.task_spec().action_dim, 0.0)); }
+
+  /// The command, and its stamped copy (~stamped_command) by which a driver
+  /// can judge its age: the actuators' names, the values in `effort`.
+  void publish_command(const std::vector<double>& action) {
+    std_msgs::Float64MultiArray command;
+    command.data = action;
+    command_pub_.publish(command);
+    if (!stamped_pub_) return;
+    sensor_msgs::JointState stamped;
+    stamped.header.stamp = ros::Time::now();
+    stamped.name = policy_.task_spec().actuator_names;
+    stamped.effort = action;
+    stamped_pub_.publish(stamped);
   }
 
   bool on_enable(std_srvs::SetBool::Request& req, std_srvs::SetBool::Response& res) {
@@ -260,7 +274,7 @@ class PolicyNode {
   DeployedPolicy policy_;
   diagnostic_updater::Updater updater_;
   PolicyStatistics statistics_;
-  ros::Publisher command_pub_;
+  ros::Publisher command_pub_, stamped_pub_;
   ros::Subscriber observation_sub_, episode_sub_;
   ros::ServiceServer enable_srv_;
   ros::Timer timer_;

@@ -17,7 +17,7 @@ import rostest
 from deploy_helpers import PolicyNode, make_checkpoint, wait_for
 from diagnostic_msgs.msg import DiagnosticArray
 from rosgraph_msgs.msg import Log
-from sensor_msgs.msg import Image
+from sensor_msgs.msg import Image, JointState
 from std_msgs.msg import Float64MultiArray
 from std_srvs.srv import SetBool
 
@@ -110,7 +110,10 @@ class DeployTopicsTest(unittest.TestCase):
     def test_c_stale_images_give_the_safe_action_and_acting_resumes(self):
         commands = Commands("/deploy_c/command")
         # 20 Hz timer, stale after 0.3 s: the zero action within 0.35 s (+ delivery)
-        policy = PolicyNode("/deploy_c", self.checkpoint, rate=20, max_image_age=0.3, stale_action="zero", threads=1)
+        stamped = []
+        rospy.Subscriber("/deploy_c/command_stamped", JointState, lambda msg: stamped.append(msg), queue_size=1000)
+        policy = PolicyNode("/deploy_c", self.checkpoint, rate=20, max_image_age=0.3, stale_action="zero", threads=1,
+                            stamped_command="command_stamped")
         try:
             pub = self.connect("/deploy_c", commands)
             self.assertTrue(all(a == (0.0,) for _, a in commands.since(0)))  # waiting: zeros
@@ -155,6 +158,14 @@ class DeployTopicsTest(unittest.TestCase):
             time.sleep(0.3)
             last = commands.since(stopping)
             self.assertTrue(last and last[-1][1] == (0.0,), last)
+            # The stamped copy: one per command, the actuator's name, the same values, stamps in order.
+            values = [tuple(m.effort) for m in stamped]
+            self.assertEqual(values[-len(last):], [a for _, a in last])
+            self.assertGreater(len(stamped), 40)
+            self.assertTrue(all(list(m.name) == ["slide"] for m in stamped), stamped[0].name)
+            stamps = [m.header.stamp.to_sec() for m in stamped]
+            self.assertEqual(stamps, sorted(stamps))
+            self.assertLess(abs(stamps[-1] - stopping), 2.0)
         finally:
             policy.stop()
 
