@@ -256,12 +256,17 @@ AugmentedBatch Learner::augment(const Batch& batch) {
   return views;
 }
 
-Learner::Encodings Learner::encode(const AugmentedBatch& views) {
-  RECORD_USER_SCOPE("encode");
+Learner::Encodings Learner::student_encodings(const torch::Tensor& view) {
+  const EncoderOutput student = encode_student_view(view);
   Encodings h;
-  const EncoderOutput student = encode_student_view(views.obs_student);
   h.student = student.feature;
   h.student_conv = student.conv;
+  return h;
+}
+
+Learner::Encodings Learner::encode(const AugmentedBatch& views) {
+  RECORD_USER_SCOPE("encode");
+  Encodings h = student_encodings(views.obs_student);
   if (!config_.pixels()) return h;
   if (config_.tsc() && config_.tsc_teacher_grad) {
     h.teacher = teacher_encoder->forward_input(views.obs_teacher);
@@ -426,15 +431,6 @@ UpdateMetrics Learner::update(const Batch& batch) {
   return m;
 }
 
-Learner::Encodings Learner::fresh_student_encodings(const torch::Tensor& view) {
-  torch::NoGradGuard no_grad;  // the actor's loss reads them detached
-  const EncoderOutput student = encode_student_view(view);
-  Encodings h;
-  h.student = student.feature;
-  h.student_conv = student.conv;
-  return h;
-}
-
 void Learner::step_contrastive_as_curl(const torch::Tensor& contrastive_loss) {
   RECORD_USER_SCOPE("step_representation");
   clear_gradients(*contrastive_opt_);  // the student encoder's and W's
@@ -454,13 +450,16 @@ UpdateMetrics Learner::update_in_curls_order(const Batch& batch) {
   Encodings h;
   {
     RECORD_USER_SCOPE("encode");
-    const EncoderOutput student = encode_student_view(views.obs_student);
-    h.student = student.feature;
-    h.student_conv = student.conv;
+    h = student_encodings(views.obs_student);
   }
   step_representation(critic_loss(h, views, m), torch::Tensor());
   if (curl_step % config_.actor_update_every == 0) {
-    update_actor_and_alpha(fresh_student_encodings(views.obs_student), m);
+    Encodings fresh;
+    {
+      torch::NoGradGuard no_grad;  // the actor's loss reads them detached
+      fresh = student_encodings(views.obs_student);
+    }
+    update_actor_and_alpha(fresh, m);
   }
   if (curl_step % config_.target_update_every == 0) update_targets();
   step_contrastive_as_curl(contrastive_loss(encode(views), m));  // the key through the updated EMA

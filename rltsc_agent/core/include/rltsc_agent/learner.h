@@ -190,8 +190,8 @@ class Learner {
   /// update_order=curl: CURL's update() (critic, actor on a fresh pass, EMAs,
   /// InfoNCE on a fresh pass stepped by two Adams).
   UpdateMetrics update_in_curls_order(const Batch& batch);
-  /// The student's encoding of a view after the critic's step, no gradient.
-  Encodings fresh_student_encodings(const torch::Tensor& view);
+  /// The student's feature and conv output of a view (no teacher).
+  Encodings student_encodings(const torch::Tensor& view);
   void step_contrastive_as_curl(const torch::Tensor& contrastive_loss);
 
   AgentConfig config_;
