@@ -164,6 +164,7 @@ run_tests() {
   /usr/bin/python3 "$ROOT/.ci/count_results.py" "$results"
 }
 
+SIGINT_TIMEOUT_S="${RLTSC_SIGINT_TIMEOUT:-60}"
 cmd="${1:-train}"
 shift || true
 mkdir -p "$BUILD"
@@ -182,14 +183,16 @@ case "$cmd" in
       [ "$arg" = "rviz:=true" ] && install_packages "${VIZ_PACKAGES[@]}"
     done
     build; source_workspace
-    exec roslaunch "$ROOT/launch/train.launch" task:=cartpole_swingup mode:=rltsc env_steps:=10000 \
+    # Ctrl-C: the agent finishes its update, then writes the checkpoint (a full
+    # pixel replay is ~2.2 GB, 1-7 s here); roslaunch's default 15 s is short.
+    exec roslaunch --sigint-timeout="$SIGINT_TIMEOUT_S" "$ROOT/launch/train.launch" task:=cartpole_swingup mode:=rltsc env_steps:=10000 \
       output_dir:="$ROOT/runs/quickstart" "${args[@]}" settings:="$quickstart_settings" ;;
   train-local)
     build
     exec "$BUILD/devel/lib/rltsc_agent/rltsc_train" task=cartpole_swingup mode=rltsc \
       env_steps=10000 batch_size=128 eval_every=10000 eval_episodes=5 log_every=1000 \
       output_dir="$ROOT/runs/quickstart_local" "$@" ;;
-  eval) build; source_workspace; exec roslaunch "$ROOT/launch/eval.launch" "$@" ;;
+  eval) build; source_workspace; exec roslaunch --sigint-timeout="$SIGINT_TIMEOUT_S" "$ROOT/launch/eval.launch" "$@" ;;
   play) build; exec "$BUILD/devel/lib/rltsc_agent/rltsc_play" "$@" ;;
   demo) build; source_workspace; exec roslaunch "$ROOT/launch/sim_demo.launch" "$@" ;;
   viz)

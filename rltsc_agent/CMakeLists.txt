@@ -27,7 +27,7 @@ catkin_package(INCLUDE_DIRS include core/include LIBRARIES rltsc_agent_core rlts
 # The core's outputs go where catkin looks for them.
 set_target_properties(rltsc_agent_core PROPERTIES
   ARCHIVE_OUTPUT_DIRECTORY ${CATKIN_DEVEL_PREFIX}/${CATKIN_PACKAGE_LIB_DESTINATION})
-set_target_properties(rltsc_train rltsc_play rltsc_peer_dump rltsc_precision_check rltsc_learner_bench PROPERTIES
+set_target_properties(rltsc_train rltsc_play rltsc_peer_dump rltsc_precision_check rltsc_learner_bench rltsc_checkpoint_bench PROPERTIES
   RUNTIME_OUTPUT_DIRECTORY ${CATKIN_DEVEL_PREFIX}/${CATKIN_PACKAGE_BIN_DESTINATION})
 
 # The ROS layer: simulator nodes as environment sources, and the node.
@@ -68,7 +68,7 @@ endforeach()
 install(TARGETS rltsc_agent_core rltsc_agent_ros
   ARCHIVE DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
   LIBRARY DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION})
-install(TARGETS rltsc_agent_node rltsc_policy_node rltsc_train rltsc_play rltsc_peer_dump rltsc_precision_check rltsc_learner_bench rltsc_deploy_bench
+install(TARGETS rltsc_agent_node rltsc_policy_node rltsc_train rltsc_play rltsc_peer_dump rltsc_precision_check rltsc_learner_bench rltsc_checkpoint_bench rltsc_deploy_bench
   rltsc_agent_bench RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
 install(DIRECTORY include/ core/include/ DESTINATION ${CATKIN_GLOBAL_INCLUDE_DESTINATION})
 install(DIRECTORY ../launch ../config DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINATION})

@@ -56,6 +56,7 @@ add_library(rltsc_agent_core STATIC
   src/offline_evaluation.cpp
   src/deployment.cpp
   src/trainer.cpp
+  src/trainer_checkpoint.cpp
   src/fused_conv.cpp
   src/conv_weight_grad.cpp
   src/update_sections.cpp
@@ -139,6 +140,9 @@ target_link_libraries(rltsc_precision_check PRIVATE rltsc_agent_core)
 
 add_executable(rltsc_learner_bench bench/learner_bench.cpp)
 target_link_libraries(rltsc_learner_bench PRIVATE rltsc_agent_core)
+
+add_executable(rltsc_checkpoint_bench bench/checkpoint_bench.cpp)
+target_link_libraries(rltsc_checkpoint_bench PRIVATE rltsc_agent_core)
 
 set(RLTSC_AGENT_CORE_TEST_SOURCES
   ${CMAKE_CURRENT_SOURCE_DIR}/test/test_config.cpp

@@ -21,17 +21,23 @@ torch::Tensor policy_observation(bool pixels, const FrameStack& frames, const rl
 }
 
 EvalResult evaluate_policy(Learner& learner, EnvironmentSource& source, int frame_stack, int episodes,
-                           const std::function<std::uint64_t(int)>& seed_of, const StepObserver& observe) {
+                           const std::function<std::uint64_t(int)>& seed_of, const StepObserver& observe,
+                           const std::function<bool()>& stop) {
   const bool pixels = learner.config().pixels();
+  auto check_stop = [&] {
+    if (stop && stop()) throw EvaluationStopped("evaluation on '" + source.name() + "' stopped");
+  };
   std::vector<double> returns;
   FrameStack frames(frame_stack);
   for (int e = 0; e < episodes; ++e) {
     try {
+      check_stop();
       rltsc_sim::TimeStep step = source.reset(seed_of(e));
       if (pixels) frames.start(step.frame);
       if (observe) observe(e, step, {});
       double total = 0;
       while (!step.last()) {
+        check_stop();
         const std::vector<float> a = learner.act(policy_observation(pixels, frames, step), true);
         const std::vector<double> action(a.begin(), a.end());
         step = source.step(action);

@@ -243,4 +243,18 @@ Batch concatenate(const std::vector<Batch>& parts) {
   return out;
 }
 
+Batch sample_across(const std::vector<const ReplayBuffer*>& buffers, int batch_size, std::mt19937_64& rng) {
+  if (buffers.size() == 1) return buffers.front()->sample(batch_size, rng);
+  std::vector<double> sizes;
+  for (const ReplayBuffer* buffer : buffers) sizes.push_back(static_cast<double>(buffer->size()));
+  std::discrete_distribution<int> pick(sizes.begin(), sizes.end());
+  std::vector<int> counts(buffers.size(), 0);
+  for (int i = 0; i < batch_size; ++i) ++counts[pick(rng)];
+  std::vector<Batch> parts;
+  for (size_t b = 0; b < buffers.size(); ++b) {
+    if (counts[b] > 0) parts.push_back(buffers[b]->sample(counts[b], rng));
+  }
+  return concatenate(parts);
+}
+
 }  // namespace rltsc_agent

@@ -3,12 +3,11 @@
 #include <ATen/record_function.h>
 
 #include <chrono>
+#include <exception>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <future>
-
-#include "rltsc_agent/checkpoint.h"
 
 namespace rltsc_agent {
 rltsc_sim::EnvironmentConfig env_config(const ResolvedConfig& c) {
@@ -105,6 +104,7 @@ std::vector<double> Trainer::choose_action(const Stream& stream) {
 }
 
 void Trainer::start_episode(Stream& stream, std::optional<std::uint64_t> seed) {
+  stream.needs_reset = true;  // until the reset is through: a checkpoint meanwhile keeps no episode
   stream.step = stream.source->reset(seed);
   stream.episode_return = 0;
   stream.needs_reset = false;
@@ -115,26 +115,17 @@ void Trainer::start_episode(Stream& stream, std::optional<std::uint64_t> seed) {
 
 Batch Trainer::sample_batch() {
   RECORD_USER_SCOPE("sample_batch");
-  const int batch_size = config_.agent.batch_size;
-  if (streams_.size() == 1) return streams_.front().buffer->sample(batch_size, run_.rng);
-  // Uniform over all stored transitions: streams in proportion to their sizes.
-  std::vector<double> sizes;
-  for (const Stream& stream : streams_) sizes.push_back(static_cast<double>(stream.buffer->size()));
-  std::discrete_distribution<int> pick(sizes.begin(), sizes.end());
-  std::vector<int> counts(streams_.size(), 0);
-  for (int i = 0; i < batch_size; ++i) ++counts[pick(run_.rng)];
-  std::vector<Batch> parts;
-  for (size_t s = 0; s < streams_.size(); ++s) {
-    if (counts[s] > 0) parts.push_back(streams_[s].buffer->sample(counts[s], run_.rng));
-  }
-  return concatenate(parts);
+  std::vector<const ReplayBuffer*> buffers;
+  for (const Stream& stream : streams_) buffers.push_back(stream.buffer.get());
+  return sample_across(buffers, config_.agent.batch_size, run_.rng);
 }
 
 EvalResult Trainer::evaluate() {
   // Evaluation episodes have their own seeds, apart from training's.
   const std::uint64_t base = 1000003ULL * (config_.train.seed + 1) + 1000ULL * run_.eval_index;
-  const EvalResult result = evaluate_policy(*learner_, *eval_source_, config_.agent.frame_stack,
-                                            config_.train.eval_episodes, [base](int e) { return base + e; });
+  const EvalResult result =
+      evaluate_policy(*learner_, *eval_source_, config_.agent.frame_stack, config_.train.eval_episodes,
+                      [base](int e) { return base + e; }, {}, [this] { return stop_requested_.load(); });
   ++run_.eval_index;
   return result;
 }
@@ -234,55 +225,50 @@ void Trainer::agent_step() {
       start_episode(stream, std::nullopt);
       continue;
     } catch (const std::runtime_error& error) {
+      stream.needs_reset = true;  // its episode is gone with it
       throw SourceFailed("training source '" + stream.source->name() + "': " + error.what());
     }
     record_step(stream, actions[s]);
   }
 }
 
-EvalResult Trainer::run() {
+bool Trainer::open_run() {
   const std::string& dir = config_.train.output_dir;
   std::filesystem::create_directories(dir);
-  const bool resuming = !config_.train.resume.empty();
-  if (resuming) {
+  const bool fresh = config_.train.resume.empty();
+  if (fresh) {
+    log_ = RunLog::start(dir);
+  } else {
     load_checkpoint(config_.train.resume);
     eta_origin_steps_ = run_.env_steps;
-  } else {
-    log_ = RunLog::start(dir);
   }
-  {
-    std::ofstream config_file(dir + "/config.yaml");
-    config_file << to_yaml(config_);
-    config_file.close();
-    if (!config_file)
-      throw std::runtime_error("writing '" + dir + "/config.yaml' failed (disk full or not writable)");
-  }
+  std::ofstream config_file(dir + "/config.yaml");
+  config_file << to_yaml(config_);
+  config_file.close();
+  if (!config_file) throw std::runtime_error("writing '" + dir + "/config.yaml' failed (disk full or not writable)");
   std::printf("resolved config:\n%s", to_yaml(config_).c_str());
   if (config_.agent.pixels()) std::printf("encoders: %s\n", encoder_precision(config_.agent).c_str());
+  return fresh;
+}
 
-  const auto start = Clock::now();
-  auto elapsed = [&] { return std::chrono::duration<double>(Clock::now() - start).count(); };
-  if (!resuming) {
+void Trainer::train_to_end(bool fresh, const std::function<double()>& elapsed) {
+  if (fresh) {
+    run_.next_checkpoint = config_.train.checkpoint_every;
     // Stream s starts from seed + s: one seed, distinct streams.
     for (size_t s = 0; s < streams_.size(); ++s) start_episode(streams_[s], config_.train.seed + s);
-    run_evaluation();
-    report_progress(elapsed());
-    run_.next_checkpoint = config_.train.checkpoint_every;
   }
   for (Stream& stream : streams_) {
     if (stream.needs_reset) start_episode(stream, std::nullopt);
   }
+  // Due at step 0, and on resume when a fault or a stop interrupted it.
+  if (run_.env_steps >= run_.next_eval) {
+    run_evaluation();
+    report_progress(elapsed());
+  }
   long next_log = (run_.env_steps / config_.train.log_every + 1) * config_.train.log_every;
   while (run_.env_steps < config_.train.env_steps && !stop_requested_) {
     const bool random_phase = run_.agent_steps < config_.agent.init_random_steps;
-    try {
-      agent_step();
-    } catch (const SourceFailed& failure) {
-      // Every transition stored so far is kept; a stop (Ctrl-C) often takes the simulators too.
-      save_checkpoint(dir + "/checkpoint");
-      if (stop_requested_) break;
-      throw;
-    }
+    agent_step();
     if (random_phase && run_.agent_steps >= config_.agent.init_random_steps) {
       eta_origin_steps_ = run_.env_steps;
       eta_origin_seconds_ = elapsed();
@@ -293,7 +279,7 @@ EvalResult Trainer::run() {
     }
     if (config_.train.checkpoint_every > 0 && run_.env_steps >= run_.next_checkpoint &&
         run_.env_steps < config_.train.env_steps) {
-      save_checkpoint(dir + "/checkpoint");
+      save_checkpoint(config_.train.output_dir + "/checkpoint");
       run_.next_checkpoint += config_.train.checkpoint_every;
     }
     if (run_.env_steps >= next_log) {
@@ -301,75 +287,42 @@ EvalResult Trainer::run() {
       next_log += config_.train.log_every;
     }
   }
-  if (stop_requested_) {
-    save_checkpoint(dir + "/checkpoint");
-    std::printf("stopped at %ld environment steps; checkpoint in %s/checkpoint\n", run_.env_steps,
-                dir.c_str());
-    return run_.last_eval;
-  }
+  if (stop_requested_) return;
   if (run_.next_eval != run_.env_steps + config_.train.eval_every) run_evaluation();  // off-schedule end
-  // learner.pt marks a finished run (rltsc_sweep, tools/evidence.sh): never a partial one.
-  learner_->save(dir + "/learner.pt.tmp");
-  std::filesystem::rename(dir + "/learner.pt.tmp", dir + "/learner.pt");
+}
+
+EvalResult Trainer::run() {
+  const std::string& dir = config_.train.output_dir;
+  const bool fresh = open_run();
+  const auto start = Clock::now();
+  auto elapsed = [&] { return std::chrono::duration<double>(Clock::now() - start).count(); };
+  // Every way out below writes the checkpoint once: finished, stopped (Ctrl-C
+  // anywhere, often taking the simulators with it) or failed (a simulator in
+  // training, evaluation or a reset; a log that cannot be written).
+  std::exception_ptr failure;
+  try {
+    train_to_end(fresh, elapsed);
+  } catch (const std::exception&) {
+    if (!stop_requested_) failure = std::current_exception();
+  }
+  const bool finished = !failure && !stop_requested_;
+  if (finished) {
+    // learner.pt marks a finished run (rltsc_sweep, tools/evidence.sh): never a partial one.
+    learner_->save(dir + "/learner.pt.tmp");
+    std::filesystem::rename(dir + "/learner.pt.tmp", dir + "/learner.pt");
+  }
   save_checkpoint(dir + "/checkpoint");
-  report_progress(elapsed());
+  if (failure) {
+    std::fprintf(stderr, "training failed at %ld environment steps; checkpoint in %s/checkpoint\n",
+                 run_.env_steps, dir.c_str());
+    std::rethrow_exception(failure);
+  }
+  if (finished) {
+    report_progress(elapsed());
+  } else {
+    std::printf("stopped at %ld environment steps; checkpoint in %s/checkpoint\n", run_.env_steps, dir.c_str());
+  }
   return run_.last_eval;
-}
-
-void Trainer::save_checkpoint(const std::string& dir) {
-  RECORD_USER_SCOPE("save_checkpoint");
-  RunState state = run_;
-  state.train_log_bytes = log_ ? log_->train_bytes() : 0;
-  state.eval_log_bytes = log_ ? log_->eval_bytes() : 0;
-  state.streams.clear();
-  std::vector<const ReplayBuffer*> buffers;
-  for (const Stream& stream : streams_) {
-    StreamState saved;
-    saved.episode_return = stream.episode_return;
-    saved.state = stream.step.state;
-    if (stream.source->restorable()) saved.environment = stream.source->save_state();
-    state.streams.push_back(std::move(saved));
-    buffers.push_back(stream.buffer.get());
-  }
-  write_checkpoint(dir, *learner_, buffers, state);
-}
-
-void Trainer::load_checkpoint(const std::string& dir) {
-  // Everything is read into fresh objects first: a bad file changes nothing.
-  auto learner = std::make_unique<Learner>(
-      config_.agent, observation_spec(eval_source_->spec(), config_.agent.frame_stack), 0);
-  std::vector<std::unique_ptr<ReplayBuffer>> buffers;
-  std::vector<ReplayBuffer*> targets;
-  for (size_t s = 0; s < streams_.size(); ++s) {
-    buffers.push_back(make_buffer());
-    targets.push_back(buffers.back().get());
-  }
-  RunState state = read_checkpoint(dir, *learner, targets, config_.train.eval_every);
-  // Sources last: restoring one is the only step that changes something outside.
-  for (size_t s = 0; s < streams_.size(); ++s) {
-    Stream& stream = streams_[s];
-    const std::optional<rltsc_sim::EnvironmentState>& saved = state.streams[s].environment;
-    stream.needs_reset = !(saved && stream.source->restorable());
-    if (stream.needs_reset) continue;
-    try {
-      stream.source->restore_state(*saved);
-      if (config_.agent.pixels()) stream.frames.assign(saved->frames);
-    } catch (const std::invalid_argument& error) {
-      throw std::runtime_error("'" + dir + "/trainer.state' is for another task: " + error.what());
-    }
-  }
-  learner_ = std::move(learner);
-  for (size_t s = 0; s < streams_.size(); ++s) {
-    Stream& stream = streams_[s];
-    stream.buffer = std::move(buffers[s]);
-    stream.episode_return = state.streams[s].episode_return;
-    stream.step = rltsc_sim::TimeStep();
-    stream.step.state = state.streams[s].state;
-  }
-  log_ = RunLog::resume(config_.train.output_dir, state.train_log_bytes, state.eval_log_bytes);
-  state.streams.clear();  // live in streams_ from here on
-  run_ = std::move(state);
-  std::printf("resumed from %s at %ld environment steps\n", dir.c_str(), run_.env_steps);
 }
 
 }  // namespace rltsc_agent

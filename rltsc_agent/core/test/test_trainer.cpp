@@ -6,6 +6,7 @@
 #include <sstream>
 #include <tuple>
 
+#include "rltsc_agent/checkpoint.h"
 #include "rltsc_agent/run_log.h"
 #include "rltsc_agent/trainer.h"
 #include "rltsc_agent/update_sections.h"
@@ -409,6 +410,176 @@ TEST(Trainer, SeveralTrainingSourcesShareOneRunDeterministically) {
   const auto first = run(::testing::TempDir() + "/two_streams_a");
   const auto second = run(::testing::TempDir() + "/two_streams_b");
   EXPECT_EQ(first, second);
+}
+
+}  // namespace
+}  // namespace rltsc_agent
+
+namespace rltsc_agent {
+namespace {
+
+// An in-process environment whose n-th reset or step runs `fault` first:
+// throw, or request a stop as a signal handler would (and then throw, as a
+// ROS source does when the simulators go down with the session).
+class FaultySource : public EnvironmentSource {
+ public:
+  explicit FaultySource(std::function<void(const std::string& call, int count)> fault)
+      : inner_(local_config()), fault_(std::move(fault)) {}
+  const rltsc_sim::EnvironmentSpec& spec() const override { return inner_.spec(); }
+  rltsc_sim::TimeStep reset(std::optional<std::uint64_t> seed) override {
+    fault_("reset", ++resets_);
+    return inner_.reset(seed);
+  }
+  rltsc_sim::TimeStep step(const std::vector<double>& action) override {
+    fault_("step", ++steps_);
+    return inner_.step(action);
+  }
+  bool restorable() const override { return true; }
+  rltsc_sim::EnvironmentState save_state() const override { return inner_.save_state(); }
+  void restore_state(const rltsc_sim::EnvironmentState& state) override { inner_.restore_state(state); }
+  std::string name() const override { return "faulty"; }
+
+ private:
+  LocalEnvironment inner_;
+  std::function<void(const std::string&, int)> fault_;
+  int resets_ = 0, steps_ = 0;
+};
+
+RunState checkpointed_state(const std::string& dir) {
+  std::ifstream in(dir + "/checkpoint/trainer.state", std::ios::binary);
+  return read_run_state(in, dir, 1200);
+}
+
+// The tiny run with `fault` in its training source (or its evaluation source).
+std::unique_ptr<Trainer> faulty_run(const std::string& dir, bool in_evaluation,
+                                    std::function<void(const std::string&, int)> fault) {
+  std::filesystem::remove_all(dir);
+  std::vector<std::unique_ptr<EnvironmentSource>> training;
+  std::unique_ptr<EnvironmentSource> evaluation = std::make_unique<LocalEnvironment>(local_config());
+  auto faulty = std::make_unique<FaultySource>(std::move(fault));
+  if (in_evaluation) {
+    evaluation = std::move(faulty);
+    training.push_back(std::make_unique<LocalEnvironment>(local_config()));
+  } else {
+    training.push_back(std::move(faulty));
+  }
+  return std::make_unique<Trainer>(tiny_run("sac_state", dir), std::move(training), std::move(evaluation));
+}
+
+struct SimulatorGone : std::runtime_error {
+  SimulatorGone() : std::runtime_error("simulator gone") {}
+};
+
+// A fault at each point of a run (cartpole: 125 agent steps an episode, an
+// evaluation at 0 and every 1200 environment steps = 150 agent steps, one
+// episode each), then a resume: it ends where an uninterrupted run ends,
+// losing nothing but the step in progress.
+class KillPoint : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    std::filesystem::remove_all(reference_dir());
+    reference_returns() = Trainer(tiny_run("sac_state", reference_dir())).run().returns;
+  }
+  static std::vector<double>& reference_returns() {
+    static std::vector<double> returns;
+    return returns;
+  }
+  static std::string reference_dir() { return ::testing::TempDir() + "/kill_reference"; }
+  static EvalResult resume(const std::string& dir) {
+    return Trainer(tiny_run("sac_state", dir, {"resume=" + dir + "/checkpoint"})).run();
+  }
+  static std::string eval_log(const std::string& dir) { return read_file(dir + "/eval.csv"); }
+};
+
+TEST_F(KillPoint, FailureInEvaluationKeepsTrainingAndTheEvaluationIsRepeated) {
+  const std::string dir = ::testing::TempDir() + "/kill_eval_failure";
+  // The second evaluation (at 1200) loses its simulator at its 40th step.
+  auto trainer = faulty_run(dir, true, [](const std::string& call, int n) {
+    if (call == "step" && n == 125 + 40) throw SimulatorGone();
+  });
+  EXPECT_THROW(trainer->run(), SimulatorGone);
+  EXPECT_EQ(trainer->checkpoints_written(), 1);
+  const RunState saved = checkpointed_state(dir);
+  EXPECT_EQ(saved.env_steps, 1200);
+  EXPECT_EQ(saved.agent_steps, 150);  // every training step before it
+  EXPECT_EQ(saved.next_eval, 1200);   // still due
+  EXPECT_EQ(count_lines(dir + "/eval.csv"), 2);  // header and step 0 only
+  EXPECT_FALSE(std::filesystem::exists(dir + "/learner.pt"));
+  // Same seeds, same networks, same training stream: the run an uninterrupted one is.
+  EXPECT_EQ(resume(dir).returns, reference_returns());
+  EXPECT_EQ(eval_log(dir), eval_log(reference_dir()));
+  EXPECT_EQ(without_rates(read_file(dir + "/train.csv")), without_rates(read_file(reference_dir() + "/train.csv")));
+}
+
+TEST_F(KillPoint, StopDuringEvaluationCheckpointsOnceAndTheResumeIsTheUninterruptedRun) {
+  const std::string dir = ::testing::TempDir() + "/kill_eval_stop";
+  Trainer* running = nullptr;
+  auto trainer = faulty_run(dir, true, [&](const std::string& call, int n) {
+    if (call == "step" && n == 125 + 10) running->request_stop();
+  });
+  running = trainer.get();
+  trainer->run();  // a stop is no failure
+  EXPECT_EQ(trainer->checkpoints_written(), 1);
+  EXPECT_EQ(checkpointed_state(dir).next_eval, 1200);
+  resume(dir);
+  EXPECT_EQ(eval_log(dir), eval_log(reference_dir()));
+  EXPECT_EQ(without_rates(read_file(dir + "/train.csv")), without_rates(read_file(reference_dir() + "/train.csv")));
+}
+
+TEST_F(KillPoint, FailureInATrainingResetKeepsTheWholeEpisode) {
+  const std::string dir = ::testing::TempDir() + "/kill_reset_failure";
+  auto trainer = faulty_run(dir, false, [](const std::string& call, int n) {
+    if (call == "reset" && n == 2) throw SimulatorGone();  // after the first episode's 125 steps
+  });
+  EXPECT_THROW(trainer->run(), SimulatorGone);
+  EXPECT_EQ(trainer->checkpoints_written(), 1);
+  const RunState saved = checkpointed_state(dir);
+  EXPECT_EQ(saved.agent_steps, 125);
+  EXPECT_EQ(saved.episode, 1);
+  EXPECT_FALSE(saved.streams.front().environment.has_value());  // no episode to continue
+  resume(dir);
+  const RunState finished = checkpointed_state(dir);
+  EXPECT_EQ(finished.env_steps, 2400);
+  EXPECT_EQ(finished.agent_steps, 300);
+  EXPECT_EQ(count_lines(dir + "/eval.csv"), 4);  // 0, 1200, 2400: each once
+}
+
+TEST_F(KillPoint, StopDuringATrainingResetCheckpointsOnce) {
+  const std::string dir = ::testing::TempDir() + "/kill_reset_stop";
+  Trainer* running = nullptr;
+  auto trainer = faulty_run(dir, false, [&](const std::string& call, int n) {
+    if (call != "reset" || n != 2) return;
+    running->request_stop();
+    throw SimulatorGone();  // the simulators go down with the session
+  });
+  running = trainer.get();
+  trainer->run();
+  EXPECT_EQ(trainer->checkpoints_written(), 1);
+  EXPECT_EQ(checkpointed_state(dir).agent_steps, 125);
+  resume(dir);
+  EXPECT_EQ(checkpointed_state(dir).agent_steps, 300);
+}
+
+TEST_F(KillPoint, FailureInATrainingStepLosesOnlyThatStep) {
+  const std::string dir = ::testing::TempDir() + "/kill_step_failure";
+  auto trainer = faulty_run(dir, false, [](const std::string& call, int n) {
+    if (call == "step" && n == 200) throw SimulatorGone();
+  });
+  EXPECT_THROW(trainer->run(), SourceFailed);
+  EXPECT_EQ(trainer->checkpoints_written(), 1);
+  const RunState saved = checkpointed_state(dir);
+  EXPECT_EQ(saved.agent_steps, 199);
+  EXPECT_EQ(saved.updates, 200 - 150);  // the failed step's update was made and is kept
+  resume(dir);
+  EXPECT_EQ(checkpointed_state(dir).env_steps, 2400);
+}
+
+TEST_F(KillPoint, FinishedRunWritesOneCheckpoint) {
+  const std::string dir = ::testing::TempDir() + "/kill_none";
+  auto trainer = faulty_run(dir, false, [](const std::string&, int) {});
+  trainer->run();
+  EXPECT_EQ(trainer->checkpoints_written(), 1);  // checkpoint_every is past the end
+  EXPECT_TRUE(std::filesystem::exists(dir + "/learner.pt"));
 }
 
 }  // namespace

@@ -2,6 +2,7 @@
 
 #include <cstdint>
 #include <functional>
+#include <stdexcept>
 #include <vector>
 
 #include "rltsc_agent/environment_source.h"
@@ -26,12 +27,19 @@ torch::Tensor policy_observation(bool pixels, const FrameStack& frames, const rl
 using StepObserver =
     std::function<void(int episode, const rltsc_sim::TimeStep& step, const std::vector<double>& action)>;
 
+/// Thrown by evaluate_policy when its `stop` says so: the evaluation is
+/// abandoned between two steps.
+struct EvaluationStopped : std::runtime_error {
+  using std::runtime_error::runtime_error;
+};
+
 /// `episodes` episodes of the learner's deterministic policy on unshifted
 /// observations from `source`; episode e starts from seed_of(e). An episode
 /// the source loses (EpisodeInterrupted) is run again with its seed (an
-/// observer sees it again from its reset).
+/// observer sees it again from its reset). `stop`, asked before every reset
+/// and step: true abandons the evaluation (EvaluationStopped).
 EvalResult evaluate_policy(Learner& learner, EnvironmentSource& source, int frame_stack, int episodes,
                            const std::function<std::uint64_t(int)>& seed_of,
-                           const StepObserver& observe = {});
+                           const StepObserver& observe = {}, const std::function<bool()>& stop = {});
 
 }  // namespace rltsc_agent

@@ -77,4 +77,9 @@ class ReplayBuffer {
   std::int64_t written_ = 0;                 // absolute entries written
 };
 
+/// `batch_size` transitions drawn uniformly over all those stored in
+/// `buffers` (one per training stream): each buffer in proportion to its
+/// size. One buffer: its own sample, the same draws.
+Batch sample_across(const std::vector<const ReplayBuffer*>& buffers, int batch_size, std::mt19937_64& rng);
+
 }  // namespace rltsc_agent

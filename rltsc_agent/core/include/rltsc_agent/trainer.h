@@ -50,11 +50,14 @@ class Trainer {
           std::unique_ptr<EnvironmentSource> evaluation);
 
   /// Runs to train.env_steps, or until request_stop(); returns the last
-  /// evaluation. Either way the checkpoint is written before it returns. A
-  /// source that fails for good: checkpoint, then SourceFailed.
+  /// evaluation. Every exit writes the checkpoint exactly once: finished,
+  /// stopped (during a step, a reset or an evaluation) or failed; a failure
+  /// (SourceFailed for a training source, the source's own error from an
+  /// evaluation or a reset) is rethrown after it. An evaluation that a stop
+  /// or a failure cut short is run again first thing on resume.
   EvalResult run();
   /// Safe from a signal handler: run() checkpoints and returns after the
-  /// agent step in progress.
+  /// agent step in progress, or between two steps of an evaluation.
   void request_stop() { stop_requested_ = true; }
   bool stop_requested() const { return stop_requested_; }
   /// Called at every progress line and after every evaluation; replaces
@@ -66,6 +69,8 @@ class Trainer {
 
   /// Writes the checkpoint folder `dir` (write_checkpoint).
   void save_checkpoint(const std::string& dir);
+  /// Checkpoints this trainer has written whole.
+  int checkpoints_written() const { return checkpoints_written_; }
   /// Continues from a checkpoint folder. Throws std::runtime_error naming
   /// the file if anything is missing, truncated or of another run's shape;
   /// nothing is changed then.
@@ -85,10 +90,18 @@ class Trainer {
     FrameStack frames{0};
     rltsc_sim::TimeStep step;
     double episode_return = 0;
-    bool needs_reset = false;  ///< resumed from a checkpoint without its source state
+    /// No episode to continue: resumed without the source's state, the source
+    /// failed, or its reset has not come back yet.
+    bool needs_reset = false;
   };
 
   void check_sources() const;
+  /// The output folder, the log and config.yaml; loads train.resume. True
+  /// for a fresh run.
+  bool open_run();
+  /// Starts or continues the streams and trains to the end or a stop; throws
+  /// what fails.
+  void train_to_end(bool fresh, const std::function<double()>& elapsed);
   std::unique_ptr<ReplayBuffer> make_buffer() const;
   std::vector<double> choose_action(const Stream& stream);
   void start_episode(Stream& stream, std::optional<std::uint64_t> seed);
@@ -115,6 +128,7 @@ class Trainer {
   long eta_origin_steps_ = 0;
   double eta_origin_seconds_ = 0;
   long reported_steps_ = -1;
+  int checkpoints_written_ = 0;
 };
 
 }  // namespace rltsc_agent
