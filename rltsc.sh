@@ -30,7 +30,7 @@ PACKAGES=(
   g++ cmake make pkg-config
   catkin catkin-tools ros-core-dev ros-core rosbash rosout ros-message-generation ros-message-runtime python3-setuptools
   python3-rostest python3-roslaunch python3-rosbag python3-rostopic python3-rosservice
-  python3-rosnode python3-rosparam python3-matplotlib python3-yaml
+  python3-rosnode python3-rosgraph python3-rosparam python3-matplotlib python3-yaml
   python3-rospy libroscpp-dev librosbag-dev librosbag-storage-dev libtf2-ros-dev libtf2-dev libtf2-msgs-dev
   libsensor-msgs-dev libgeometry-msgs-dev libstd-msgs-dev libstd-srvs-dev
   libcv-bridge-dev libdiagnostic-updater-dev python3-numpy

@@ -15,6 +15,7 @@
   <arg name="settings" default="" doc="more settings, 'key=value key=value' (config/defaults.yaml)"/>
   <arg name="settings_file" default="" doc="a YAML of settings (nested maps for dotted keys), loaded as the agent's private params"/>
   <arg name="sim_timeout" default="30" doc="seconds the agent waits for a simulator that went away"/>
+  <arg name="service_timeout" default="10" doc="seconds the agent gives each service call before it treats the simulator as gone"/>
   <arg name="rviz" default="false" doc="watch sim_0's camera and tf"/>
   <arg name="publish_clock" default="$(arg rviz)" doc="sim_0 publishes /clock: the session runs on sim time"/>
   <arg name="record" default="false" doc="record sim_0's episodes to rosbags in output_dir/bags"/>
@@ -47,6 +48,7 @@
     <param name="num_simulators" value="$(arg num_sims)"/>
     <param name="eval_simulator" value="sim_eval"/>
     <param name="sim_timeout" value="$(arg sim_timeout)"/>
+    <param name="service_timeout" value="$(arg service_timeout)"/>
     <param name="task" value="$(arg task)"/>
     <param name="mode" value="$(arg mode)"/>
     <param name="seed" value="$(arg seed)"/>

@@ -30,6 +30,8 @@
   <test_depend>rostopic</test_depend>
   <test_depend>rosservice</test_depend>
   <test_depend>rosparam</test_depend>
+  <test_depend>rosnode</test_depend>
+  <test_depend>rosgraph</test_depend>
   <!-- train_remote.launch: roslaunch's <machine> connects over ssh (paramiko) -->
   <exec_depend>python3-paramiko</exec_depend>
   <!-- tools/remote_session.py: a second host in a network namespace with sshd -->

@@ -24,6 +24,7 @@ keys:
   rosbag: [python3-rosbag]
   rostest: [python3-rostest, python3-roslaunch]
   rosnode: [python3-rosnode]
+  rosgraph: [python3-rosgraph]
   rostopic: [python3-rostopic]
   rosservice: [python3-rosservice]
   rosparam: [python3-rosparam]

@@ -66,11 +66,12 @@ int main(int argc, char** argv) {
         std::vector<std::unique_ptr<EnvironmentSource>> in_process, through_ros;
         for (int i = 0; i < n; ++i) {
           in_process.push_back(std::make_unique<LocalEnvironment>(local));
-          through_ros.push_back(std::make_unique<RosEnvironment>("sim_" + std::to_string(i), 30, never));
+          through_ros.push_back(
+              std::make_unique<RosEnvironment>("sim_" + std::to_string(i), SimulatorWaits(), never));
         }
         const double a = measure(config, std::move(in_process), std::make_unique<LocalEnvironment>(local));
-        const double b =
-            measure(config, std::move(through_ros), std::make_unique<RosEnvironment>("sim_eval", 30, never));
+        const double b = measure(config, std::move(through_ros),
+                                 std::make_unique<RosEnvironment>("sim_eval", SimulatorWaits(), never));
         std::printf("%-5d %12.0f %12.0f %8.3f\n", n, a, b, b / a);
         std::fflush(stdout);
       }

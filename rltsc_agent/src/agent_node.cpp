@@ -5,6 +5,7 @@
 //   ~num_simulators  without ~simulators: sim_0 ... sim_<n-1>  (1)
 //   ~eval_simulator  namespace of the evaluation simulator    ("sim_eval")
 //   ~sim_timeout     seconds to wait for a simulator          (30)
+//   ~service_timeout deadline of every service call, seconds  (10)
 //   ~checkpoint      act/eval: a checkpoint folder or learner.pt
 //   ~episodes        eval: episodes (10); act: episodes, 0 = until shutdown
 //   ~config_dir      defaults.yaml and tasks/                 (the package's config/)
@@ -201,9 +202,13 @@ class TrainingDiagnostics {
     }
     std::vector<std::string> missing;
     for (const std::string& sim : simulators_) {
-      const bool up = ros::service::exists(ros::names::resolve(sim) + "/step", false);
-      status.add("simulator " + sim, up ? "reachable" : "NOT REACHABLE");
-      if (!up) missing.push_back(sim);
+      const bool listed = ros::service::exists(ros::names::resolve(sim) + "/step", false);
+      // A stopped process still accepts connections: a missed deadline is what tells.
+      const bool stalled = RosEnvironment::unresponsive(ros::names::resolve(sim));
+      status.add("simulator " + sim, !listed   ? "NOT REACHABLE"
+                                     : stalled ? "NOT REACHABLE (its last call timed out)"
+                                               : "reachable");
+      if (!listed || stalled) missing.push_back(sim);
     }
     if (missing.empty()) {
       status.summary(DiagnosticStatus::OK, "training");
@@ -228,8 +233,15 @@ class TrainingDiagnostics {
   TrainerProgress progress_;
 };
 
+SimulatorWaits simulator_waits(const ros::NodeHandle& params) {
+  SimulatorWaits waits;
+  waits.sim_timeout_s = params.param("sim_timeout", waits.sim_timeout_s);
+  waits.service_timeout_s = params.param("service_timeout", waits.service_timeout_s);
+  return waits;
+}
+
 int train(ros::NodeHandle& params, const ResolvedConfig& config) {
-  const double timeout = params.param("sim_timeout", 30.0);
+  const SimulatorWaits waits = simulator_waits(params);
   publish_resolved_config(params, config);
   ros::NodeHandle node;
   std::vector<std::string> watched = simulator_names(params);
@@ -239,10 +251,10 @@ int train(ros::NodeHandle& params, const ResolvedConfig& config) {
   spinner.start();
   std::vector<std::unique_ptr<EnvironmentSource>> training;
   for (const std::string& name : simulator_names(params)) {
-    training.push_back(std::make_unique<RosEnvironment>(name, timeout, stop_requested));
+    training.push_back(std::make_unique<RosEnvironment>(name, waits, stop_requested));
   }
   auto evaluation = std::make_unique<RosEnvironment>(params.param<std::string>("eval_simulator", "sim_eval"),
-                                                     timeout, stop_requested);
+                                                     waits, stop_requested);
   Trainer trainer(config, std::move(training), std::move(evaluation));
   ros::Publisher progress_pub = params.advertise<rltsc_msgs::TrainingProgress>("progress", 10);
   ros::Publisher eval_pub = params.advertise<rltsc_msgs::EvaluationResult>("evaluation", 10, true);
@@ -277,7 +289,7 @@ int run_policy(ros::NodeHandle& params, bool evaluate_only, const std::vector<st
   const std::string simulator = evaluate_only ? params.param<std::string>("eval_simulator", "sim_eval")
                                               : simulator_names(params).front();
   prepare_training_process(config.agent);
-  RosEnvironment source(simulator, params.param("sim_timeout", 30.0), stop_requested);
+  RosEnvironment source(simulator, simulator_waits(params), stop_requested);
   if (source.spec().task != config.train.task || source.spec().action_repeat != config.train.action_repeat) {
     ROS_INFO("simulator '%s' runs %s; loading the checkpoint's task %s", source.name().c_str(),
              source.spec().task.c_str(), config.train.task.c_str());

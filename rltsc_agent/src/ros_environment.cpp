@@ -5,108 +5,188 @@
 #include <rltsc_msgs/Reset.h>
 #include <rltsc_msgs/Step.h>
 
+#include <chrono>
+#include <future>
+#include <map>
+#include <memory>
+#include <mutex>
+#include <thread>
+
 #include "rltsc_sim/ros_conversions.h"
 
 namespace rltsc_agent {
+namespace {
 
-RosEnvironment::RosEnvironment(const std::string& ns, double timeout_s, const std::atomic<bool>& give_up)
-    : ns_(ros::names::resolve(ns)), timeout_s_(timeout_s), give_up_(give_up), node_(ns_) {
-  if (!ros::service::waitForService(ns_ + "/get_spec", ros::Duration(timeout_s_))) {
-    throw std::runtime_error("no simulator at '" + ns_ + "': " + ns_ + "/get_spec did not appear within " +
-                             std::to_string(timeout_s_) + " s");
+std::mutex unresponsive_mutex;
+std::map<std::string, bool> unresponsive_simulators;
+
+}  // namespace
+
+bool RosEnvironment::unresponsive(const std::string& ns) {
+  std::lock_guard<std::mutex> lock(unresponsive_mutex);
+  const auto found = unresponsive_simulators.find(ns);
+  return found != unresponsive_simulators.end() && found->second;
+}
+
+void RosEnvironment::set_unresponsive(bool unresponsive) {
+  std::lock_guard<std::mutex> lock(unresponsive_mutex);
+  unresponsive_simulators[ns_] = unresponsive;
+}
+
+template <class Service>
+bool RosEnvironment::call(ros::ServiceClient& client, Service& service) {
+  // The call and what it fills live as long as the thread does, which may
+  // be past this function when the deadline passes.
+  struct Pending {
+    ros::ServiceClient client;
+    Service service;
+    std::promise<bool> answered;
+  };
+  auto pending = std::make_shared<Pending>();
+  pending->client = client;
+  pending->service = service;
+  std::future<bool> answered = pending->answered.get_future();
+  std::thread([pending] {
+    bool ok = false;
+    try {
+      ok = pending->client.call(pending->service);
+    } catch (const std::exception&) {
+      ok = false;
+    }
+    pending->answered.set_value(ok);
+  }).detach();
+  if (answered.wait_for(std::chrono::duration<double>(waits_.service_timeout_s)) !=
+      std::future_status::ready) {
+    set_unresponsive(true);
+    ROS_WARN("simulator '%s' did not answer %s within %.1f s (~service_timeout); dropping the connection",
+             ns_.c_str(), client.getService().c_str(), waits_.service_timeout_s);
+    client.shutdown();  // drops the persistent connection, which ends the call blocked on it
+    return false;
   }
+  const bool ok = answered.get();
+  if (ok) {
+    service = pending->service;
+    set_unresponsive(false);
+  }
+  return ok;
+}
+
+RosEnvironment::RosEnvironment(const std::string& ns, const SimulatorWaits& waits,
+                               const std::atomic<bool>& give_up)
+    : ns_(ros::names::resolve(ns)), waits_(waits), give_up_(give_up), node_(ns_) {
+  if (waits_.sim_timeout_s <= 0 || waits_.service_timeout_s <= 0)
+    throw std::invalid_argument("~sim_timeout and ~service_timeout must be positive");
+  if (!ros::service::waitForService(ns_ + "/get_spec", ros::Duration(waits_.sim_timeout_s))) {
+    throw std::runtime_error("no simulator at '" + ns_ + "': " + ns_ + "/get_spec did not appear within " +
+                             std::to_string(waits_.sim_timeout_s) + " s");
+  }
+  connect();
   rltsc_msgs::GetSpec get_spec;
-  if (!ros::service::call(ns_ + "/get_spec", get_spec)) {
-    throw std::runtime_error("simulator '" + ns_ + "' did not answer get_spec");
+  if (!call(spec_client_, get_spec)) {
+    throw std::runtime_error("simulator '" + ns_ + "' did not answer get_spec within " +
+                             std::to_string(waits_.service_timeout_s) + " s");
   }
   if (!get_spec.response.success) {
     throw std::runtime_error("simulator '" + ns_ + "' has no task: " + get_spec.response.message);
   }
   spec_ = rltsc_sim::from_spec_msg(get_spec.response.spec);
-  connect();
 }
 
 void RosEnvironment::load_task(const std::string& task, int action_repeat) {
-  rltsc_msgs::LoadTask call;
-  call.request.task = task;
-  call.request.action_repeat = action_repeat;
-  if (!ros::service::call(ns_ + "/load_task", call)) {
-    throw std::runtime_error("simulator '" + ns_ + "' did not answer load_task");
-  }
-  if (!call.response.success) {
+  rltsc_msgs::LoadTask load;
+  load.request.task = task;
+  load.request.action_repeat = action_repeat;
+  if (!call(load_client_, load)) throw std::runtime_error("simulator '" + ns_ + "' did not answer load_task");
+  if (!load.response.success) {
     throw std::runtime_error("simulator '" + ns_ + "' cannot load task '" + task +
-                             "': " + call.response.message);
+                             "': " + load.response.message);
   }
-  spec_ = rltsc_sim::from_spec_msg(call.response.spec);
+  spec_ = rltsc_sim::from_spec_msg(load.response.spec);
   episode_id_ = -1;
 }
 
 void RosEnvironment::connect() {
-  // Persistent connections: one TCP connection for a whole run, not one per step.
+  // Persistent connections: one TCP connection for a whole run, not one per
+  // step, and one that a missed deadline can drop.
   step_client_ = node_.serviceClient<rltsc_msgs::Step>("step", true);
   reset_client_ = node_.serviceClient<rltsc_msgs::Reset>("reset", true);
+  spec_client_ = node_.serviceClient<rltsc_msgs::GetSpec>("get_spec", true);
+  load_client_ = node_.serviceClient<rltsc_msgs::LoadTask>("load_task", true);
 }
 
 void RosEnvironment::wait_for_simulator(const std::string& why) {
   if (give_up_ || !ros::ok())
     throw std::runtime_error("simulator '" + ns_ + "' " + why + " while shutting down");
   ROS_WARN("simulator '%s' %s; waiting up to %.0f s for it to come back", ns_.c_str(), why.c_str(),
-           timeout_s_);
-  const ros::WallTime deadline = ros::WallTime::now() + ros::WallDuration(timeout_s_);
+           waits_.sim_timeout_s);
+  const ros::WallTime deadline = ros::WallTime::now() + ros::WallDuration(waits_.sim_timeout_s);
   while (!give_up_ && ros::ok() && ros::WallTime::now() < deadline) {
-    if (ros::service::waitForService(ns_ + "/step", ros::Duration(0.5))) {
-      connect();
-      ROS_INFO("simulator '%s' is back", ns_.c_str());
-      return;
+    if (!ros::service::waitForService(ns_ + "/get_spec", ros::Duration(0.5))) continue;
+    connect();
+    rltsc_msgs::GetSpec get_spec;
+    if (!call(spec_client_, get_spec)) {
+      ros::WallDuration(0.2).sleep();
+      continue;
     }
+    const rltsc_sim::EnvironmentSpec back = rltsc_sim::from_spec_msg(get_spec.response.spec);
+    if (!get_spec.response.success || back.task != spec_.task || back.action_repeat != spec_.action_repeat) {
+      // A respawn comes back as its launch default; this source runs what it ran before.
+      ROS_WARN(
+          "simulator '%s' is back with task '%s' (action repeat %d); loading '%s' (action repeat %d) again",
+          ns_.c_str(), back.task.c_str(), back.action_repeat, spec_.task.c_str(), spec_.action_repeat);
+      load_task(spec_.task, spec_.action_repeat);
+    }
+    ROS_INFO("simulator '%s' is back", ns_.c_str());
+    return;
   }
   throw std::runtime_error("simulator '" + ns_ + "' " + why + " and did not come back within " +
-                           std::to_string(static_cast<int>(timeout_s_)) + " s");
+                           std::to_string(static_cast<int>(waits_.sim_timeout_s)) + " s");
 }
 
 rltsc_sim::TimeStep RosEnvironment::reset(std::optional<std::uint64_t> seed) {
-  rltsc_msgs::Reset call;
-  call.request.seed = seed ? static_cast<std::int64_t>(*seed) : -1;
-  while (!reset_client_.call(call)) wait_for_simulator("stopped answering reset");
-  if (!call.response.success) {
-    throw std::runtime_error("simulator '" + ns_ + "' refused reset: " + call.response.message);
+  rltsc_msgs::Reset reset;
+  reset.request.seed = seed ? static_cast<std::int64_t>(*seed) : -1;
+  while (!call(reset_client_, reset)) wait_for_simulator("stopped answering reset");
+  if (!reset.response.success) {
+    throw std::runtime_error("simulator '" + ns_ + "' refused reset: " + reset.response.message);
   }
-  episode_id_ = call.response.episode_id;
+  episode_id_ = reset.response.episode_id;
   rltsc_sim::TimeStep first;
   first.step_type = rltsc_sim::StepType::kFirst;
-  first.episode_id = call.response.episode_id;
-  first.sim_time = call.response.sim_time.toSec();
-  first.state = call.response.state;
-  first.frame = rltsc_sim::from_image_msg(call.response.image);
+  first.episode_id = reset.response.episode_id;
+  first.sim_time = reset.response.sim_time.toSec();
+  first.state = reset.response.state;
+  first.frame = rltsc_sim::from_image_msg(reset.response.image);
   return first;
 }
 
 rltsc_sim::TimeStep RosEnvironment::step(const std::vector<double>& action) {
-  rltsc_msgs::Step call;
-  call.request.action = action;
-  if (!step_client_.call(call)) {
+  rltsc_msgs::Step step_call;
+  step_call.request.action = action;
+  if (!call(step_client_, step_call)) {
     wait_for_simulator("stopped answering step");
-    throw EpisodeInterrupted("simulator '" + ns_ + "' restarted mid-episode");
+    throw EpisodeInterrupted("simulator '" + ns_ + "' restarted or stalled mid-episode");
   }
-  if (!call.response.success) {
+  const auto& response = step_call.response;
+  if (!response.success) {
     // A restarted simulator that was reached before we noticed has no episode.
-    if (call.response.message.find("no running episode") != std::string::npos) {
-      throw EpisodeInterrupted("simulator '" + ns_ + "' lost its episode: " + call.response.message);
+    if (response.message.find("no running episode") != std::string::npos) {
+      throw EpisodeInterrupted("simulator '" + ns_ + "' lost its episode: " + response.message);
     }
-    throw std::invalid_argument("simulator '" + ns_ + "' refused the action: " + call.response.message);
+    throw std::invalid_argument("simulator '" + ns_ + "' refused the action: " + response.message);
   }
-  if (call.response.episode_id != episode_id_) {
+  if (response.episode_id != episode_id_) {
     throw EpisodeInterrupted("simulator '" + ns_ + "' is in another episode than this agent");
   }
   rltsc_sim::TimeStep step;
-  step.step_type = static_cast<rltsc_sim::StepType>(call.response.step_type);
-  step.reward = call.response.reward;
-  step.discount = call.response.discount;
-  step.step_index = call.response.step_index;
-  step.episode_id = call.response.episode_id;
-  step.sim_time = call.response.sim_time.toSec();
-  step.state = call.response.state;
-  step.frame = rltsc_sim::from_image_msg(call.response.image);
+  step.step_type = static_cast<rltsc_sim::StepType>(response.step_type);
+  step.reward = response.reward;
+  step.discount = response.discount;
+  step.step_index = response.step_index;
+  step.episode_id = response.episode_id;
+  step.sim_time = response.sim_time.toSec();
+  step.state = response.state;
+  step.frame = rltsc_sim::from_image_msg(response.image);
   return step;
 }
 

@@ -5,16 +5,20 @@ is chosen by the ~suite parameter: session, recovery or bad_params."""
 
 import filecmp
 import os
+import xmlrpc.client
 import shutil
 import signal
 import subprocess
 import time
 import unittest
 
+import rosgraph
 import rosnode
 import rospy
 import rostest
+from diagnostic_msgs.msg import DiagnosticArray
 from rltsc_msgs.msg import EvaluationResult, TrainingProgress
+from rltsc_msgs.srv import LoadTask
 
 TINY = ("eval_episodes=1 eval_every=800 init_random_steps=100 batch_size=16 hidden_dim=32 "
         "feature_dim=8 projection_dim=8 projection_hidden=16 residual_blocks=1 "
@@ -41,6 +45,24 @@ def agent(name, *params, **kwargs):
     args = ["rosrun", "rltsc_agent", "rltsc_agent_node", "__name:=" + name]
     args += ["_" + p for p in params]
     return subprocess.Popen(args, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, **kwargs)
+
+
+def node_pid(name):
+    uri = rosgraph.Master("/agent_session_test").lookupNode(name)
+    return xmlrpc.client.ServerProxy(uri).getPid("/agent_session_test")[2]
+
+
+def read_lines_until(proc, text, timeout):
+    """Lines of proc's output up to one containing `text` (the rest stays in the pipe)."""
+    lines, deadline = [], time.time() + timeout
+    while time.time() < deadline:
+        line = proc.stdout.readline()
+        if not line:
+            break
+        lines.append(line)
+        if text in line:
+            return "".join(lines)
+    raise AssertionError("no line with %r in:\n%s" % (text, "".join(lines)))
 
 
 class ProgressListener:
@@ -141,6 +163,37 @@ class RecoveryTest(unittest.TestCase):
         self.assertEqual(listener.messages[-1].env_steps, 4000)
         self.assertTrue(os.path.exists(out + "/learner.pt"))
 
+    def test_respawned_evaluation_simulator_is_given_the_task_again(self):
+        out = rospy.get_param("~output_dir") + "/reacher"
+        shutil.rmtree(out, ignore_errors=True)
+        # A reacher checkpoint; sim_eval was launched on cartpole and respawns as cartpole.
+        trained = subprocess.run(["rosrun", "rltsc_agent", "rltsc_train", "mode=sac_state", "task=reacher_easy",
+                                  "env_steps=800", "output_dir=" + out] + TINY.split(),
+                                 stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, timeout=300)
+        self.assertEqual(trained.returncode, 0, trained.stdout)
+        results = []
+        sub = rospy.Subscriber("/agent_respawn/evaluation", EvaluationResult, results.append)
+        proc = agent("agent_respawn", "run_mode:=eval", "checkpoint:=" + out + "/checkpoint", "episodes:=4",
+                     "eval_simulator:=sim_eval", "sim_timeout:=60",
+                     env=dict(os.environ, ROSCONSOLE_STDOUT_LINE_BUFFERED="1"))
+        try:
+            seen = read_lines_until(proc, "episode 0: return", 120)
+            rosnode.kill_nodes(["/sim_eval/sim"])  # mid-episode 1; roslaunch respawns it on cartpole
+            rest, _ = proc.communicate(timeout=300)
+        finally:
+            # The next cases train on cartpole against this simulator.
+            proc.kill()
+            rospy.wait_for_service("/sim_eval/load_task", 60)
+            rospy.ServiceProxy("/sim_eval/load_task", LoadTask)(task="cartpole_swingup", action_repeat=0)
+        output = seen + rest
+        self.assertEqual(proc.returncode, 0, output)
+        self.assertIn("is back with task 'cartpole_swingup'", output)
+        self.assertIn("loading 'reacher_easy' (action repeat 4) again", output)
+        wait_for(lambda: results, 10, "the latched evaluation")
+        self.assertEqual(results[0].task, "reacher_easy")
+        self.assertEqual(len(results[0].returns), 4)  # the interrupted episode run again
+        sub.unregister()
+
     def test_sigint_leaves_a_checkpoint_that_resumes(self):
         out = rospy.get_param("~output_dir") + "/sigint"
         shutil.rmtree(out, ignore_errors=True)
@@ -159,6 +212,32 @@ class RecoveryTest(unittest.TestCase):
         self.assertEqual(resumed.returncode, 0, output)
         self.assertIn("resumed from", output)
         self.assertTrue(os.path.exists(out + "/learner.pt"))
+
+
+    def test_stalled_simulator_times_out_and_the_agent_checkpoints(self):
+        out = rospy.get_param("~output_dir") + "/stalled"
+        shutil.rmtree(out, ignore_errors=True)
+        listener = ProgressListener("/agent_d/progress")
+        statuses = []
+        diagnostics = rospy.Subscriber(
+            "/diagnostics", DiagnosticArray,
+            lambda msg: statuses.extend(v.value for s in msg.status for v in s.values if v.key == "simulator sim_0"))
+        proc = agent("agent_d", "run_mode:=train", "mode:=sac_state", "env_steps:=100000", "output_dir:=" + out,
+                     "settings:=" + TINY, "sim_timeout:=5", "service_timeout:=1")
+        wait_for(lambda: listener.last_steps() >= 1200, 120, "training to get going")
+        pid = node_pid("/sim_0/sim")
+        os.kill(pid, signal.SIGSTOP)  # alive to the kernel and the master, answers nothing
+        try:
+            output, _ = proc.communicate(timeout=60)
+        finally:
+            os.kill(pid, signal.SIGCONT)
+        diagnostics.unregister()
+        self.assertEqual(proc.returncode, 1, output)
+        self.assertIn("did not answer /sim_0/step within 1.0 s (~service_timeout)", output)
+        self.assertIn("did not come back within 5 s", output)
+        self.assertIn("checkpoint in " + out + "/checkpoint", output)
+        self.assertTrue(os.path.exists(out + "/checkpoint/trainer.state"))
+        self.assertIn("NOT REACHABLE (its last call timed out)", statuses)
 
 
 class BadParamsTest(unittest.TestCase):

@@ -6,8 +6,8 @@
 //   rltsc_checkpoint_bench [capacity=100000] [repeats=3] [dir=/tmp/rltsc_checkpoint_bench]
 
 #include <chrono>
-#include <cstring>
 #include <cstdio>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <random>
@@ -101,8 +101,10 @@ int main(int argc, char** argv) {
 
   std::filesystem::create_directories(dir);
   const std::string checkpoint = dir + "/checkpoint";
-  std::printf("checkpoint of a %d-transition pixel replay (84x84, cheetah's sizes) in %s\n", capacity, dir.c_str());
-  std::printf("%6s %10s %10s %10s %10s %10s\n", "repeat", "GB", "write s", "read s", "plain s", "write/plain");
+  std::printf("checkpoint of a %d-transition pixel replay (84x84, cheetah's sizes) in %s\n", capacity,
+              dir.c_str());
+  std::printf("%6s %10s %10s %10s %10s %10s\n", "repeat", "GB", "write s", "read s", "plain s",
+              "write/plain");
   for (int r = 0; r < repeats; ++r) {
     auto start = Clock::now();
     write_checkpoint(checkpoint, learner, {&buffer}, state_of_run);

@@ -38,6 +38,14 @@ std::string signature(const AgentConfig& c, const ObservationSpec& s) {
          (c.separate_contrastive_step() ? " contrastive_step=separate" : "");
 }
 
+// A state learner has no encoder: the image size it was built beside (0x0 in
+// process, 84x84 from a rendering simulator node) does not matter to it.
+std::string without_pixels(std::string signature) {
+  const std::size_t start = signature.find(" pixels=");
+  if (start == std::string::npos) return signature;
+  return signature.erase(start, signature.find(' ', start + 1) - start);
+}
+
 void append(std::vector<torch::Tensor>& to, const std::vector<torch::Tensor>& parameters) {
   to.insert(to.end(), parameters.begin(), parameters.end());
 }
@@ -570,7 +578,9 @@ void Learner::load(const std::string& path) {
     c10::IValue saved_signature;
     archive.read("signature", saved_signature);
     const std::string expected = signature(config_, spec_);
-    if (saved_signature.toStringRef() != expected) {
+    const bool fits = config_.pixels() ? saved_signature.toStringRef() == expected
+                                       : without_pixels(saved_signature.toStringRef()) == without_pixels(expected);
+    if (!fits) {
       throw std::runtime_error("it was made for '" + saved_signature.toStringRef() + "', this learner is '" +
                                expected + "'");
     }

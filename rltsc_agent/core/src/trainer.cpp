@@ -3,8 +3,8 @@
 #include <ATen/record_function.h>
 
 #include <chrono>
-#include <exception>
 #include <cstdio>
+#include <exception>
 #include <filesystem>
 #include <fstream>
 #include <future>
@@ -123,9 +123,9 @@ Batch Trainer::sample_batch() {
 EvalResult Trainer::evaluate() {
   // Evaluation episodes have their own seeds, apart from training's.
   const std::uint64_t base = 1000003ULL * (config_.train.seed + 1) + 1000ULL * run_.eval_index;
-  const EvalResult result =
-      evaluate_policy(*learner_, *eval_source_, config_.agent.frame_stack, config_.train.eval_episodes,
-                      [base](int e) { return base + e; }, {}, [this] { return stop_requested_.load(); });
+  const EvalResult result = evaluate_policy(
+      *learner_, *eval_source_, config_.agent.frame_stack, config_.train.eval_episodes,
+      [base](int e) { return base + e; }, {}, [this] { return stop_requested_.load(); });
   ++run_.eval_index;
   return result;
 }
@@ -245,7 +245,8 @@ bool Trainer::open_run() {
   std::ofstream config_file(dir + "/config.yaml");
   config_file << to_yaml(config_);
   config_file.close();
-  if (!config_file) throw std::runtime_error("writing '" + dir + "/config.yaml' failed (disk full or not writable)");
+  if (!config_file)
+    throw std::runtime_error("writing '" + dir + "/config.yaml' failed (disk full or not writable)");
   std::printf("resolved config:\n%s", to_yaml(config_).c_str());
   if (config_.agent.pixels()) std::printf("encoders: %s\n", encoder_precision(config_.agent).c_str());
   return fresh;
@@ -320,7 +321,8 @@ EvalResult Trainer::run() {
   if (finished) {
     report_progress(elapsed());
   } else {
-    std::printf("stopped at %ld environment steps; checkpoint in %s/checkpoint\n", run_.env_steps, dir.c_str());
+    std::printf("stopped at %ld environment steps; checkpoint in %s/checkpoint\n", run_.env_steps,
+                dir.c_str());
   }
   return run_.last_eval;
 }

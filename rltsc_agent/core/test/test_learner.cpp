@@ -562,6 +562,31 @@ TEST(Learner, CheckpointOfOtherSwitchesIsRefused) {
   }
 }
 
+// A state policy trained in process (no images) runs against a simulator
+// node (which renders): the image size is no part of a state learner.
+// A pixel learner's still is.
+TEST(Learner, StateCheckpointFitsAnyImageSizePixelCheckpointOnlyItsOwn) {
+  const std::string state_path = ::testing::TempDir() + "/state_no_images.pt";
+  ObservationSpec no_images = tiny_spec();
+  no_images.height = no_images.width = 0;
+  Learner trained(tiny("sac_state"), no_images, 70);
+  trained.save(state_path);
+  Learner deployed(tiny("sac_state"), tiny_spec(), 71);
+  EXPECT_NO_THROW(deployed.load(state_path));
+  EXPECT_TRUE(same(snapshot(*deployed.actor), snapshot(*trained.actor)));
+  AgentConfig wider = tiny("sac_state");
+  wider.hidden_dim *= 2;
+  EXPECT_THROW(Learner(wider, tiny_spec(), 72).load(state_path), std::runtime_error);  // other shapes still refused
+
+  const std::string pixel_path = ::testing::TempDir() + "/pixels_own_size.pt";
+  Learner pixels(tiny("rltsc"), tiny_spec(), 73);
+  pixels.save(pixel_path);
+  ObservationSpec larger = tiny_spec();
+  larger.height += 4;
+  larger.width += 4;
+  EXPECT_THROW(Learner(tiny("rltsc"), larger, 74).load(pixel_path), std::runtime_error);
+}
+
 TEST(Learner, MismatchedOrCorruptCheckpointIsRefusedAndNothingChanges) {
   const std::string path = ::testing::TempDir() + "/state_learner.pt";
   Learner state_learner(tiny("sac_state"), tiny_spec(), 18);

@@ -501,14 +501,15 @@ TEST_F(KillPoint, FailureInEvaluationKeepsTrainingAndTheEvaluationIsRepeated) {
   EXPECT_EQ(trainer->checkpoints_written(), 1);
   const RunState saved = checkpointed_state(dir);
   EXPECT_EQ(saved.env_steps, 1200);
-  EXPECT_EQ(saved.agent_steps, 150);  // every training step before it
-  EXPECT_EQ(saved.next_eval, 1200);   // still due
+  EXPECT_EQ(saved.agent_steps, 150);             // every training step before it
+  EXPECT_EQ(saved.next_eval, 1200);              // still due
   EXPECT_EQ(count_lines(dir + "/eval.csv"), 2);  // header and step 0 only
   EXPECT_FALSE(std::filesystem::exists(dir + "/learner.pt"));
   // Same seeds, same networks, same training stream: the run an uninterrupted one is.
   EXPECT_EQ(resume(dir).returns, reference_returns());
   EXPECT_EQ(eval_log(dir), eval_log(reference_dir()));
-  EXPECT_EQ(without_rates(read_file(dir + "/train.csv")), without_rates(read_file(reference_dir() + "/train.csv")));
+  EXPECT_EQ(without_rates(read_file(dir + "/train.csv")),
+            without_rates(read_file(reference_dir() + "/train.csv")));
 }
 
 TEST_F(KillPoint, StopDuringEvaluationCheckpointsOnceAndTheResumeIsTheUninterruptedRun) {
@@ -523,7 +524,8 @@ TEST_F(KillPoint, StopDuringEvaluationCheckpointsOnceAndTheResumeIsTheUninterrup
   EXPECT_EQ(checkpointed_state(dir).next_eval, 1200);
   resume(dir);
   EXPECT_EQ(eval_log(dir), eval_log(reference_dir()));
-  EXPECT_EQ(without_rates(read_file(dir + "/train.csv")), without_rates(read_file(reference_dir() + "/train.csv")));
+  EXPECT_EQ(without_rates(read_file(dir + "/train.csv")),
+            without_rates(read_file(reference_dir() + "/train.csv")));
 }
 
 TEST_F(KillPoint, FailureInATrainingResetKeepsTheWholeEpisode) {

@@ -1,7 +1,7 @@
 #pragma once
 
 // An EnvironmentSource that is a simulator node (rltsc_sim_node) reached
-// through its get_spec, reset and step services.
+// through its get_spec, load_task, reset and step services.
 
 #include <ros/ros.h>
 
@@ -12,34 +12,59 @@
 
 namespace rltsc_agent {
 
+/// How long the agent waits for a simulator.
+struct SimulatorWaits {
+  /// A simulator that went away (or stopped answering) gets this long to
+  /// come back, seconds.
+  double sim_timeout_s = 30;
+  /// Every single service call gets this long, seconds. roscpp's calls have
+  /// no deadline of their own: each runs on a thread of its own and, past
+  /// the deadline, its persistent connection is shut down, which ends it.
+  double service_timeout_s = 10;
+};
+
 class RosEnvironment : public EnvironmentSource {
  public:
   /// `ns`: the simulator's namespace (its services are <ns>/step, ...).
-  /// Waits up to `timeout_s` for it; std::runtime_error naming `ns` if it
-  /// does not come. While `give_up` is set (shutting down), calls fail at
-  /// once instead of waiting for a simulator that is going away too.
-  RosEnvironment(const std::string& ns, double timeout_s, const std::atomic<bool>& give_up);
+  /// Waits up to waits.sim_timeout_s for it; std::runtime_error naming `ns`
+  /// if it does not come. While `give_up` is set (shutting down), calls fail
+  /// at once instead of waiting for a simulator that is going away too.
+  RosEnvironment(const std::string& ns, const SimulatorWaits& waits, const std::atomic<bool>& give_up);
 
   const rltsc_sim::EnvironmentSpec& spec() const override { return spec_; }
   rltsc_sim::TimeStep reset(std::optional<std::uint64_t> seed) override;
-  /// A simulator that stops answering is waited for (timeout_s); when it is
-  /// back the episode is gone: EpisodeInterrupted. Not back: runtime_error.
-  /// An action it refuses: std::invalid_argument with its message.
+  /// A simulator that stops answering, or misses a call's deadline, is
+  /// waited for (sim_timeout_s); when it is back the episode is gone:
+  /// EpisodeInterrupted. Not back: runtime_error. An action it refuses:
+  /// std::invalid_argument with its message.
   rltsc_sim::TimeStep step(const std::vector<double>& action) override;
   std::string name() const override { return ns_; }
   /// Makes the simulator load `task` (action_repeat 0: the task's default);
-  /// std::runtime_error with the simulator's message if it cannot.
+  /// std::runtime_error with the simulator's message if it cannot. A
+  /// simulator that comes back from a restart is given this task again.
   void load_task(const std::string& task, int action_repeat);
+
+  /// Whether the last call to simulator `ns` (resolved) missed its deadline
+  /// and no call has answered since: for diagnostics.
+  static bool unresponsive(const std::string& ns);
 
  private:
   void connect();
+  /// Waits until the simulator answers get_spec again (a stopped process
+  /// still accepts connections, so only an answer counts), reconnects, and
+  /// reloads this source's task if it came back with another.
   void wait_for_simulator(const std::string& why);
+  /// `client.call(service)` with the service deadline; false if it failed
+  /// or missed the deadline (the client is shut down then).
+  template <class Service>
+  bool call(ros::ServiceClient& client, Service& service);
+  void set_unresponsive(bool unresponsive);
 
   std::string ns_;
-  double timeout_s_;
+  SimulatorWaits waits_;
   const std::atomic<bool>& give_up_;
   ros::NodeHandle node_;
-  ros::ServiceClient step_client_, reset_client_;
+  ros::ServiceClient step_client_, reset_client_, spec_client_, load_client_;
   rltsc_sim::EnvironmentSpec spec_;
   std::int64_t episode_id_ = -1;
 };

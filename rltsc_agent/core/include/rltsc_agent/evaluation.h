@@ -39,7 +39,7 @@ struct EvaluationStopped : std::runtime_error {
 /// observer sees it again from its reset). `stop`, asked before every reset
 /// and step: true abandons the evaluation (EvaluationStopped).
 EvalResult evaluate_policy(Learner& learner, EnvironmentSource& source, int frame_stack, int episodes,
-                           const std::function<std::uint64_t(int)>& seed_of,
-                           const StepObserver& observe = {}, const std::function<bool()>& stop = {});
+                           const std::function<std::uint64_t(int)>& seed_of, const StepObserver& observe = {},
+                           const std::function<bool()>& stop = {});
 
 }  // namespace rltsc_agent
