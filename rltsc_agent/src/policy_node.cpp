@@ -10,6 +10,8 @@
 //   ~stamped_command topic of a stamped copy of each command (sensor_msgs/JointState:
 //                    actuator names, values in effort); empty: none  ("")
 //   ~stale_action    zero | hold: what is sent while stale              (zero)
+//   ~max_delta       rate limit: the most a command may change per dimension
+//                    from the last one; 0: off (stops are never limited)  (0)
 //   ~fit             crop | stretch: how other image sizes become the input   (crop)
 //   ~input_width, ~input_height   the policy's frame size               (84, 84)
 //   ~enabled         act from the start                                (true)
@@ -18,7 +20,9 @@
 // Topics: image (sensor_msgs/Image) or, for sac_state, state
 // (std_msgs/Float64MultiArray) in; episode_start (rltsc_msgs/EpisodeStart,
 // optional: restarts the frame stack) in; command (std_msgs/Float64MultiArray)
-// out; /diagnostics. Service: ~enable (std_srvs/SetBool).
+// out; ~estop (std_msgs/Bool, in; publish it latched: true sends zeros
+// every tick until a false arrives); /diagnostics. Service: ~enable
+// (std_srvs/SetBool).
 // Observation age is now - header.stamp (ROS time: sim time where
 // /use_sim_time is set); a zero stamp counts as the arrival time.
 
@@ -27,6 +31,7 @@
 #include <ros/callback_queue.h>
 #include <ros/ros.h>
 #include <sensor_msgs/JointState.h>
+#include <std_msgs/Bool.h>
 #include <std_msgs/Float64MultiArray.h>
 #include <std_srvs/SetBool.h>
 
@@ -72,6 +77,7 @@ PolicyNodeConfig read_config(const ros::NodeHandle& params) {
   c.deployment.max_image_age = params.param("max_image_age", 0.5);
   c.deployment.max_future = params.param("max_future", 0.05);
   c.deployment.stale_action = parse_stale_action(params.param<std::string>("stale_action", "zero"));
+  c.deployment.max_delta = params.param("max_delta", 0.0);
   c.deployment.input_width = params.param("input_width", 84);
   c.deployment.input_height = params.param("input_height", 84);
   return c;
@@ -120,6 +126,7 @@ class PolicyNode {
       observation_sub_ = node.subscribe("state", 2, &PolicyNode::on_state, this);
     }
     episode_sub_ = node.subscribe("episode_start", 10, &PolicyNode::on_episode_start, this);
+    estop_sub_ = params.subscribe("estop", 10, &PolicyNode::on_estop, this);
     enable_srv_ = params.advertiseService("enable", &PolicyNode::on_enable, this);
     const double period = config_.rate > 0 ? 1.0 / config_.rate : policy_.control_period();
     if (!config_.act_on_frames) timer_ = node.createTimer(ros::Duration(period), &PolicyNode::on_timer, this);
@@ -199,6 +206,17 @@ class PolicyNode {
 
   void on_timer(const ros::TimerEvent&) { act(); }
 
+  void on_estop(const std_msgs::Bool& msg) {
+    if (msg.data == policy_.estopped()) return;
+    policy_.set_estop(msg.data);
+    if (msg.data) {
+      ROS_WARN("rltsc_policy: e-stop engaged: zero commands until ~estop is false");
+      act();  // the zero goes out now, not at the next tick
+    } else {
+      ROS_INFO("rltsc_policy: e-stop released; acting again");
+    }
+  }
+
   void act() {
     const auto start = std::chrono::steady_clock::now();
     const PolicyDecision decision = policy_.act(ros::Time::now().toSec());
@@ -223,7 +241,7 @@ class PolicyNode {
 
   /// A robot driver holds the newest command: the last one a policy that
   /// stops acting (disabled, or shutting down) sends is "stop", all zeros.
-  void send_stop() { publish_command(std::vector<double>(policy_.task_spec().action_dim, 0.0)); }
+  void send_stop() { publish_command(policy_.stop_command()); }
 
   /// The command, and its stamped copy (~stamped_command) by which a driver
   /// can judge its age: the actuators' names, the values in `effort`.
@@ -261,8 +279,12 @@ class PolicyNode {
     }
     if (statistics_.rejected > 0 && last.status == PolicyStatus::kActing)
       status.mergeSummary(DiagnosticStatus::WARN, "observations rejected");
+    if (policy_.estopped() && last.status != PolicyStatus::kEstopped)
+      status.mergeSummary(DiagnosticStatus::WARN, "e-stop engaged");
     status.add("task", policy_.task_spec().task);
     status.add("mode", run_mode_name());
+    status.add("e-stop", policy_.estopped() ? "engaged" : "released");
+    status.add("rate limit (max change per command)", config_.deployment.max_delta);
     status.add("observation age (s)", last.observation_age);
     status.add("inference time, mean of the last 100 (ms)", statistics_.mean_inference_ms());
     status.add("command rate (Hz)", statistics_.action_rate());
@@ -275,7 +297,7 @@ class PolicyNode {
   diagnostic_updater::Updater updater_;
   PolicyStatistics statistics_;
   ros::Publisher command_pub_, stamped_pub_;
-  ros::Subscriber observation_sub_, episode_sub_;
+  ros::Subscriber observation_sub_, episode_sub_, estop_sub_;
   ros::ServiceServer enable_srv_;
   ros::Timer timer_;
   ros::WallTimer diagnostics_timer_;

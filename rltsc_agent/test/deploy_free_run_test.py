@@ -1,6 +1,7 @@
 #!/usr/bin/python3
 """(a) closed loop through topics: free-running simulator + rltsc_policy_node."""
 
+import signal
 import threading
 import time
 import unittest
@@ -9,13 +10,20 @@ import rospy
 import rostest
 from deploy_helpers import PolicyNode, make_checkpoint, wait_for
 from rltsc_msgs.msg import EpisodeSummary, StepRecord
-from std_msgs.msg import Float64MultiArray
+from std_msgs.msg import Bool, Float64MultiArray
+from std_srvs.srv import SetBool
+
+COMMAND_TIMEOUT = 0.5  # the simulator's ~command_timeout in deploy_free_run.test
 
 
 class DeployFreeRunTest(unittest.TestCase):
-    def test_a_policy_finishes_episodes_and_the_scores_add_up(self):
-        checkpoint = make_checkpoint()
+    @classmethod
+    def setUpClass(cls):
+        cls.checkpoint = make_checkpoint()
         rospy.init_node("deploy_free_run_test")
+
+    def test_a_policy_finishes_episodes_and_the_scores_add_up(self):
+        checkpoint = self.checkpoint
         lock = threading.Lock()
         records, summaries, commands = [], [], set()
 
@@ -60,6 +68,62 @@ class DeployFreeRunTest(unittest.TestCase):
         self.assertGreaterEqual(summary.commands_received, 110)
         self.assertLessEqual(summary.held_steps, 15)
         self.assertIn("acting at 12.5", policy.output())
+
+    def test_b_estopped_disabled_or_killed_the_applied_action_goes_to_zero(self):
+        lock = threading.Lock()
+        records, summaries = [], []
+
+        def keep(into):
+            def callback(msg):
+                with lock:
+                    into.append((time.time(), msg))
+            return callback
+
+        rospy.Subscriber("/sim/step_record", StepRecord, keep(records), queue_size=1000)
+        rospy.Subscriber("/sim/episode_summary", EpisodeSummary, keep(summaries), queue_size=100)
+        estop = rospy.Publisher("/sim/policy/estop", Bool, queue_size=1, latch=True)
+
+        def actions(start, end=None):
+            with lock:
+                return [r.action for t, r in records if t > start and (end is None or t < end)]
+
+        def wait_for_acting(what):
+            since = time.time()
+            wait_for(lambda: any(a != (0.0,) for a in actions(since)), 60, what)
+
+        def assert_zero_after(event, what):
+            time.sleep(0.6)
+            applied = actions(event + 0.3)
+            self.assertTrue(applied and all(a == (0.0,) for a in applied), "%s: %s" % (what, applied[:10]))
+
+        policy = PolicyNode("/sim", self.checkpoint, remaps=["image:=camera/image_raw"], max_image_age=0.5)
+        try:
+            wait_for_acting("the policy acting")
+            estop.publish(Bool(data=True))
+            assert_zero_after(time.time(), "e-stopped")
+            estop.publish(Bool(data=False))
+            wait_for_acting("acting after the e-stop's release")
+            enable = rospy.ServiceProxy("/sim/policy/enable", SetBool)
+            self.assertTrue(enable(False).success)
+            assert_zero_after(time.time(), "disabled")
+            self.assertTrue(enable(True).success)
+            wait_for_acting("acting after re-enabling")
+            # Killed outright: no zero from the policy; the simulator's own timeout stops it.
+            killed = time.time()
+            policy.process.send_signal(signal.SIGKILL)
+            policy.process.wait(timeout=10)
+            time.sleep(COMMAND_TIMEOUT + 0.6)
+            held = actions(killed + 0.05, killed + COMMAND_TIMEOUT - 0.15)
+            after = actions(killed + COMMAND_TIMEOUT + 0.2)
+            self.assertTrue(held and all(a != (0.0,) for a in held), "held until the timeout: %s" % held)
+            self.assertTrue(after and all(a == (0.0,) for a in after), "zero after the timeout: %s" % after[:10])
+            wait_for(lambda: any(t > killed and s.forced_steps > 0 for t, s in summaries), 60,
+                     "a summary counting the forced steps")
+            output = policy.output()
+            self.assertIn("e-stop engaged", output)
+            self.assertIn("e-stop released", output)
+        finally:
+            policy.stop()
 
 
 if __name__ == "__main__":

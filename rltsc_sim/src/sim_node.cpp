@@ -4,9 +4,11 @@
 //             when no lockstep client is active (teleop, open loop);
 //   free_run  the simulation advances on a wall-clock timer at
 //             ~realtime_factor, like a robot: every tick applies the newest
-//             command (zero-order hold, zeros before the first), publishes
-//             the camera and a step_record, and an episode's end starts the
-//             next with the next seed; the pause service stops the clock.
+//             command (zero-order hold), or ~safe_action (zeros) before the
+//             first and once none has come for ~command_timeout wall seconds
+//             (0: two agent steps), publishes the camera and a step_record,
+//             and an episode's end starts the next with the next seed; the
+//             pause service stops the clock.
 // In both: camera, camera_info, tf, joint_states, /clock, episode_start,
 // step_record, episode_summary; services reset, load_task, get_spec,
 // get_state, set_state (and step, lockstep only).
@@ -68,6 +70,12 @@ SimNodeConfig read_config(const ros::NodeHandle& params) {
   params.param("realtime_factor", config.realtime_factor, 1.0);
   if (!(config.realtime_factor > 0) || !std::isfinite(config.realtime_factor))
     throw std::invalid_argument("~realtime_factor must be a positive number");
+  config.server.realtime_factor = config.realtime_factor;
+  params.param("command_timeout", config.server.command_timeout, 0.0);
+  if (!(config.server.command_timeout >= 0) || !std::isfinite(config.server.command_timeout))
+    throw std::invalid_argument(
+        "~command_timeout must be 0 (two agent steps) or a positive number of seconds");
+  params.param("safe_action", config.server.safe_action, std::vector<double>());
   return config;
 }
 
@@ -143,6 +151,11 @@ class SimNode : public SimServer::Listener {
   void on_free_run_tick(const ros::WallTimerEvent&) {
     if (const auto problem = server_.free_run_tick())
       ROS_ERROR_THROTTLE(1.0, "rltsc_sim: %s", problem->c_str());
+    if (server_.commands_timed_out()) {
+      ROS_WARN_THROTTLE(
+          1.0, "rltsc_sim: no command for %.2f s (~command_timeout %.3f s): applying the safe action",
+          server_.seconds_since_command(), server_.command_timeout_s());
+    }
   }
 
   // The episode's start, its fixed transforms once per model (latched on
@@ -207,8 +220,13 @@ class SimNode : public SimServer::Listener {
       return;
     }
     const bool free_run = config_.server.free_run;
-    status.summary(DiagnosticStatus::OK,
-                   server_.paused() ? "paused" : (free_run ? "free-running" : "lockstep"));
+    if (free_run && server_.commands_timed_out() && !server_.paused()) {
+      status.summary(DiagnosticStatus::WARN, "free-running on the safe action: no command for " +
+                                                 std::to_string(server_.seconds_since_command()) + " s");
+    } else {
+      status.summary(DiagnosticStatus::OK,
+                     server_.paused() ? "paused" : (free_run ? "free-running" : "lockstep"));
+    }
     const double window = step_times_.size() < 2 ? 0 : (step_times_.back() - step_times_.front()).toSec();
     const bool recent = !step_times_.empty() && (ros::WallTime::now() - step_times_.back()).toSec() < 2.0;
     status.add("task", env->spec().task);
@@ -218,7 +236,11 @@ class SimNode : public SimServer::Listener {
                recent && window > 0 ? (step_times_.size() - 1) / window : 0.0);
     status.add("episode", server_.episode_id());
     status.add("step in episode", server_.steps_in_episode());
-    if (free_run) status.add("realtime factor", config_.realtime_factor);
+    if (free_run) {
+      status.add("realtime factor", config_.realtime_factor);
+      status.add("command timeout (s, wall clock)", server_.command_timeout_s());
+      status.add("forced steps (safe action, since start)", server_.forced_steps_total());
+    }
     status.add("last load error", server_.last_load_error());
   }
 

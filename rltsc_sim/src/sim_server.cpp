@@ -2,6 +2,8 @@
 
 #include <ros/console.h>
 
+#include <limits>
+
 #include "rltsc_sim/quote_input.h"
 
 namespace rltsc_sim {
@@ -20,6 +22,19 @@ void SimServer::start() {
 std::optional<std::string> SimServer::load(const EnvironmentConfig& env_config) {
   try {
     auto env = std::make_unique<Environment>(env_config);
+    std::vector<double> safe_action = config_.safe_action;
+    if (safe_action.empty()) safe_action.assign(env->spec().action_dim, 0.0);
+    try {
+      env->validate_action(safe_action);
+      const EnvironmentSpec& spec = env->spec();
+      for (std::size_t i = 0; i < safe_action.size(); ++i) {
+        if (safe_action[i] < spec.action_low[i] || safe_action[i] > spec.action_high[i])
+          throw std::invalid_argument("value " + std::to_string(i) +
+                                      " is outside the actuator's control range");
+      }
+    } catch (const std::invalid_argument& error) {
+      throw std::invalid_argument(std::string("~safe_action: ") + error.what());
+    }
     // A model whose reset fails (no contact-free start) must not replace
     // the running one. The trial leaves no trace: episode ids, clock and
     // random stream are put back as they were.
@@ -31,6 +46,7 @@ std::optional<std::string> SimServer::load(const EnvironmentConfig& env_config) 
     load_error_.clear();
     new_model_ = true;
     latest_command_.clear();  // another task may have another action size
+    safe_action_ = std::move(safe_action);
     return std::nullopt;
   } catch (const std::exception& error) {
     ROS_ERROR("rltsc_sim: cannot load task %s: %s", quote_input(env_config.task).c_str(), error.what());
@@ -174,6 +190,7 @@ std::optional<std::string> SimServer::command(const std::vector<double>& action)
   if (config_.free_run) {
     latest_command_ = action;
     fresh_command_ = true;
+    last_command_at_ = Clock::now();
     ++current_.commands_received;
     return std::nullopt;
   }
@@ -192,18 +209,36 @@ std::optional<std::string> SimServer::free_run_tick() {
   if (!env_ || paused_) return std::nullopt;
   try {
     if (!env_->episode_running()) start_episode(next_free_run_seed());
-    if (latest_command_.empty()) latest_command_.assign(env_->spec().action_dim, 0.0);
-    if (!fresh_command_) ++current_.held_steps;
+    // A robot driver's rule: no recent command, no motion from the last one.
+    const bool stale = seconds_since_command() > command_timeout_s();
+    commands_timed_out_ = stale && last_command_at_.has_value();
+    if (stale) {
+      ++current_.forced_steps;
+      ++forced_steps_total_;
+    } else if (!fresh_command_) {
+      ++current_.held_steps;
+    }
     fresh_command_ = false;
-    if (advance(latest_command_).last()) start_episode(next_free_run_seed());
+    if (advance(stale ? safe_action_ : latest_command_).last()) start_episode(next_free_run_seed());
   } catch (const std::invalid_argument& error) {
-    // A command of the wrong size or with NaN: the zero action instead.
-    latest_command_.assign(env_->spec().action_dim, 0.0);
-    return std::string("command rejected, holding zeros: ") + error.what();
+    // A command of the wrong size or with NaN: the safe action instead.
+    latest_command_ = safe_action_;
+    return std::string("command rejected, holding the safe action: ") + error.what();
   } catch (const std::exception& error) {
     return std::string("free-run step failed: ") + error.what();
   }
   return std::nullopt;
+}
+
+double SimServer::command_timeout_s() const {
+  if (config_.command_timeout > 0) return config_.command_timeout;
+  const double agent_step = env_ ? env_->spec().control_timestep * env_->spec().action_repeat : 0.01;
+  return 2 * agent_step / config_.realtime_factor;
+}
+
+double SimServer::seconds_since_command() const {
+  if (!last_command_at_) return std::numeric_limits<double>::infinity();
+  return std::chrono::duration<double>(Clock::now() - *last_command_at_).count();
 }
 
 // Episode n of a free run has seed ~seed + n.
@@ -213,7 +248,7 @@ std::uint64_t SimServer::next_free_run_seed() const {
 
 TimeStep SimServer::start_episode(std::optional<std::uint64_t> seed) {
   const TimeStep first = env_->reset(seed);
-  current_ = EpisodeScore{first.episode_id, seed ? static_cast<std::int64_t>(*seed) : -1, 0, 0.0, 0, 0};
+  current_ = EpisodeScore{first.episode_id, seed ? static_cast<std::int64_t>(*seed) : -1, 0, 0.0, 0, 0, 0};
   listener_.episode_started(*env_, first, seed, new_model_);
   new_model_ = false;
   return first;
@@ -234,6 +269,7 @@ TimeStep SimServer::advance(const std::vector<double>& action) {
     summary.episode_return = current_.episode_return;
     summary.commands_received = current_.commands_received;
     summary.held_steps = current_.held_steps;
+    summary.forced_steps = current_.forced_steps;
     listener_.episode_ended(summary);
   }
   return step;

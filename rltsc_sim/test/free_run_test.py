@@ -1,7 +1,8 @@
 #!/usr/bin/python3
 """rltsc_sim_node ~mode:=free_run: wall-clock stepping at the real-time
-factor, zero-order hold of the newest command, episode summaries that add up
-the step records, consecutive seeds, pause, and no lockstep stepping."""
+factor, zero-order hold of the newest command, the safe action once commands
+stop for ~command_timeout, episode summaries that add up the step records,
+consecutive seeds, pause, and no lockstep stepping."""
 
 import threading
 import time
@@ -96,7 +97,8 @@ class FreeRunTest(unittest.TestCase):
         self.assertEqual(own[-1].step_type, StepRecord.LAST)
         self.assertEqual(summary.task, "cartpole_swingup")
         self.assertEqual(summary.seed, 20 + summary.episode_id)
-        self.assertGreaterEqual(summary.held_steps, 125 - summary.commands_received)
+        # every step is fresh (at most one per command), held or forced
+        self.assertGreaterEqual(summary.held_steps + summary.forced_steps, 125 - summary.commands_received)
         for start in starts:
             self.assertEqual(start.seed, 20 + start.episode_id)
 
@@ -111,6 +113,19 @@ class FreeRunTest(unittest.TestCase):
             self.assertEqual(len(self.records), count)
         pause(False)
         self.wait_for(lambda: len(self.records) > count + 10, 5, "steps after resuming")
+
+    def test_6_no_command_for_the_timeout_applies_the_safe_action(self):
+        self.command.publish(Float64MultiArray(data=[-0.5]))
+        sent = time.time()
+        self.wait_for(lambda: any(t > sent and r.action == (-0.5,) for t, r in self.records), 5, "the command applied")
+        time.sleep(1.6)  # ~command_timeout is 1.0 s
+        with self.lock:
+            recent = [r.action for t, r in self.records if t > time.time() - 0.3]
+            held = [r.action for t, r in self.records if sent + 0.1 < t < sent + 0.8]
+        self.assertTrue(held and all(a == (-0.5,) for a in held), held)  # held within the timeout
+        self.assertTrue(recent and all(a == (0.125,) for a in recent), recent)  # ~safe_action after it
+        self.wait_for(lambda: any(t > sent + 1.0 and s.forced_steps > 0 for t, s in self.summaries), 10,
+                      "a summary counting forced steps")
 
     def test_5_lockstep_step_is_refused(self):
         step = rospy.ServiceProxy("/sim/step", Step)

@@ -6,6 +6,7 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <thread>
 
 #include "rltsc_sim/sim_server.h"
 
@@ -15,6 +16,7 @@ using namespace rltsc_sim;
 
 struct Heard : SimServer::Listener {
   std::vector<std::string> events;
+  std::vector<std::vector<double>> actions;  ///< as applied, step by step
   double stepped_reward = 0;
   std::vector<rltsc_msgs::EpisodeSummary> summaries;
   void episode_started(const Environment& env, const TimeStep& first, std::optional<std::uint64_t> seed,
@@ -22,8 +24,9 @@ struct Heard : SimServer::Listener {
     events.push_back("start " + env.spec().task + " seed " + (seed ? std::to_string(*seed) : "-") +
                      (new_model ? " new model" : "") + " episode " + std::to_string(first.episode_id));
   }
-  void stepped(const Environment&, const TimeStep& step, const std::vector<double>&) override {
+  void stepped(const Environment&, const TimeStep& step, const std::vector<double>& action) override {
     events.push_back("step " + std::to_string(step.step_index));
+    actions.push_back(action);
     stepped_reward += step.reward;
   }
   void episode_ended(const rltsc_msgs::EpisodeSummary& summary) override {
@@ -204,12 +207,75 @@ TEST(SimServer, FreeRunHoldsTheLatestCommandAndZerosInsteadOfABadOne) {
   EXPECT_EQ(server.command({0.4, 0.4}), std::nullopt);  // held, found wrong at the tick
   const auto problem = server.free_run_tick();
   ASSERT_TRUE(problem.has_value());
-  EXPECT_NE(problem->find("holding zeros"), std::string::npos) << *problem;
+  EXPECT_NE(problem->find("holding the safe action"), std::string::npos) << *problem;
   EXPECT_EQ(server.free_run_tick(), std::nullopt);
   EXPECT_EQ(server.pause(true), "paused");
   const std::size_t heard_before = heard.events.size();
   EXPECT_EQ(server.free_run_tick(), std::nullopt);
   EXPECT_EQ(heard.events.size(), heard_before) << "paused: no step";
+}
+
+// The default timeout is two agent steps of wall time: cartpole's agent
+// step is 8 x 0.01 s, so 0.16 s at real time and 0.04 s at 4x.
+TEST(SimServer, TheCommandTimeoutDefaultsToTwoAgentStepsAtTheRealtimeFactor) {
+  Heard heard;
+  SimServerConfig config = state_only("cartpole_swingup");
+  config.free_run = true;
+  EXPECT_NEAR(SimServer(config, heard).command_timeout_s(), 0.16, 1e-12);
+  config.realtime_factor = 4.0;
+  EXPECT_NEAR(SimServer(config, heard).command_timeout_s(), 0.04, 1e-12);
+  config.command_timeout = 0.7;
+  EXPECT_DOUBLE_EQ(SimServer(config, heard).command_timeout_s(), 0.7);
+}
+
+// No command for command_timeout: the safe action, counted as forced steps
+// (not held ones), and a new command is applied at once.
+TEST(SimServer, FreeRunAppliesTheSafeActionOnceCommandsStop) {
+  Heard heard;
+  SimServerConfig config = state_only("cartpole_swingup");
+  config.free_run = true;
+  config.command_timeout = 0.3;
+  config.safe_action = {0.125};
+  SimServer server(config, heard);
+  server.start();
+  EXPECT_EQ(server.free_run_tick(), std::nullopt);  // before any command: the safe action
+  EXPECT_FALSE(server.commands_timed_out()) << "no command yet is not a timeout";
+  EXPECT_EQ(server.command({0.5}), std::nullopt);
+  EXPECT_EQ(server.free_run_tick(), std::nullopt);  // fresh
+  EXPECT_EQ(server.free_run_tick(), std::nullopt);  // held: within the timeout
+  EXPECT_FALSE(server.commands_timed_out());
+  std::this_thread::sleep_for(std::chrono::milliseconds(450));
+  EXPECT_EQ(server.free_run_tick(), std::nullopt);  // timed out
+  EXPECT_TRUE(server.commands_timed_out());
+  EXPECT_GT(server.seconds_since_command(), 0.3);
+  EXPECT_EQ(server.command({-0.5}), std::nullopt);
+  EXPECT_EQ(server.free_run_tick(), std::nullopt);  // acting again
+  EXPECT_FALSE(server.commands_timed_out());
+  const std::vector<std::vector<double>> expected = {{0.125}, {0.5}, {0.5}, {0.125}, {-0.5}};
+  EXPECT_EQ(heard.actions, expected);
+  EXPECT_EQ(server.forced_steps_total(), 2);
+  // The episode's summary counts them apart from the held steps: every step
+  // is fresh (one per command), held or forced.
+  while (heard.summaries.empty()) server.free_run_tick();
+  const rltsc_msgs::EpisodeSummary& summary = heard.summaries.front();
+  EXPECT_EQ(summary.steps, 125);
+  EXPECT_EQ(summary.commands_received, 2);
+  EXPECT_GE(summary.forced_steps, 2);
+  EXPECT_GE(summary.held_steps, 1);
+  EXPECT_EQ(summary.held_steps + summary.forced_steps, 125 - 2);
+}
+
+TEST(SimServer, ASafeActionThatDoesNotFitTheTaskIsALoadError) {
+  Heard heard;
+  SimServerConfig config = state_only("cartpole_swingup");
+  config.free_run = true;
+  for (const std::vector<double>& bad :
+       {std::vector<double>{0.0, 0.0}, std::vector<double>{2.0}, std::vector<double>{std::nan("")}}) {
+    config.safe_action = bad;
+    SimServer server(config, heard);
+    EXPECT_EQ(server.environment(), nullptr);
+    EXPECT_NE(server.load_error().find("~safe_action"), std::string::npos) << server.load_error();
+  }
 }
 
 }  // namespace

@@ -24,6 +24,8 @@ const char* to_string(PolicyStatus status) {
       return "observation stamped ahead of the clock";
     case PolicyStatus::kDisabled:
       return "disabled";
+    case PolicyStatus::kEstopped:
+      return "e-stop engaged";
   }
   return "?";
 }
@@ -49,6 +51,7 @@ DeployedPolicy::DeployedPolicy(const CheckpointRun& run, DeploymentConfig config
       frames_(run.config.agent.frame_stack) {
   if (!(config_.max_image_age > 0)) throw std::invalid_argument("max_image_age must be positive");
   if (!(config_.max_future >= 0)) throw std::invalid_argument("max_future must be zero or positive");
+  if (!(config_.max_delta >= 0)) throw std::invalid_argument("max_delta must be zero (off) or positive");
   if (config_.input_width < 1 || config_.input_height < 1)
     throw std::invalid_argument("the policy's input size must be positive");
   rltsc_sim::EnvironmentSpec input = task_spec_;
@@ -57,7 +60,7 @@ DeployedPolicy::DeployedPolicy(const CheckpointRun& run, DeploymentConfig config
   learner_ =
       std::make_unique<Learner>(run_config_.agent, observation_spec(input, run_config_.agent.frame_stack), 0);
   learner_->load(run.learner_path);
-  last_action_.assign(task_spec_.action_dim, 0.0);
+  last_command_.assign(task_spec_.action_dim, 0.0);
 }
 
 double DeployedPolicy::control_period() const {
@@ -93,8 +96,28 @@ void DeployedPolicy::set_enabled(bool enabled) {
   enabled_ = enabled;
 }
 
+void DeployedPolicy::set_estop(bool engaged) {
+  if (!engaged && estopped_) restart();
+  estopped_ = engaged;
+}
+
+std::vector<double> DeployedPolicy::stop_command() {
+  last_command_.assign(task_spec_.action_dim, 0.0);
+  return last_command_;
+}
+
+std::vector<double> DeployedPolicy::rate_limited(std::vector<double> action) {
+  if (config_.max_delta > 0) {
+    for (std::size_t i = 0; i < action.size(); ++i)
+      action[i] =
+          std::clamp(action[i], last_command_[i] - config_.max_delta, last_command_[i] + config_.max_delta);
+  }
+  last_command_ = action;
+  return action;
+}
+
 std::vector<double> DeployedPolicy::stale_action() const {
-  if (config_.stale_action == StaleAction::kHold) return last_action_;
+  if (config_.stale_action == StaleAction::kHold) return last_command_;
   return std::vector<double>(task_spec_.action_dim, 0.0);
 }
 
@@ -113,11 +136,17 @@ PolicyDecision DeployedPolicy::act(double now) {
     decision.status = PolicyStatus::kDisabled;
     return decision;
   }
+  if (estopped_) {
+    decision.status = PolicyStatus::kEstopped;
+    decision.action = stop_command();
+    restart();
+    return decision;
+  }
   // A stamp from the future is no fresher than an old one: its age is unknown.
   const bool ahead = have && decision.observation_age < -config_.max_future;
   if (!have || ahead || decision.observation_age > config_.max_image_age) {
     decision.status = !have ? PolicyStatus::kWaiting : ahead ? PolicyStatus::kAhead : PolicyStatus::kStale;
-    decision.action = stale_action();
+    decision.action = rate_limited(stale_action());
     restart();
     return decision;
   }
@@ -134,8 +163,7 @@ PolicyDecision DeployedPolicy::act(double now) {
     observation = torch::tensor(std::vector<float>(newest_state_->begin(), newest_state_->end()));
   }
   decision.status = PolicyStatus::kActing;
-  decision.action = clamp(learner_->act(observation, true));
-  last_action_ = decision.action;
+  decision.action = rate_limited(clamp(learner_->act(observation, true)));
   return decision;
 }
 

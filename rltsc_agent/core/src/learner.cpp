@@ -578,8 +578,9 @@ void Learner::load(const std::string& path) {
     c10::IValue saved_signature;
     archive.read("signature", saved_signature);
     const std::string expected = signature(config_, spec_);
-    const bool fits = config_.pixels() ? saved_signature.toStringRef() == expected
-                                       : without_pixels(saved_signature.toStringRef()) == without_pixels(expected);
+    const bool fits = config_.pixels()
+                          ? saved_signature.toStringRef() == expected
+                          : without_pixels(saved_signature.toStringRef()) == without_pixels(expected);
     if (!fits) {
       throw std::runtime_error("it was made for '" + saved_signature.toStringRef() + "', this learner is '" +
                                expected + "'");

@@ -3,6 +3,7 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <filesystem>
 
 #include "rltsc_agent/deployment.h"
@@ -209,6 +210,67 @@ TEST(DeployedPolicy, DisabledGivesNoActionUntilEnabledAgain) {
   EXPECT_TRUE(off.action.empty());
   policy.set_enabled(true);
   EXPECT_EQ(policy.act(0.1).status, PolicyStatus::kActing);
+}
+
+// max_delta: each command at most d from the last one sent, whoever chose
+// it; the policy's own action is reached in steps of d. Hand-computed from
+// the unlimited policy's action v on the same frame: d = |v| / 3.5 gives
+// d, 2d, 3d, then v.
+TEST(DeployedPolicy, TheRateLimitRampsEveryCommandAndStopsAreImmediate) {
+  const CheckpointRun run = saved_run("rltsc", "rate_limit");
+  rltsc_sim::Environment env(rltsc_sim::EnvironmentConfig{});
+  const rltsc_sim::Image frame = env.reset(3).frame;
+  DeployedPolicy unlimited(run, {});
+  unlimited.observe_frame(frame, 0.0);
+  const double v = unlimited.act(0.0).action.at(0);
+  ASSERT_GT(std::abs(v), 1e-3) << "the test needs a non-zero action";
+  const double d = std::abs(v) / 3.5, sign = v > 0 ? 1 : -1;
+  DeploymentConfig config;
+  config.max_delta = d;
+  DeployedPolicy policy(run, config);
+  policy.observe_frame(frame, 0.0);
+  for (int k = 1; k <= 3; ++k) EXPECT_NEAR(policy.act(0.0).action.at(0), sign * k * d, 1e-12) << k;
+  EXPECT_DOUBLE_EQ(policy.act(0.0).action.at(0), v);
+  EXPECT_DOUBLE_EQ(policy.act(0.0).action.at(0), v);  // there: no more change
+  // Stale: the zero action, ramped down too.
+  EXPECT_NEAR(policy.act(1.0).action.at(0), v - sign * d, 1e-12);
+  // The e-stop: zero at once, for as long as it is engaged, whatever comes in.
+  policy.observe_frame(frame, 1.0);
+  policy.set_estop(true);
+  EXPECT_TRUE(policy.estopped());
+  for (int k = 0; k < 2; ++k) {
+    const PolicyDecision stopped = policy.act(1.0);
+    EXPECT_EQ(stopped.status, PolicyStatus::kEstopped);
+    EXPECT_EQ(stopped.action, std::vector<double>{0.0});
+  }
+  // Released: the ramp starts again from the zero that was sent.
+  policy.set_estop(false);
+  const PolicyDecision released = policy.act(1.0);
+  EXPECT_EQ(released.status, PolicyStatus::kActing);
+  EXPECT_NEAR(released.action.at(0), sign * d, 1e-12);
+  // A stop command (disable, shutdown) is zero at once and the ramp restarts from it.
+  policy.act(1.0);
+  EXPECT_EQ(policy.stop_command(), std::vector<double>{0.0});
+  EXPECT_NEAR(policy.act(1.0).action.at(0), sign * d, 1e-12);
+  DeploymentConfig negative;
+  negative.max_delta = -1;
+  EXPECT_THROW(DeployedPolicy(run, negative), std::invalid_argument);
+}
+
+TEST(DeployedPolicy, TheEstopOverridesEverythingButDisabling) {
+  DeployedPolicy policy(saved_run("rltsc", "estop"), {});
+  rltsc_sim::Environment env(rltsc_sim::EnvironmentConfig{});
+  policy.set_estop(true);
+  EXPECT_EQ(policy.act(0.0).status, PolicyStatus::kEstopped);  // before any frame too
+  policy.observe_frame(env.reset(0).frame, 0.0);
+  EXPECT_EQ(policy.act(0.0).status, PolicyStatus::kEstopped);
+  policy.set_enabled(false);
+  EXPECT_EQ(policy.act(0.0).status, PolicyStatus::kDisabled);  // disabled sends nothing at all
+  policy.set_enabled(true);
+  EXPECT_EQ(policy.act(0.0).status, PolicyStatus::kEstopped);  // still engaged
+  policy.set_estop(false);
+  EXPECT_EQ(policy.act(0.0).status, PolicyStatus::kActing);
+  EXPECT_STREQ(to_string(PolicyStatus::kEstopped), "e-stop engaged");
 }
 
 TEST(DeployedPolicy, StatePolicyActsOnTheNewestState) {

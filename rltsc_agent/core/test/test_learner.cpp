@@ -576,7 +576,8 @@ TEST(Learner, StateCheckpointFitsAnyImageSizePixelCheckpointOnlyItsOwn) {
   EXPECT_TRUE(same(snapshot(*deployed.actor), snapshot(*trained.actor)));
   AgentConfig wider = tiny("sac_state");
   wider.hidden_dim *= 2;
-  EXPECT_THROW(Learner(wider, tiny_spec(), 72).load(state_path), std::runtime_error);  // other shapes still refused
+  EXPECT_THROW(Learner(wider, tiny_spec(), 72).load(state_path),
+               std::runtime_error);  // other shapes still refused
 
   const std::string pixel_path = ::testing::TempDir() + "/pixels_own_size.pt";
   Learner pixels(tiny("rltsc"), tiny_spec(), 73);

@@ -31,6 +31,11 @@ struct SimServerConfig {
   bool free_run = false;          ///< ~mode free_run: no step service, commands held per tick
   double lockstep_timeout = 1.0;  ///< s after a service call during which commands are ignored
   std::string frame_prefix;       ///< tf prefix, for several simulators
+  /// free_run: wall seconds without a command after which the safe action is
+  /// applied instead of the last one; 0: two agent steps at realtime_factor.
+  double command_timeout = 0;
+  double realtime_factor = 1.0;     ///< free_run: sim seconds per wall second
+  std::vector<double> safe_action;  ///< free_run: applied without a recent command; empty: zeros
 };
 
 class SimServer {
@@ -68,9 +73,20 @@ class SimServer {
   /// within lockstep_timeout; free run: held from the next tick on.
   /// Errors are returned (the node logs them, throttled).
   std::optional<std::string> command(const std::vector<double>& action);
-  /// Free run: one agent step with the held command (zeros before the
-  /// first, and instead of a bad one); an episode's end starts the next.
+  /// Free run: one agent step with the held command, or the safe action
+  /// (before the first command, once none has come for command_timeout_s(),
+  /// and zeros instead of a bad one); an episode's end starts the next.
   std::optional<std::string> free_run_tick();
+  /// Free run: the command timeout in wall seconds (config.command_timeout,
+  /// or two agent steps of the loaded task at the realtime factor).
+  double command_timeout_s() const;
+  /// Free run: whether the last tick applied the safe action because the
+  /// commands had stopped (not before the first one).
+  bool commands_timed_out() const { return commands_timed_out_; }
+  /// Wall seconds since the last command (infinity before the first).
+  double seconds_since_command() const;
+  /// Free run: ticks that applied the safe action, since the node started.
+  std::int64_t forced_steps_total() const { return forced_steps_total_; }
 
   /// The running environment; null while no task is loaded.
   const Environment* environment() const { return env_.get(); }
@@ -90,7 +106,7 @@ class SimServer {
   struct EpisodeScore {
     std::int64_t episode_id = -1, seed = -1, steps = 0;
     double episode_return = 0;
-    std::int64_t commands_received = 0, held_steps = 0;
+    std::int64_t commands_received = 0, held_steps = 0, forced_steps = 0;
   };
   using Clock = std::chrono::steady_clock;
 
@@ -113,6 +129,10 @@ class SimServer {
   bool new_model_ = true;               ///< no episode started since the last load
   std::vector<double> latest_command_;  ///< free_run: held until the next command
   bool fresh_command_ = false;          ///< free_run: a command came since the last tick
+  std::optional<Clock::time_point> last_command_at_;
+  bool commands_timed_out_ = false;
+  std::int64_t forced_steps_total_ = 0;
+  std::vector<double> safe_action_;  ///< config.safe_action checked against the loaded task, or zeros
   bool paused_ = false;
 };
 

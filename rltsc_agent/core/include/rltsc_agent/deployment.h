@@ -20,7 +20,7 @@ namespace rltsc_agent {
 /// What to send while the newest observation is too old (or none came yet).
 enum class StaleAction {
   kZero,  ///< the zero action (every task's actuators are at rest there)
-  kHold,  ///< the last action the policy gave (zero before the first)
+  kHold,  ///< the last command sent (zero before the first and after a stop)
 };
 StaleAction parse_stale_action(const std::string& name);  ///< "zero" | "hold"
 
@@ -30,6 +30,10 @@ struct DeploymentConfig {
   /// acted on either (clock skew between hosts, a /clock that jumped back).
   double max_future = 0.05;
   StaleAction stale_action = StaleAction::kZero;
+  /// Rate limit: a command differs from the previous one by at most this
+  /// much in each dimension; 0: off. Stops (e-stop, disable, shutdown) are
+  /// not limited: they are the zero command at once.
+  double max_delta = 0;
   int input_width = 84;  ///< the frame size the policy was trained on (rltsc_train: 84)
   int input_height = 84;
 };
@@ -40,6 +44,7 @@ enum class PolicyStatus {
   kStale,     ///< the newest observation is older than max_image_age: the stale action
   kAhead,     ///< the newest observation is stamped over max_future ahead of the clock: the stale action
   kDisabled,  ///< acting is switched off: no action
+  kEstopped,  ///< the e-stop is engaged: the zero action, not rate-limited
 };
 const char* to_string(PolicyStatus status);
 
@@ -84,13 +89,24 @@ class DeployedPolicy {
   double newest_stamp() const { return newest_stamp_; }
   void set_enabled(bool enabled);
   bool enabled() const { return enabled_; }
+  /// Engaged: every act() is the zero action until released; releasing
+  /// restarts the frame stack, as re-enabling does.
+  void set_estop(bool engaged);
+  bool estopped() const { return estopped_; }
+  /// What a stop sends (zeros), remembered as the last command so that the
+  /// rate limit ramps up from it.
+  std::vector<double> stop_command();
 
-  /// The action at time `now`, clamped to the task's action bounds.
+  /// The action at time `now`, clamped to the task's action bounds and then
+  /// to max_delta of the last command.
   PolicyDecision act(double now);
 
  private:
   std::vector<double> stale_action() const;
   std::vector<double> clamp(const std::vector<float>& action) const;
+  /// `action` moved at most max_delta from the last command; the result
+  /// becomes the last command.
+  std::vector<double> rate_limited(std::vector<double> action);
 
   ResolvedConfig run_config_;
   DeploymentConfig config_;
@@ -99,10 +115,11 @@ class DeployedPolicy {
   FrameStack frames_;
   double restart_from_ = -std::numeric_limits<double>::infinity();  ///< pending restart; NaN: none
   bool enabled_ = true;
+  bool estopped_ = false;
   std::optional<rltsc_sim::Image> newest_frame_;
   std::optional<std::vector<double>> newest_state_;
   double newest_stamp_ = -std::numeric_limits<double>::infinity();
-  std::vector<double> last_action_;
+  std::vector<double> last_command_;  ///< the last command sent (held by kHold)
 };
 
 }  // namespace rltsc_agent

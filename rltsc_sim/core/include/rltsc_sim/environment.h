@@ -146,9 +146,11 @@ class Environment {
   int find_camera(const std::string& camera) const;
   int substeps() const { return substeps_; }
   bool episode_running() const { return episode_running_; }
+  /// std::invalid_argument naming the problem if step() would refuse
+  /// `action` (its size, a NaN or infinite value).
+  void validate_action(const std::vector<double>& action) const;
 
  private:
-  void validate_action(const std::vector<double>& action) const;
   TimeStep make_time_step(StepType type, double reward);
   Image render_observation();
 
