@@ -32,6 +32,7 @@
   <test_depend>rosparam</test_depend>
   <test_depend>rosnode</test_depend>
   <test_depend>rosgraph</test_depend>
+  <test_depend>tf2_msgs</test_depend>
   <!-- train_remote.launch: roslaunch's <machine> connects over ssh (paramiko) -->
   <exec_depend>python3-paramiko</exec_depend>
   <!-- tools/remote_session.py: a second host in a network namespace with sshd -->

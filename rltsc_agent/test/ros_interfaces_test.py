@@ -11,6 +11,7 @@ import unittest
 import rospy
 import rostest
 from diagnostic_msgs.msg import DiagnosticArray
+from tf2_msgs.msg import TFMessage
 
 MESSAGES = ["EnvironmentSpec", "EpisodeStart", "EpisodeSummary", "EvaluationResult", "StepRecord",
             "TrainingProgress"]
@@ -91,6 +92,18 @@ class RosInterfacesTest(unittest.TestCase):
         self.assertIn("lockstep mode", out)
         out = self.ok("rosservice", "call", "/sim_cli/load_task", "{task: finger_spin, mjcf_path: '', action_repeat: 0}")
         self.assertIn("task: \"finger_spin\"", out)
+        # A new listener gets only finger's fixed frames from sim_cli, none of cartpole's left behind.
+        latched = []
+        sub = rospy.Subscriber("/tf_static", TFMessage, latched.append)
+        deadline = time.time() + 10
+        while time.time() < deadline and len(latched) < 3:  # one latched message per simulator
+            time.sleep(0.1)
+        sub.unregister()
+        frames = [t.child_frame_id for msg in latched for t in msg.transforms]
+        cartpole = {f for f in frames if "/" not in f}  # sim_0's, unprefixed
+        finger = {f[len("sim_cli/"):] for f in frames if f.startswith("sim_cli/")}
+        self.assertTrue(cartpole and finger, frames)
+        self.assertFalse(cartpole <= finger, "cartpole's fixed frames still latched by sim_cli: %s" % sorted(finger))
 
     def test_4_every_message_and_service_type_loads(self):
         for name in MESSAGES:

@@ -21,7 +21,6 @@
 #include <std_msgs/Float64MultiArray.h>
 #include <std_srvs/SetBool.h>
 #include <tf2_msgs/TFMessage.h>
-#include <tf2_ros/static_transform_broadcaster.h>
 
 #include <cmath>
 #include <deque>
@@ -76,6 +75,12 @@ SimNodeConfig read_config(const ros::NodeHandle& params) {
     throw std::invalid_argument(
         "~command_timeout must be 0 (two agent steps) or a positive number of seconds");
   params.param("safe_action", config.server.safe_action, std::vector<double>());
+  // Left by an earlier incarnation of this node (a respawn): go on after it.
+  double reserved_time = 0;
+  int reserved_episode = -1;
+  if (params.getParam("reserved/time", reserved_time) &&
+      params.getParam("reserved/episode_id", reserved_episode))
+    config.server.continue_after = SimServerConfig::Published{reserved_time, reserved_episode};
   return config;
 }
 
@@ -83,7 +88,12 @@ SimNodeConfig read_config(const ros::NodeHandle& params) {
 class SimNode : public SimServer::Listener {
  public:
   SimNode(ros::NodeHandle& node, ros::NodeHandle& params, SimNodeConfig config)
-      : config_(std::move(config)), server_(config_.server, *this), updater_(node, params) {
+      : config_(std::move(config)), server_(config_.server, *this), params_(params), updater_(node, params) {
+    if (config_.server.continue_after) {
+      reserved_ = *config_.server.continue_after;
+      ROS_INFO("rltsc_sim: respawned: published time goes on after %.3f s, episode ids after %lld",
+               reserved_.time, static_cast<long long>(reserved_.episode_id));
+    }
     updater_.setHardwareID("rltsc_sim");
     updater_.add("simulator", this, &SimNode::diagnose);
     diagnostics_timer_ =
@@ -98,6 +108,10 @@ class SimNode : public SimServer::Listener {
     summary_pub_ = node.advertise<rltsc_msgs::EpisodeSummary>("episode_summary", 50);
     if (config_.publish_clock) clock_pub_ = node.advertise<rosgraph_msgs::Clock>("/clock", 2);
     tf_pub_ = node.advertise<tf2_msgs::TFMessage>("/tf", 100);
+    // Latched, and this node's whole set each time: after load_task only the
+    // new model's fixed frames are latched (a StaticTransformBroadcaster
+    // would keep the old ones too).
+    tf_static_pub_ = node.advertise<tf2_msgs::TFMessage>("/tf_static", 1, true);
     // Requests are deserialized with every array length checked first
     // (bounded_deserialize.h): a malformed one is answered, never allocated.
     auto serve = [this](auto method) {
@@ -162,10 +176,13 @@ class SimNode : public SimServer::Listener {
   // /tf_static), the first observation.
   void episode_started(const Environment& env, const TimeStep& first, std::optional<std::uint64_t> seed,
                        bool new_model) override {
+    reserve_numbering();
     if (new_model) {
-      static_broadcaster_.sendTransform(make_transforms(env.physics().model(), env.physics().data(),
-                                                        to_ros_time(first.sim_time), server_.frame_names(),
-                                                        TransformSet::kFixed));
+      tf2_msgs::TFMessage fixed;
+      fixed.transforms =
+          make_transforms(env.physics().model(), env.physics().data(), to_ros_time(first.sim_time),
+                          server_.frame_names(), TransformSet::kFixed);
+      tf_static_pub_.publish(fixed);
     }
     if (episode_pub_.getNumSubscribers() > 0) episode_pub_.publish(make_episode_start(env, first, seed));
     publish(env, first);
@@ -173,6 +190,7 @@ class SimNode : public SimServer::Listener {
 
   // Observation topics and, for recorders, the step's record.
   void stepped(const Environment& env, const TimeStep& step, const std::vector<double>& action) override {
+    reserve_numbering();
     step_times_.push_back(ros::WallTime::now());
     if (step_times_.size() > 200) step_times_.pop_front();
     publish(env, step);
@@ -209,6 +227,18 @@ class SimNode : public SimServer::Listener {
     image_pub_.publish(to_image_msg(step.frame, stamp, frame));
     info_pub_.publish(
         make_camera_info(model, env.camera_id(), step.frame.width, step.frame.height, stamp, frame));
+  }
+
+  // Before anything stamped later than the last reservation goes out, a
+  // new one on the parameter server (which outlives this process): a
+  // respawned node starts after it, so /clock and episode ids never go back.
+  void reserve_numbering() {
+    const SimServerConfig::Published last = server_.last_published();
+    if (last.time < reserved_.time && last.episode_id < reserved_.episode_id) return;
+    reserved_.time = last.time + 60.0;
+    reserved_.episode_id = last.episode_id + 100;
+    params_.setParam("reserved/time", reserved_.time);
+    params_.setParam("reserved/episode_id", static_cast<int>(reserved_.episode_id));
   }
 
   // Load state, render backend, step rate (wall clock, last 200 steps).
@@ -251,7 +281,9 @@ class SimNode : public SimServer::Listener {
   ros::ServiceServer step_srv_, reset_srv_, load_srv_, spec_srv_, get_state_srv_, set_state_srv_, pause_srv_;
   ros::Subscriber command_sub_;
   ros::WallTimer free_run_timer_;
-  tf2_ros::StaticTransformBroadcaster static_broadcaster_;
+  ros::Publisher tf_static_pub_;
+  ros::NodeHandle params_;
+  SimServerConfig::Published reserved_;  ///< what a respawn would continue after
   diagnostic_updater::Updater updater_;
   ros::WallTimer diagnostics_timer_;
   std::deque<ros::WallTime> step_times_;

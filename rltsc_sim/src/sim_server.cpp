@@ -2,6 +2,7 @@
 
 #include <ros/console.h>
 
+#include <algorithm>
 #include <limits>
 
 #include "rltsc_sim/quote_input.h"
@@ -11,7 +12,24 @@ namespace rltsc_sim {
 SimServer::SimServer(SimServerConfig config, Listener& listener)
     : config_(std::move(config)), listener_(listener) {
   names_.prefix = config_.frame_prefix;
+  if (config_.continue_after) last_published_ = *config_.continue_after;
   load(config_.env);
+}
+
+void SimServer::continue_numbering(double env_time, std::int64_t next_episode) {
+  // One control step after the last stamp, as between two episodes.
+  const double earliest = last_published_.time + env_->spec().control_timestep;
+  if (last_published_.episode_id >= 0 || last_published_.time > 0)
+    time_offset_ = std::max(time_offset_, earliest - env_time);
+  episode_offset_ = std::max(episode_offset_, last_published_.episode_id + 1 - next_episode);
+}
+
+TimeStep SimServer::published(TimeStep step) {
+  step.sim_time += time_offset_;
+  step.episode_id += episode_offset_;
+  last_published_.time = std::max(last_published_.time, step.sim_time);
+  last_published_.episode_id = std::max(last_published_.episode_id, step.episode_id);
+  return step;
 }
 
 void SimServer::start() {
@@ -47,6 +65,7 @@ std::optional<std::string> SimServer::load(const EnvironmentConfig& env_config) 
     new_model_ = true;
     latest_command_.clear();  // another task may have another action size
     safe_action_ = std::move(safe_action);
+    continue_numbering(0.0, 0);  // a new environment: time 0, episode 0 next
     return std::nullopt;
   } catch (const std::exception& error) {
     ROS_ERROR("rltsc_sim: cannot load task %s: %s", quote_input(env_config.task).c_str(), error.what());
@@ -158,8 +177,8 @@ bool SimServer::get_state(rltsc_msgs::GetState::Request&, rltsc_msgs::GetState::
   return answer(res, [&] {
     const EnvironmentState state = env_->save_state();
     res.state = encode_environment_state(state);
-    res.sim_time = state.time_before_episode + state.time;
-    res.episode_id = state.episode_id;
+    res.sim_time = state.time_before_episode + state.time + time_offset_;
+    res.episode_id = state.episode_id + episode_offset_;
     res.step_index = state.step_index;
   });
 }
@@ -169,11 +188,14 @@ bool SimServer::set_state(rltsc_msgs::SetState::Request& req, rltsc_msgs::SetSta
   return answer(res, [&] {
     const EnvironmentState state = decode_environment_state(req.state);
     env_->restore_state(state);
-    current_ = EpisodeScore{state.episode_id, -1, state.step_index, 0.0, 0, 0};
-    const ros::Time stamp = to_ros_time(state.time_before_episode + state.time);
+    // The blob keeps its own physics time; the published clock goes on from the latest stamp.
+    continue_numbering(state.time_before_episode + state.time, state.episode_id + 1);
+    current_ = EpisodeScore{state.episode_id + episode_offset_, -1, state.step_index, 0.0, 0, 0};
+    const ros::Time stamp = to_ros_time(state.time_before_episode + state.time + time_offset_);
+    last_published_.time = std::max(last_published_.time, stamp.toSec());
     if (!env_->frames().empty()) res.image = to_image_msg(env_->frames().back(), stamp, camera_frame());
     res.observation = env_->state_observation();
-    res.episode_id = state.episode_id;
+    res.episode_id = current_.episode_id;
     res.step_index = state.step_index;
     res.episode_running = state.episode_running;
   });
@@ -241,13 +263,13 @@ double SimServer::seconds_since_command() const {
   return std::chrono::duration<double>(Clock::now() - *last_command_at_).count();
 }
 
-// Episode n of a free run has seed ~seed + n.
+// Episode n of a free run (the environment's own count) has seed ~seed + n.
 std::uint64_t SimServer::next_free_run_seed() const {
-  return static_cast<std::uint64_t>(config_.seed + current_.episode_id + 1);
+  return static_cast<std::uint64_t>(config_.seed + current_.episode_id - episode_offset_ + 1);
 }
 
 TimeStep SimServer::start_episode(std::optional<std::uint64_t> seed) {
-  const TimeStep first = env_->reset(seed);
+  const TimeStep first = published(env_->reset(seed));
   current_ = EpisodeScore{first.episode_id, seed ? static_cast<std::int64_t>(*seed) : -1, 0, 0.0, 0, 0, 0};
   listener_.episode_started(*env_, first, seed, new_model_);
   new_model_ = false;
@@ -255,7 +277,7 @@ TimeStep SimServer::start_episode(std::optional<std::uint64_t> seed) {
 }
 
 TimeStep SimServer::advance(const std::vector<double>& action) {
-  const TimeStep step = env_->step(action);
+  const TimeStep step = published(env_->step(action));
   current_.steps = step.step_index;
   current_.episode_return += step.reward;
   listener_.stepped(*env_, step, action);

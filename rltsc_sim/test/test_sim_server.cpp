@@ -124,7 +124,7 @@ TEST(SimServer, LoadTaskStartsANewModelsEpisodeAndStateRoundTrips) {
   server.load_task(load, loaded);
   ASSERT_TRUE(loaded.success) << loaded.message;
   EXPECT_EQ(loaded.spec.action_dim, 6);
-  EXPECT_EQ(heard.events.back(), "start walker_walk seed 4 new model episode 0");
+  EXPECT_EQ(heard.events.back(), "start walker_walk seed 4 new model episode 1");  // ids go on across models
   rltsc_msgs::GetState::Request get;
   rltsc_msgs::GetState::Response saved;
   server.get_state(get, saved);
@@ -145,7 +145,7 @@ TEST(SimServer, LoadTaskStartsANewModelsEpisodeAndStateRoundTrips) {
   rltsc_msgs::Reset::Response reset_res;
   reset.seed = -1;
   server.reset(reset, reset_res);
-  EXPECT_EQ(heard.events.back(), "start walker_walk seed - episode 1");
+  EXPECT_EQ(heard.events.back(), "start walker_walk seed - episode 2");
 }
 
 TEST(SimServer, AModelWhoseResetFailsDoesNotReplaceTheRunningTask) {
@@ -276,6 +276,65 @@ TEST(SimServer, ASafeActionThatDoesNotFitTheTaskIsALoadError) {
     EXPECT_EQ(server.environment(), nullptr);
     EXPECT_NE(server.load_error().find("~safe_action"), std::string::npos) << server.load_error();
   }
+}
+
+// Published time never goes back: not after load_task (a new model's clock
+// starts at 0), not after set_state (a blob's physics time is earlier), not
+// after a respawn (continue_after); the gap is one control step, as between
+// two episodes. Episode ids go on across models and respawns.
+TEST(SimServer, PublishedTimeAndEpisodeIdsNeverGoBack) {
+  Heard heard;
+  SimServer server(state_only("cartpole_swingup"), heard);
+  server.start();
+  rltsc_msgs::Step::Request req;
+  rltsc_msgs::Step::Response res;
+  req.action = {0.2};
+  rltsc_msgs::GetState::Request get;
+  rltsc_msgs::GetState::Response saved;
+  server.get_state(get, saved);
+  ASSERT_TRUE(saved.success);
+  EXPECT_NEAR(saved.sim_time, 0.0, 1e-12);
+  std::vector<double> stamps;
+  for (int i = 0; i < 5; ++i) {
+    server.step(req, res);
+    stamps.push_back(res.sim_time.toSec());
+  }
+  EXPECT_NEAR(stamps.back(), 5 * 0.08, 1e-9);  // 5 agent steps of 8 x 0.01 s
+  // Back to time 0 by set_state: the stamps go on from 0.40 + one control step.
+  rltsc_msgs::SetState::Request set;
+  set.state = saved.state;
+  rltsc_msgs::SetState::Response restored;
+  server.set_state(set, restored);
+  ASSERT_TRUE(restored.success) << restored.message;
+  server.step(req, res);
+  EXPECT_NEAR(res.sim_time.toSec(), 0.40 + 0.01 + 0.08, 1e-9);
+  const double before_load = res.sim_time.toSec();
+  const std::int64_t episode_before_load = res.episode_id;
+  // A new model: its clock starts at 0, the published one goes on.
+  rltsc_msgs::LoadTask::Request load;
+  rltsc_msgs::LoadTask::Response loaded;
+  load.task = "reacher_easy";
+  server.load_task(load, loaded);
+  ASSERT_TRUE(loaded.success) << loaded.message;
+  EXPECT_EQ(server.episode_id(), episode_before_load + 1);
+  rltsc_msgs::Step::Request reacher;
+  reacher.action = {0.1, 0.1};
+  server.step(reacher, res);
+  EXPECT_GT(res.sim_time.toSec(), before_load);
+  // one of reacher's control steps (0.02 s) after, then an agent step of 4 x 0.02 s
+  EXPECT_NEAR(res.sim_time.toSec(), before_load + 0.02 + 4 * 0.02, 1e-9);
+  EXPECT_EQ(res.episode_id, episode_before_load + 1);
+  // A respawn that read back what the last incarnation reserved.
+  SimServerConfig respawn = state_only("cartpole_swingup");
+  respawn.continue_after = SimServerConfig::Published{100.0, 41};
+  Heard heard_again;
+  SimServer again(respawn, heard_again);
+  again.start();
+  EXPECT_EQ(again.episode_id(), 42);
+  again.step(req, res);
+  EXPECT_NEAR(res.sim_time.toSec(), 100.0 + 0.01 + 0.08, 1e-9);
+  EXPECT_EQ(again.last_published().episode_id, 42);
+  EXPECT_NEAR(again.last_published().time, res.sim_time.toSec(), 1e-12);
 }
 
 }  // namespace

@@ -36,6 +36,13 @@ struct SimServerConfig {
   double command_timeout = 0;
   double realtime_factor = 1.0;     ///< free_run: sim seconds per wall second
   std::vector<double> safe_action;  ///< free_run: applied without a recent command; empty: zeros
+  /// What an earlier incarnation of this simulator published last (a
+  /// respawned node reads it back): time and episode ids go on after it.
+  struct Published {
+    double time = 0;               ///< s, the latest stamp
+    std::int64_t episode_id = -1;  ///< the latest episode id
+  };
+  std::optional<Published> continue_after;
 };
 
 class SimServer {
@@ -99,6 +106,9 @@ class SimServer {
   const std::string& load_error() const { return load_error_; }
   const std::string& last_load_error() const { return last_load_error_; }
   std::int64_t episode_id() const { return current_.episode_id; }
+  /// The latest stamp and episode id this server has handed out (or the
+  /// config's continue_after): what a respawn continues after.
+  SimServerConfig::Published last_published() const { return last_published_; }
   std::int64_t steps_in_episode() const { return current_.steps; }
 
  private:
@@ -117,6 +127,13 @@ class SimServer {
   bool answer(Response& res, Body body);
   TimeStep start_episode(std::optional<std::uint64_t> seed);
   TimeStep advance(const std::vector<double>& action);
+  /// `step` as published: time and episode id shifted to run on from what
+  /// was published before (another model, a restored state, a respawn).
+  TimeStep published(TimeStep step);
+  /// After a load or a restore: the offsets that keep published time
+  /// increasing and episode ids new. `env_time`: the environment's clock
+  /// now; `next_episode`: the environment's id of its next new episode.
+  void continue_numbering(double env_time, std::int64_t next_episode);
   std::uint64_t next_free_run_seed() const;
 
   SimServerConfig config_;
@@ -133,6 +150,11 @@ class SimServer {
   bool commands_timed_out_ = false;
   std::int64_t forced_steps_total_ = 0;
   std::vector<double> safe_action_;  ///< config.safe_action checked against the loaded task, or zeros
+  // The environment's own clock and episode ids restart with a new model
+  // and jump with a restored state; what is published does not go back.
+  double time_offset_ = 0;
+  std::int64_t episode_offset_ = 0;
+  SimServerConfig::Published last_published_;
   bool paused_ = false;
 };
 
