@@ -120,17 +120,9 @@ format_check() {
 }
 
 remote_session() {
-  local results="$1"
-  if [ "$(id -u)" -ne 0 ]; then
-    log "remote session skipped: it needs root (ip netns, sshd)"
-    mkdir -p "$results/remote_session"
-    printf '%s\n' '<?xml version="1.0" encoding="UTF-8"?>' '<testsuite name="remote_session" tests="1">' \
-      '  <testcase classname="remote_session" name="train_remote_on_a_second_host"><skipped message="needs root"/></testcase>' \
-      '</testsuite>' >"$results/remote_session/remote.xml"
-    return 0
-  fi
+  # Skipped, with the reason, where root or its namespaces are missing (the script probes).
   /usr/bin/python3 "$ROOT/tools/remote_session.py" --out "$BUILD/remote_session" \
-    --junit "$results/remote_session/remote.xml" >&2 || true
+    --junit "$1/remote_session/remote.xml" >&2 || true
 }
 
 # Each libFuzzer target for 30 s after its seeds and regressions, as JUnit cases.

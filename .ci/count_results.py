@@ -3,12 +3,18 @@
 results and prints the plain summary CI reads: "N passed, N failed".
 Exits non-zero if anything failed or no result was found.
 
+A skipped case (a test whose hardware or privilege is missing here) is
+named with its reason and counted on the line before the summary ("N
+skipped"); under CI=true it counts as a failure too, so that CI cannot lose
+a test silently.
+
 catkin writes gtest-*.xml (unit tests) and, per rostest, rosunit-*.xml (the
 cases of each <test> node) plus a rostest-*.xml wrapper with one case per
 <test> node. The wrapper repeats what rosunit-* holds, so its cases count
 only when they fail (a test node that crashed or timed out leaves its
 failure there alone)."""
 
+import os
 import pathlib
 import re
 import sys
@@ -34,8 +40,19 @@ def print_reason(problem, path, max_lines=30):
         print("    " + line)
 
 
-def main(results_dir):
-    passed = failed = 0
+def skip_reason(case):
+    """The reason a case was skipped, or None if it was not."""
+    skipped = case.find("skipped")
+    if skipped is not None:
+        return skipped.get("message") or (skipped.text or "").strip() or "no reason given"
+    if case.get("status") == "notrun" or case.get("result") == "skipped":
+        return "not run"
+    return None
+
+
+def main(results_dir, strict=None):
+    strict = os.environ.get("CI") == "true" if strict is None else strict
+    passed = failed = skipped = 0
     files = sorted(pathlib.Path(results_dir).rglob("*.xml"))
     for path in files:
         try:
@@ -55,8 +72,14 @@ def main(results_dir):
                 failed += 1
                 print(f"FAILED: {path.name}: {case.get('classname')}.{case.get('name')}")
                 print_reason(problem, path)
-            elif wrapper or case.get("status") == "notrun" or case.find("skipped") is not None:
+            elif wrapper:
                 continue
+            elif skip_reason(case) is not None:
+                skipped += 1
+                print(f"SKIPPED: {path.name}: {case.get('classname')}.{case.get('name')}: {skip_reason(case)}")
+                if strict:
+                    failed += 1
+                    print("    (CI=true: a skipped test counts as failed)")
             else:
                 passed += 1
         if not found:  # a test binary that crashed before writing cases
@@ -65,6 +88,7 @@ def main(results_dir):
     if not files:
         print(f"no test results under {results_dir}")
         failed += 1
+    print(f"{skipped} skipped" + (" (counted as failed: CI=true)" if strict and skipped else ""))
     print(f"{passed} passed, {failed} failed")
     return 1 if failed else 0
 

@@ -13,7 +13,9 @@ connection the agent holds is between those two addresses (none over
 loopback). After it: roslaunch ended by itself (the agent finished), the
 run's eval.csv has every evaluation once, train.csv its rows in order, and
 learner.pt exists. Exit status 0 when all hold; --junit writes the result as
-one JUnit case (./rltsc.sh test does). Needs root and the workspace built."""
+one JUnit case (./rltsc.sh test does). Needs root with network and mount
+namespaces, and the workspace built; without them it reports itself skipped
+with the reason (and the JUnit case says so)."""
 
 import argparse
 import csv
@@ -148,15 +150,40 @@ def check_logs(run_dir):
     return problems
 
 
-def write_junit(path, problems, seconds):
+def missing_capability():
+    """Why a second host cannot be made here, or None. Root is not enough: a
+    container without CAP_SYS_ADMIN refuses `ip netns add`, and a chroot whose
+    / is not a mount point refuses the mount namespace `ip netns exec` makes
+    (`mount --make-rslave /`: Invalid argument)."""
+    if os.geteuid() != 0:
+        return "needs root (ip netns, sshd)"
+    probe = "rltsc_probe_%d" % os.getpid()
+    added = subprocess.run(["ip", "netns", "add", probe], stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    if added.returncode != 0:
+        return "cannot create a network namespace (ip netns add: %s); needs CAP_SYS_ADMIN" % added.stdout.strip()
+    try:
+        entered = subprocess.run(["ip", "netns", "exec", probe, "true"], stdout=subprocess.PIPE,
+                                 stderr=subprocess.STDOUT, text=True)
+        if entered.returncode != 0:
+            return ("cannot enter a network namespace (ip netns exec: %s); / must be a mount point and "
+                    "mount namespaces allowed" % entered.stdout.strip())
+    finally:
+        subprocess.run(["ip", "netns", "del", probe], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    return None
+
+
+def write_junit(path, problems, seconds, skipped=None):
     os.makedirs(os.path.dirname(os.path.abspath(path)), exist_ok=True)
     with open(path, "w") as f:
         f.write('<?xml version="1.0" encoding="UTF-8"?>\n')
-        f.write('<testsuite name="remote_session" tests="1" failures="%d">\n' % bool(problems))
+        f.write('<testsuite name="remote_session" tests="1" failures="%d" skipped="%d">\n'
+                % (bool(problems), bool(skipped)))
         f.write('  <testcase classname="remote_session" name="train_remote_on_a_second_host" time="%.1f">\n'
                 % seconds)
         if problems:
             f.write("    <failure message=%s/>\n" % quoteattr("; ".join(problems)))
+        elif skipped:
+            f.write("    <skipped message=%s/>\n" % quoteattr(skipped))
         f.write("  </testcase>\n</testsuite>\n")
 
 
@@ -167,6 +194,12 @@ def main(argv):
     args = parser.parse_args(argv)
     os.makedirs(args.out, exist_ok=True)
     start = time.time()
+    reason = missing_capability()
+    if reason:
+        print("remote session: skipped: " + reason)
+        if args.junit:
+            write_junit(args.junit, [], 0.0, skipped=reason)
+        return 0
     problems = run(os.path.abspath(args.out))
     for problem in problems:
         print("FAILED: " + problem)

@@ -279,7 +279,7 @@ class SmallDisk {
 
 TEST(Trainer, FullDiskFailsNamingTheFileAndKeepsTheLastCheckpointWhole) {
   SmallDisk disk(::testing::TempDir() + "/small_disk", 8);
-  if (!disk.mounted()) GTEST_SKIP() << "cannot mount a tmpfs here (needs root)";
+  if (!disk.mounted()) GTEST_SKIP() << "cannot mount a tmpfs here (needs root with CAP_SYS_ADMIN)";
   const std::string dir = ::testing::TempDir() + "/small_disk/run", checkpoint = dir + "/checkpoint";
   Trainer(tiny_run("sac_state", dir, {"env_steps=1200"})).run();
   std::filesystem::remove(dir + "/learner.pt");
