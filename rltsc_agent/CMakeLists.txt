@@ -9,7 +9,7 @@ endif()
 
 set(rltsc_agent_ros_deps roscpp std_msgs std_srvs sensor_msgs cv_bridge diagnostic_updater rltsc_msgs)
 find_package(catkin REQUIRED COMPONENTS ${rltsc_agent_ros_deps} rltsc_sim)
-find_package(OpenCV REQUIRED COMPONENTS core imgproc)
+find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs)
 # Here, not only in core/: imported targets are visible to this directory's
 # test targets only if found at this level.
 find_package(Torch REQUIRED)

@@ -9,10 +9,14 @@
 //   3. baseline, same run: the same checkpoint's DeployedPolicy::act in this
 //      process (no ROS), and the ratio of the ROS latency to it.
 // Parameters: ~checkpoint (for the baseline), ~frames (2000), ~rate_frames
-// (300), ~rates ("25 50 100 200 400"), ~task (cartpole_swingup).
+// (300), ~rates ("25 50 100 200 400"), ~task (cartpole_swingup), ~transport
+// (raw: sensor_msgs/Image on `image`; jpeg or png: CompressedImage on
+// `image/compressed`, encoded beforehand as a camera driver does, so the
+// latency holds transport, decoding and the policy).
 // Run it with launch/deploy_bench.launch.
 
 #include <ros/ros.h>
+#include <sensor_msgs/CompressedImage.h>
 #include <sensor_msgs/Image.h>
 #include <std_msgs/Float64MultiArray.h>
 
@@ -21,6 +25,8 @@
 #include <chrono>
 #include <cstdio>
 #include <mutex>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
 #include <sstream>
 #include <thread>
 
@@ -50,10 +56,32 @@ std::vector<rltsc_sim::Image> rendered_frames(const std::string& task, int count
   return frames;
 }
 
+// What a camera driver of `format` (jpeg, png) publishes for each frame.
+std::vector<sensor_msgs::CompressedImage> compressed_frames(const std::vector<rltsc_sim::Image>& frames,
+                                                            const std::string& format) {
+  std::vector<sensor_msgs::CompressedImage> out;
+  for (const rltsc_sim::Image& frame : frames) {
+    cv::Mat rgb(frame.height, frame.width, CV_8UC3, const_cast<std::uint8_t*>(frame.rgb.data())), bgr;
+    cv::cvtColor(rgb, bgr, cv::COLOR_RGB2BGR);
+    sensor_msgs::CompressedImage msg;
+    msg.format = "rgb8; " + format + " compressed bgr8";
+    cv::imencode(format == "jpeg" ? ".jpg" : ".png", bgr, msg.data);
+    out.push_back(std::move(msg));
+  }
+  return out;
+}
+
 class Bench {
  public:
-  explicit Bench(ros::NodeHandle& node) {
-    image_pub_ = node.advertise<sensor_msgs::Image>("image", 1000);
+  Bench(ros::NodeHandle& node, const std::string& transport, const std::vector<rltsc_sim::Image>& frames) {
+    if (transport != "raw" && transport != "jpeg" && transport != "png")
+      throw std::invalid_argument("~transport '" + transport + "' is not raw, jpeg or png");
+    if (transport == "raw") {
+      image_pub_ = node.advertise<sensor_msgs::Image>("image", 1000);
+    } else {
+      compressed_ = compressed_frames(frames, transport);
+      image_pub_ = node.advertise<sensor_msgs::CompressedImage>("image/compressed", 1000);
+    }
     command_sub_ =
         node.subscribe("command", 1000, &Bench::on_command, this, ros::TransportHints().tcpNoDelay());
   }
@@ -68,7 +96,15 @@ class Bench {
   }
 
   // Sends frame `id` and returns when it was sent.
-  Clock::time_point send(const rltsc_sim::Image& frame, std::uint32_t id) {
+  Clock::time_point send(const rltsc_sim::Image& frame, std::uint32_t id, std::size_t index) {
+    if (!compressed_.empty()) {
+      sensor_msgs::CompressedImage msg = compressed_[index % compressed_.size()];
+      msg.header.stamp = ros::Time::now();
+      msg.header.seq = id;
+      const Clock::time_point sent = Clock::now();
+      image_pub_.publish(msg);
+      return sent;
+    }
     sensor_msgs::Image msg = rltsc_sim::to_image_msg(frame, ros::Time::now(), "camera");
     msg.header.seq = id;
     const Clock::time_point sent = Clock::now();
@@ -96,6 +132,7 @@ class Bench {
   }
 
   ros::Publisher image_pub_;
+  std::vector<sensor_msgs::CompressedImage> compressed_;  ///< per frame, when the transport is compressed
   ros::Subscriber command_sub_;
   std::mutex mutex_;
   std::atomic<long> answered_{0};
@@ -124,7 +161,8 @@ int main(int argc, char** argv) {
   }
   try {
     const std::vector<rltsc_sim::Image> images = rendered_frames(task, 64);
-    Bench bench(node);
+    const std::string transport = params.param<std::string>("transport", "raw");
+    Bench bench(node, transport, images);
     if (!bench.wait_for_policy(60))
       throw std::runtime_error("no rltsc_policy_node on 'image' -> 'command' within 60 s");
     ros::WallDuration(1.0).sleep();  // connections settle
@@ -133,16 +171,17 @@ int main(int argc, char** argv) {
     std::vector<double> latency;
     for (int i = 0; i < frames && ros::ok(); ++i) {
       const long before = bench.answered();
-      const Clock::time_point sent = bench.send(images[i % images.size()], i);
+      const Clock::time_point sent = bench.send(images[i % images.size()], i, i % images.size());
       while (bench.answered() == before && ros::ok() && ms_between(sent, Clock::now()) < 2000)
         std::this_thread::sleep_for(std::chrono::microseconds(20));
       if (bench.answered() == before) throw std::runtime_error("no command for frame " + std::to_string(i));
       latency.push_back(ms_between(sent, bench.last_answer()));
     }
     std::printf(
-        "deploy latency (image publish -> command), %s 84x84, %zu frames: median %.2f ms, p99 %.2f ms, max "
+        "deploy latency (image publish -> command), %s 84x84 %s, %zu frames: median %.2f ms, p99 %.2f ms, "
+        "max "
         "%.2f ms\n",
-        task.c_str(), latency.size(), percentile(latency, 0.5), percentile(latency, 0.99),
+        task.c_str(), transport.c_str(), latency.size(), percentile(latency, 0.5), percentile(latency, 0.99),
         *std::max_element(latency.begin(), latency.end()));
 
     // 2. Open-loop rates.
@@ -152,7 +191,7 @@ int main(int argc, char** argv) {
       std::vector<Clock::time_point> sent;
       ros::WallRate pace(rate);
       for (int i = 0; i < rate_frames && ros::ok(); ++i) {
-        sent.push_back(bench.send(images[i % images.size()], i));
+        sent.push_back(bench.send(images[i % images.size()], i, i % images.size()));
         pace.sleep();
       }
       ros::WallDuration(0.5).sleep();

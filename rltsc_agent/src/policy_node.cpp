@@ -13,6 +13,8 @@
 //   ~max_delta       rate limit: the most a command may change per dimension
 //                    from the last one; 0: off (stops are never limited)  (0)
 //   ~fit             crop | stretch: how other image sizes become the input   (crop)
+//   ~transport       raw: image (sensor_msgs/Image) | compressed: image/compressed
+//                    (sensor_msgs/CompressedImage, JPEG or PNG), as image_transport names it (raw)
 //   ~input_width, ~input_height   the policy's frame size               (84, 84)
 //   ~enabled         act from the start                                (true)
 //   ~device, ~threads   where the policy runs                          (cpu, 1)
@@ -38,6 +40,7 @@
 #include <chrono>
 #include <csignal>
 #include <deque>
+#include <opencv2/core.hpp>
 
 #include "rltsc_agent/deployment.h"
 #include "rltsc_agent/image_input.h"
@@ -51,6 +54,7 @@ struct PolicyNodeConfig {
   bool act_on_frames = false;
   double rate = 0;
   FitMode fit = FitMode::kCrop;
+  bool compressed = false;  ///< ~transport compressed
   bool enabled = true;
   double diagnostic_period = 1.0;
   std::string stamped_command;  ///< topic of a stamped copy of each command; empty: none
@@ -69,6 +73,10 @@ PolicyNodeConfig read_config(const ros::NodeHandle& params) {
   c.rate = params.param("rate", 0.0);
   if (c.rate < 0) throw std::invalid_argument("~rate must be >= 0 (0: the trained rate)");
   c.fit = parse_fit_mode(params.param<std::string>("fit", "crop"));
+  const std::string transport = params.param<std::string>("transport", "raw");
+  if (transport != "raw" && transport != "compressed")
+    throw std::invalid_argument("~transport '" + transport + "' is not raw or compressed");
+  c.compressed = transport == "compressed";
   c.enabled = params.param("enabled", true);
   c.diagnostic_period = params.param("diagnostic_period", 1.0);
   c.stamped_command = params.param<std::string>("stamped_command", "");
@@ -120,10 +128,17 @@ class PolicyNode {
     if (!config_.stamped_command.empty()) {
       stamped_pub_ = node.advertise<sensor_msgs::JointState>(config_.stamped_command, 10);
     }
-    if (policy_.pixels()) {
-      observation_sub_ = node.subscribe("image", 2, &PolicyNode::on_image, this);
+    // No Nagle: a small frame (a compressed one, a state) would otherwise
+    // wait up to ~40 ms for the previous segment's acknowledgement.
+    const ros::TransportHints low_latency = ros::TransportHints().tcpNoDelay();
+    if (policy_.pixels() && config_.compressed) {
+      // image_transport's naming: the base topic (after remapping) + "/compressed".
+      observation_sub_ = node.subscribe(node.resolveName("image") + "/compressed", 2,
+                                        &PolicyNode::on_compressed_image, this, low_latency);
+    } else if (policy_.pixels()) {
+      observation_sub_ = node.subscribe("image", 2, &PolicyNode::on_image, this, low_latency);
     } else {
-      observation_sub_ = node.subscribe("state", 2, &PolicyNode::on_state, this);
+      observation_sub_ = node.subscribe("state", 2, &PolicyNode::on_state, this, low_latency);
     }
     episode_sub_ = node.subscribe("episode_start", 10, &PolicyNode::on_episode_start, this);
     estop_sub_ = params.subscribe("estop", 10, &PolicyNode::on_estop, this);
@@ -169,6 +184,17 @@ class PolicyNode {
           stamp_seconds(msg->header.stamp));
     } catch (const std::invalid_argument& error) {
       reject(error.what());
+    }
+    if (config_.act_on_frames) act();
+  }
+
+  void on_compressed_image(const sensor_msgs::CompressedImageConstPtr& msg) {
+    try {
+      policy_.observe_frame(
+          to_policy_frame(*msg, config_.deployment.input_width, config_.deployment.input_height, config_.fit),
+          stamp_seconds(msg->header.stamp));
+    } catch (const std::invalid_argument& error) {
+      reject(error.what());  // the next good frame is acted on
     }
     if (config_.act_on_frames) act();
   }
@@ -288,6 +314,7 @@ class PolicyNode {
     status.add("observation age (s)", last.observation_age);
     status.add("inference time, mean of the last 100 (ms)", statistics_.mean_inference_ms());
     status.add("command rate (Hz)", statistics_.action_rate());
+    status.add("transport", config_.compressed ? "compressed" : "raw");
     status.add("observations rejected", statistics_.rejected);
     status.add("last rejection", statistics_.last_rejection);
   }
@@ -318,6 +345,9 @@ int main(int argc, char** argv) {
   std::signal(SIGTERM, on_stop_signal);
   ros::NodeHandle node;
   ros::NodeHandle params("~");
+  // Decoding and converting an 84x84 frame is microseconds: OpenCV's thread
+  // pool would only add wake-ups (and a tail) to every frame.
+  cv::setNumThreads(1);
   try {
     rltsc_agent::PolicyNode policy(node, params, rltsc_agent::read_config(params));
     // As ros::spin(), each callback as soon as it is due, but a signal ends the loop.

@@ -10,6 +10,8 @@ import rospy
 import rostest
 from deploy_helpers import PolicyNode, make_checkpoint, wait_for
 from rltsc_msgs.msg import EpisodeSummary, StepRecord
+from diagnostic_msgs.msg import DiagnosticArray
+from sensor_msgs.msg import CompressedImage
 from std_msgs.msg import Bool, Float64MultiArray
 from std_srvs.srv import SetBool
 
@@ -122,6 +124,44 @@ class DeployFreeRunTest(unittest.TestCase):
             output = policy.output()
             self.assertIn("e-stop engaged", output)
             self.assertIn("e-stop released", output)
+        finally:
+            policy.stop()
+
+    def test_c_compressed_camera_stream_and_a_corrupt_frame(self):
+        lock = threading.Lock()
+        commands, statuses = [], []
+
+        def on_command(msg):
+            with lock:
+                commands.append(time.time())
+
+        def on_diagnostics(msg):
+            with lock:
+                for status in msg.status:
+                    if status.name.endswith("policy"):
+                        statuses.append({v.key: v.value for v in status.values})
+
+        rospy.Subscriber("/sim/command", Float64MultiArray, on_command, queue_size=1000)
+        rospy.Subscriber("/diagnostics", DiagnosticArray, on_diagnostics, queue_size=100)
+        corrupt = rospy.Publisher("/sim/camera/image_raw/compressed", CompressedImage, queue_size=1)
+        policy = PolicyNode("/sim", self.checkpoint, remaps=["image:=camera/image_raw"], transport="compressed",
+                            diagnostic_period=0.2)
+        try:
+            wait_for(lambda: any(s.get("transport") == "compressed" and s.get("observation age (s)") not in
+                                 (None, "-1") for s in statuses), 120, "the policy acting on compressed frames")
+            with lock:
+                self.assertTrue(all(s.get("observations rejected") == "0" for s in statuses), statuses[-1])
+            bad = CompressedImage(format="rgb8; png compressed rgb8", data=b"\x89PNG\r\n\x1a\n" + b"\x00" * 64)
+            bad.header.stamp = rospy.Time.now()
+            wait_for(lambda: corrupt.get_num_connections() > 0, 10, "the policy subscribed to the compressed topic")
+            corrupt.publish(bad)
+            wait_for(lambda: any(s.get("observations rejected") == "1" for s in statuses), 30, "the corrupt frame counted")
+            with lock:
+                named = [s.get("last rejection", "") for s in statuses if s.get("observations rejected") == "1"]
+            self.assertIn("corrupt compressed image", named[-1])
+            since = time.time()
+            wait_for(lambda: sum(1 for t in commands if t > since) > 10, 30, "acting on the next good frames")
+            self.assertIsNone(policy.process.poll(), policy.output())
         finally:
             policy.stop()
 

@@ -3,7 +3,10 @@
 #include <gtest/gtest.h>
 #include <sensor_msgs/image_encodings.h>
 
+#include <opencv2/imgcodecs.hpp>
+
 #include "rltsc_agent/image_input.h"
+#include "rltsc_sim/png_writer.h"
 
 namespace rltsc_agent {
 namespace {
@@ -116,6 +119,64 @@ TEST(ImageInput, EmptyUnknownAndShortImagesAreRefusedByName) {
   expect_refused(short_data, "carries only 100 bytes");
   EXPECT_EQ(parse_fit_mode("stretch"), FitMode::kStretch);
   EXPECT_THROW(parse_fit_mode("zoom"), std::invalid_argument);
+}
+
+// A PNG (what the simulator's camera/image_raw/compressed carries) is
+// lossless: the same bytes as the raw image. A JPEG at quality 95 is close
+// (and its colours in the right order). Both go through the same fitting.
+TEST(ImageInput, CompressedPngEqualsTheRawImageAndJpegIsClose) {
+  const sensor_msgs::Image raw = make_image(84, 84, enc::RGB8, 3, noise);
+  rltsc_sim::Image image;
+  image.width = image.height = 84;
+  image.rgb = raw.data;
+  sensor_msgs::CompressedImage png;
+  png.format = "rgb8; png compressed rgb8";
+  png.data = rltsc_sim::encode_png(image);
+  EXPECT_EQ(to_policy_frame(png, 84, 84, FitMode::kCrop).rgb, raw.data);
+  EXPECT_EQ(to_policy_frame(png, 42, 42, FitMode::kCrop).rgb,
+            to_policy_frame(raw, 42, 42, FitMode::kCrop).rgb);
+
+  // A smooth red-to-blue image: JPEG keeps it to a few levels.
+  const sensor_msgs::Image smooth = make_image(64, 64, enc::RGB8, 3, [](int, int c, int k) {
+    return static_cast<std::uint8_t>(k == 0 ? 255 - 4 * c : k == 2 ? 4 * c : 40);
+  });
+  cv::Mat bgr(64, 64, CV_8UC3);
+  for (int r = 0; r < 64; ++r)
+    for (int c = 0; c < 64; ++c)
+      for (int k = 0; k < 3; ++k) bgr.at<cv::Vec3b>(r, c)[2 - k] = smooth.data[(r * 64 + c) * 3 + k];
+  sensor_msgs::CompressedImage jpeg;
+  jpeg.format = "rgb8; jpeg compressed bgr8";
+  cv::imencode(".jpg", bgr, jpeg.data, {cv::IMWRITE_JPEG_QUALITY, 95});
+  const rltsc_sim::Image decoded = to_policy_frame(jpeg, 64, 64, FitMode::kCrop);
+  double worst = 0;
+  for (std::size_t i = 0; i < decoded.rgb.size(); ++i)
+    worst = std::max(worst, std::abs(static_cast<double>(decoded.rgb[i]) - smooth.data[i]));
+  EXPECT_LT(worst, 12) << "JPEG at quality 95 of a smooth image";
+  EXPECT_GT(rgb_at(decoded, 10, 2)[0], 200);  // red on the left stays red: not swapped with blue
+  EXPECT_LT(rgb_at(decoded, 10, 2)[2], 40);
+}
+
+TEST(ImageInput, CorruptOrEmptyCompressedImagesAreRefusedByName) {
+  rltsc_sim::Image image;
+  image.width = image.height = 16;
+  image.rgb.assign(16 * 16 * 3, 100);
+  sensor_msgs::CompressedImage msg;
+  msg.format = "rgb8; png compressed rgb8";
+  msg.data = rltsc_sim::encode_png(image);
+  msg.data.resize(msg.data.size() / 2);  // cut in half, as a dropped packet leaves it
+  for (std::size_t i = 8; i < msg.data.size(); ++i) msg.data[i] ^= 0x5a;
+  try {
+    to_policy_frame(msg, 16, 16, FitMode::kCrop);
+    FAIL() << "a corrupt payload decoded";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("corrupt compressed image (format 'rgb8; png compressed rgb8'"),
+              std::string::npos)
+        << e.what();
+  }
+  msg.data.clear();
+  EXPECT_THROW(to_policy_frame(msg, 16, 16, FitMode::kCrop), std::invalid_argument);
+  msg.data = {'n', 'o', 't', ' ', 'a', 'n', ' ', 'i', 'm', 'a', 'g', 'e'};
+  EXPECT_THROW(to_policy_frame(msg, 16, 16, FitMode::kCrop), std::invalid_argument);
 }
 
 }  // namespace

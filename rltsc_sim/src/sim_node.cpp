@@ -9,7 +9,8 @@
 //             (0: two agent steps), publishes the camera and a step_record,
 //             and an episode's end starts the next with the next seed; the
 //             pause service stops the clock.
-// In both: camera, camera_info, tf, joint_states, /clock, episode_start,
+// In both: camera, camera_info (and camera/image_raw/compressed, PNG, with
+// ~publish_compressed), tf, joint_states, /clock, episode_start,
 // step_record, episode_summary; services reset, load_task, get_spec,
 // get_state, set_state (and step, lockstep only).
 // The services' logic is SimServer's (sim_server.h), the simulation the
@@ -18,6 +19,7 @@
 #include <diagnostic_updater/diagnostic_updater.h>
 #include <ros/ros.h>
 #include <rosgraph_msgs/Clock.h>
+#include <sensor_msgs/CompressedImage.h>
 #include <std_msgs/Float64MultiArray.h>
 #include <std_srvs/SetBool.h>
 #include <tf2_msgs/TFMessage.h>
@@ -28,6 +30,7 @@
 #include <optional>
 
 #include "rltsc_sim/bounded_deserialize.h"
+#include "rltsc_sim/png_writer.h"
 #include "rltsc_sim/ros_conversions.h"
 #include "rltsc_sim/sim_server.h"
 
@@ -37,9 +40,10 @@ namespace {
 /// Everything the node reads from its private parameters, read once.
 struct SimNodeConfig {
   SimServerConfig server;
-  bool publish_images = true;    ///< camera topics (only while subscribed)
-  bool publish_clock = true;     ///< /clock from sim time
-  double realtime_factor = 1.0;  ///< free_run: sim seconds per wall second
+  bool publish_images = true;       ///< camera topics (only while subscribed)
+  bool publish_compressed = false;  ///< also camera/image_raw/compressed (PNG), as real cameras send
+  bool publish_clock = true;        ///< /clock from sim time
+  double realtime_factor = 1.0;     ///< free_run: sim seconds per wall second
 };
 
 SimNodeConfig read_config(const ros::NodeHandle& params) {
@@ -59,6 +63,7 @@ SimNodeConfig read_config(const ros::NodeHandle& params) {
   params.param("seed", seed, 0);
   config.server.seed = seed;
   params.param("publish_images", config.publish_images, true);
+  params.param("publish_compressed", config.publish_compressed, false);
   params.param("publish_clock", config.publish_clock, true);
   params.param<std::string>("frame_prefix", config.server.frame_prefix, "");
   params.param("lockstep_timeout", config.server.lockstep_timeout, 1.0);
@@ -102,6 +107,8 @@ class SimNode : public SimServer::Listener {
     // Queues deep enough for a recorder that falls a few hundred ms behind.
     image_pub_ = node.advertise<sensor_msgs::Image>("camera/image_raw", 50);
     info_pub_ = node.advertise<sensor_msgs::CameraInfo>("camera/camera_info", 50);
+    if (config_.publish_compressed)
+      compressed_pub_ = node.advertise<sensor_msgs::CompressedImage>("camera/image_raw/compressed", 50);
     joint_pub_ = node.advertise<sensor_msgs::JointState>("joint_states", 50);
     episode_pub_ = node.advertise<rltsc_msgs::EpisodeStart>("episode_start", 50);
     record_pub_ = node.advertise<rltsc_msgs::StepRecord>("step_record", 1000);
@@ -221,9 +228,19 @@ class SimNode : public SimServer::Listener {
       tf_pub_.publish(tf);
     }
     if (joint_pub_.getNumSubscribers() > 0) joint_pub_.publish(make_joint_state(model, data, stamp));
-    const bool watched = image_pub_.getNumSubscribers() > 0 || info_pub_.getNumSubscribers() > 0;
+    const bool compressed = compressed_pub_ && compressed_pub_.getNumSubscribers() > 0;
+    const bool watched =
+        image_pub_.getNumSubscribers() > 0 || info_pub_.getNumSubscribers() > 0 || compressed;
     if (!config_.publish_images || !watched || step.frame.empty()) return;
     const std::string frame = server_.camera_frame();
+    if (compressed) {
+      sensor_msgs::CompressedImage png;
+      png.header.stamp = stamp;
+      png.header.frame_id = frame;
+      png.format = "rgb8; png compressed rgb8";  // compressed_image_transport's way of saying it
+      png.data = encode_png(step.frame);
+      compressed_pub_.publish(png);
+    }
     image_pub_.publish(to_image_msg(step.frame, stamp, frame));
     info_pub_.publish(
         make_camera_info(model, env.camera_id(), step.frame.width, step.frame.height, stamp, frame));
@@ -281,7 +298,7 @@ class SimNode : public SimServer::Listener {
   ros::ServiceServer step_srv_, reset_srv_, load_srv_, spec_srv_, get_state_srv_, set_state_srv_, pause_srv_;
   ros::Subscriber command_sub_;
   ros::WallTimer free_run_timer_;
-  ros::Publisher tf_static_pub_;
+  ros::Publisher tf_static_pub_, compressed_pub_;
   ros::NodeHandle params_;
   SimServerConfig::Published reserved_;  ///< what a respawn would continue after
   diagnostic_updater::Updater updater_;

@@ -4,6 +4,7 @@
 // publish, converted to rgb8 with cv_bridge, and fitted to the size the
 // policy was trained on. No node handle needed (unit-tested without a master).
 
+#include <sensor_msgs/CompressedImage.h>
 #include <sensor_msgs/Image.h>
 
 #include <string>
@@ -27,5 +28,11 @@ FitMode parse_fit_mode(const std::string& name);  ///< "crop" | "stretch"
 /// image, an encoding that cannot become rgb8, or data that does not match
 /// the image's size and step.
 rltsc_sim::Image to_policy_frame(const sensor_msgs::Image& msg, int width, int height, FitMode fit);
+
+/// A JPEG or PNG CompressedImage (image_transport's `compressed`, what real
+/// cameras' drivers publish) decoded and fitted the same way.
+/// std::invalid_argument naming the format and size for an empty or
+/// corrupt payload.
+rltsc_sim::Image to_policy_frame(const sensor_msgs::CompressedImage& msg, int width, int height, FitMode fit);
 
 }  // namespace rltsc_agent
