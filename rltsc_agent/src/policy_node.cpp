@@ -32,6 +32,7 @@
 #include <rltsc_msgs/EpisodeStart.h>
 #include <ros/callback_queue.h>
 #include <ros/ros.h>
+#include <ros/xmlrpc_manager.h>
 #include <sensor_msgs/JointState.h>
 #include <std_msgs/Bool.h>
 #include <std_msgs/Float64MultiArray.h>
@@ -133,10 +134,12 @@ class PolicyNode {
     const ros::TransportHints low_latency = ros::TransportHints().tcpNoDelay();
     if (policy_.pixels() && config_.compressed) {
       // image_transport's naming: the base topic (after remapping) + "/compressed".
-      observation_sub_ = node.subscribe(node.resolveName("image") + "/compressed", 2,
-                                        &PolicyNode::on_compressed_image, this, low_latency);
+      observation_sub_ =
+          node.subscribe(node.resolveName("image") + "/compressed", 2,
+                         &PolicyNode::on_image<sensor_msgs::CompressedImage>, this, low_latency);
     } else if (policy_.pixels()) {
-      observation_sub_ = node.subscribe("image", 2, &PolicyNode::on_image, this, low_latency);
+      observation_sub_ =
+          node.subscribe("image", 2, &PolicyNode::on_image<sensor_msgs::Image>, this, low_latency);
     } else {
       observation_sub_ = node.subscribe("state", 2, &PolicyNode::on_state, this, low_latency);
     }
@@ -157,7 +160,7 @@ class PolicyNode {
              config_.deployment.stale_action == StaleAction::kZero ? "zero" : "held");
   }
 
-  /// On SIGINT or SIGTERM, before the node goes: the zero command, if acting.
+  /// On SIGINT, SIGTERM or rosnode kill, before the node goes: the zero command, if acting.
   void stop_for_shutdown() {
     if (!policy_.enabled()) return;  // its zero went out when it was disabled
     send_stop();
@@ -177,24 +180,16 @@ class PolicyNode {
     return (stamp.isZero() ? ros::Time::now() : stamp).toSec();
   }
 
-  void on_image(const sensor_msgs::ImageConstPtr& msg) {
+  // A camera frame, raw or compressed; one that does not decode or fit is
+  // counted and the policy goes on with the last good one.
+  template <typename ImageMsg>
+  void on_image(const boost::shared_ptr<ImageMsg const>& msg) {
     try {
       policy_.observe_frame(
           to_policy_frame(*msg, config_.deployment.input_width, config_.deployment.input_height, config_.fit),
           stamp_seconds(msg->header.stamp));
     } catch (const std::invalid_argument& error) {
       reject(error.what());
-    }
-    if (config_.act_on_frames) act();
-  }
-
-  void on_compressed_image(const sensor_msgs::CompressedImageConstPtr& msg) {
-    try {
-      policy_.observe_frame(
-          to_policy_frame(*msg, config_.deployment.input_width, config_.deployment.input_height, config_.fit),
-          stamp_seconds(msg->header.stamp));
-    } catch (const std::invalid_argument& error) {
-      reject(error.what());  // the next good frame is acted on
     }
     if (config_.act_on_frames) act();
   }
@@ -336,6 +331,14 @@ class PolicyNode {
 namespace {
 volatile std::sig_atomic_t stop_signal = 0;
 void on_stop_signal(int signal) { stop_signal = signal; }
+
+// `rosnode kill` and a master's shutdown call this node's XML-RPC shutdown:
+// stop as on SIGTERM, so the zero command still goes out before roscpp
+// closes the publishers.
+void on_shutdown_request(XmlRpc::XmlRpcValue&, XmlRpc::XmlRpcValue& result) {
+  stop_signal = SIGTERM;
+  result = ros::xmlrpc::responseInt(1, "", 0);
+}
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -345,6 +348,8 @@ int main(int argc, char** argv) {
   std::signal(SIGTERM, on_stop_signal);
   ros::NodeHandle node;
   ros::NodeHandle params("~");
+  ros::XMLRPCManager::instance()->unbind("shutdown");
+  ros::XMLRPCManager::instance()->bind("shutdown", on_shutdown_request);
   // Decoding and converting an 84x84 frame is microseconds: OpenCV's thread
   // pool would only add wake-ups (and a tail) to every frame.
   cv::setNumThreads(1);

@@ -31,6 +31,12 @@ class ChaosTest(unittest.TestCase):
         self.assertEqual(figures["agent_kills"], 1)
         self.assertGreaterEqual(figures["env_steps"], 40000)
         self.assertGreaterEqual(figures["transitions_lost"], 1)
+        # the bags: every episode re-simulated exactly, and the respawns' episodes apart (runs of their own)
+        self.assertGreater(figures["bag_episodes"], 0)
+        # at most one run per incarnation of the recorded simulator (a SIGKILLed recorder's bag is
+        # left out, so an incarnation may be missing); rltsc_chaos fails if any episode differs
+        self.assertGreaterEqual(figures["bag_runs"], 1)
+        self.assertLessEqual(figures["bag_runs"], 1 + figures["recorded_simulator_kills"])
 
 
 if __name__ == "__main__":

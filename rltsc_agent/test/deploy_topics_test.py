@@ -169,6 +169,27 @@ class DeployTopicsTest(unittest.TestCase):
         finally:
             policy.stop()
 
+    def test_c2_rosnode_kill_sends_the_zero_command_too(self):
+        commands = Commands("/deploy_k/command")
+        policy = PolicyNode("/deploy_k", self.checkpoint, rate=20, threads=1)
+        try:
+            pub = self.connect("/deploy_k", commands)
+            for k in range(20):
+                pub.publish(image(84, 84, "rgb8", 3, 400 + k))
+                time.sleep(0.05)
+            self.assertNotEqual(commands.since(time.time() - 0.2)[-1][1], (0.0,))
+            killing = time.time()
+            killed = subprocess.run(["rosnode", "kill", "/deploy_k/policy"], stdout=subprocess.PIPE,
+                                    stderr=subprocess.STDOUT, text=True, timeout=30)
+            self.assertEqual(killed.returncode, 0, killed.stdout)
+            self.assertEqual(policy.process.wait(timeout=20), 0, policy.output())
+            time.sleep(0.3)
+            last = commands.since(killing)
+            self.assertTrue(last and last[-1][1] == (0.0,), last)
+            self.assertIn("sent the zero command", policy.output())
+        finally:
+            policy.stop()
+
     def test_d_encodings_odd_sizes_and_bad_images(self):
         commands = Commands("/deploy_d/command")
         errors = []

@@ -13,7 +13,8 @@ import rostest
 from diagnostic_msgs.msg import DiagnosticArray
 from tf2_msgs.msg import TFMessage
 
-MESSAGES = ["EnvironmentSpec", "EpisodeStart", "EpisodeSummary", "EvaluationResult", "StepRecord",
+MESSAGES = ["EnvironmentSpec", "EpisodeStart", "EpisodeStartV1", "EpisodeSummary", "EvaluationResult", "StepRecord",
+            "StepRecordV1",
             "TrainingProgress"]
 SERVICES = ["GetSpec", "GetState", "LoadTask", "Reset", "SetState", "Step"]
 

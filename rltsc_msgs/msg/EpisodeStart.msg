@@ -5,6 +5,7 @@ string task
 int32 action_repeat
 int64 seed                  # the reset's seed; -1: the reset RNG's stream continued
 int64 episode_id
+string run_id               # the simulator incarnation that ran it: episode ids are unique within one
 int32 image_width           # 0 if the simulator does not render
 int32 image_height
 string camera               # camera name or index of the observations

@@ -5,6 +5,7 @@ uint8 MID=1
 uint8 LAST=2
 Header header               # stamp: simulated time of the resulting observation
 int64 episode_id
+string run_id               # the simulator incarnation that ran it: episode ids are unique within one
 int64 step_index            # agent steps taken in this episode, this one included
 float64[] action            # as received (the actuators clamp to [-1, 1])
 float64[] state             # the physical-state observation reached

@@ -36,10 +36,14 @@ PolicyConfig read_config(const ros::NodeHandle& params) {
   return c;
 }
 
+// One persistent connection per service for the whole run: a fresh TCP
+// connection per step is slower, and roscpp's non-persistent calls in a
+// tight loop on a loaded machine now and then fail with "Buffer Overrun"
+// (ros/ros_comm#1976).
 template <typename Service>
-Service call_or_throw(const std::string& name, Service srv) {
-  if (!ros::service::call(name, srv)) throw std::runtime_error("service " + name + " did not answer");
-  if (!srv.response.success) throw std::runtime_error(name + ": " + srv.response.message);
+Service call_or_throw(ros::ServiceClient& client, Service srv) {
+  if (!client.call(srv)) throw std::runtime_error("service " + client.getService() + " did not answer");
+  if (!srv.response.success) throw std::runtime_error(client.getService() + ": " + srv.response.message);
   return srv;
 }
 
@@ -53,7 +57,11 @@ int main(int argc, char** argv) {
     if (!ros::service::waitForService(config.sim + "/get_spec", ros::Duration(30))) {
       throw std::runtime_error("no simulator at " + config.sim + " (waited 30 s)");
     }
-    const auto spec = call_or_throw(config.sim + "/get_spec", rltsc_msgs::GetSpec()).response.spec;
+    ros::NodeHandle node;
+    ros::ServiceClient get_spec = node.serviceClient<rltsc_msgs::GetSpec>(config.sim + "/get_spec", true);
+    ros::ServiceClient reset_client = node.serviceClient<rltsc_msgs::Reset>(config.sim + "/reset", true);
+    ros::ServiceClient step_client = node.serviceClient<rltsc_msgs::Step>(config.sim + "/step", true);
+    const auto spec = call_or_throw(get_spec, rltsc_msgs::GetSpec()).response.spec;
     const double step_seconds = spec.control_timestep * spec.action_repeat;
     std::mt19937_64 rng(config.seed);
     std::uniform_real_distribution<double> uniform(-1.0, 1.0);
@@ -61,7 +69,7 @@ int main(int argc, char** argv) {
     for (int episode = 0; episode < config.episodes && ros::ok(); ++episode) {
       rltsc_msgs::Reset reset;
       reset.request.seed = episode == 0 ? config.seed : -1;
-      call_or_throw(config.sim + "/reset", reset);
+      call_or_throw(reset_client, reset);
       rltsc_msgs::Step step;
       double episode_return = 0;
       ros::WallRate pace(1.0 / step_seconds);
@@ -69,7 +77,7 @@ int main(int argc, char** argv) {
         step.request.action.assign(spec.action_dim, config.policy == "constant" ? config.constant : 0.0);
         if (config.policy == "random")
           for (double& a : step.request.action) a = uniform(rng);
-        step = call_or_throw(config.sim + "/step", step);
+        step = call_or_throw(step_client, step);
         episode_return += step.response.reward;
         if (config.realtime) pace.sleep();
       } while (!step.response.episode_end && ros::ok());

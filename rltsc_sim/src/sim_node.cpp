@@ -23,8 +23,10 @@
 #include <std_msgs/Float64MultiArray.h>
 #include <std_srvs/SetBool.h>
 #include <tf2_msgs/TFMessage.h>
+#include <unistd.h>
 
 #include <cmath>
+#include <ctime>
 #include <deque>
 #include <memory>
 #include <optional>
@@ -87,6 +89,18 @@ SimNodeConfig read_config(const ros::NodeHandle& params) {
       params.getParam("reserved/episode_id", reserved_episode))
     config.server.continue_after = SimServerConfig::Published{reserved_time, reserved_episode};
   return config;
+}
+
+// This process's name among the simulator's incarnations (a respawn is a
+// new one): host, pid and start time, in EpisodeStart and StepRecord, so
+// that a bag reader never merges two incarnations' episodes.
+std::string incarnation_id() {
+  char host[64] = "";
+  gethostname(host, sizeof(host) - 1);
+  char started[32];
+  const std::time_t now = std::time(nullptr);
+  std::strftime(started, sizeof(started), "%Y%m%dT%H%M%S", std::gmtime(&now));
+  return std::string(host) + "-" + std::to_string(getpid()) + "-" + started;
 }
 
 // Publishes what the server reports; the services call the server directly.
@@ -191,7 +205,11 @@ class SimNode : public SimServer::Listener {
                           server_.frame_names(), TransformSet::kFixed);
       tf_static_pub_.publish(fixed);
     }
-    if (episode_pub_.getNumSubscribers() > 0) episode_pub_.publish(make_episode_start(env, first, seed));
+    if (episode_pub_.getNumSubscribers() > 0) {
+      rltsc_msgs::EpisodeStart start = make_episode_start(env, first, seed);
+      start.run_id = run_id_;
+      episode_pub_.publish(start);
+    }
     publish(env, first);
   }
 
@@ -201,7 +219,11 @@ class SimNode : public SimServer::Listener {
     step_times_.push_back(ros::WallTime::now());
     if (step_times_.size() > 200) step_times_.pop_front();
     publish(env, step);
-    if (record_pub_.getNumSubscribers() > 0) record_pub_.publish(make_step_record(step, action));
+    if (record_pub_.getNumSubscribers() > 0) {
+      rltsc_msgs::StepRecord record = make_step_record(step, action);
+      record.run_id = run_id_;
+      record_pub_.publish(record);
+    }
   }
 
   void episode_ended(const rltsc_msgs::EpisodeSummary& summary) override {
@@ -277,6 +299,7 @@ class SimNode : public SimServer::Listener {
     const double window = step_times_.size() < 2 ? 0 : (step_times_.back() - step_times_.front()).toSec();
     const bool recent = !step_times_.empty() && (ros::WallTime::now() - step_times_.back()).toSec() < 2.0;
     status.add("task", env->spec().task);
+    status.add("run id", run_id_);
     status.add("mode", free_run ? "free_run" : "lockstep");
     status.add("render backend", to_string(env->config().render_backend));
     status.add("step rate (steps/s, wall clock)",
@@ -301,6 +324,7 @@ class SimNode : public SimServer::Listener {
   ros::Publisher tf_static_pub_, compressed_pub_;
   ros::NodeHandle params_;
   SimServerConfig::Published reserved_;  ///< what a respawn would continue after
+  const std::string run_id_ = incarnation_id();
   diagnostic_updater::Updater updater_;
   ros::WallTimer diagnostics_timer_;
   std::deque<ros::WallTime> step_times_;

@@ -73,12 +73,12 @@ OfflineEpisode prepare(const RecordedEpisode& recorded, const Recording& recordi
   const bool pixels = config.agent.pixels();
   FrameStack frames(config.agent.frame_stack);
   auto frame_at = [&](const ros::Time& stamp, std::int64_t step) {
-    const auto found = recording.frames.find(stamp);
-    if (found == recording.frames.end()) {
-      throw std::runtime_error("episode " + std::to_string(id) + " step " + std::to_string(step) +
+    const sensor_msgs::Image* found = recording.frame(recorded.key.simulator, stamp);
+    if (!found) {
+      throw std::runtime_error(recorded.key.text() + " step " + std::to_string(step) +
                                " has no camera frame in the bags (recorded without images?)");
     }
-    return rltsc_sim::from_image_msg(found->second);
+    return rltsc_sim::from_image_msg(*found);
   };
   auto state_tensor = [](const std::vector<double>& state) {
     return torch::tensor(std::vector<float>(state.begin(), state.end()));
@@ -126,20 +126,23 @@ int main(int argc, char** argv) {
     for (const std::string& bag : options.bags) rltsc_tools::read_bag(bag, recording);
 
     std::vector<OfflineEpisode> episodes;
-    for (const auto& [id, recorded] : recording.episodes) {
+    const RecordedEpisode* first = nullptr;
+    for (const auto& [key, recorded] : recording.episodes) {
+      const std::int64_t id = key.episode_id;
       if (!recorded.has_start() || recorded.steps.empty()) continue;  // nothing to judge
       if (recorded.start.task != config.train.task ||
           recorded.start.action_repeat != config.train.action_repeat) {
         throw std::runtime_error("checkpoint '" + run.learner_path + "' is for " + config.train.task +
                                  " (action repeat " + std::to_string(config.train.action_repeat) +
-                                 "), the bags' episode " + std::to_string(id) + " is " + recorded.start.task +
+                                 "), the bags' " + key.text() + " is " + recorded.start.task +
                                  " (action repeat " + std::to_string(recorded.start.action_repeat) + ")");
       }
       episodes.push_back(prepare(recorded, recording, config, id));
+      if (!first) first = &recorded;
     }
     if (episodes.empty()) throw std::runtime_error("the bags hold no episode with its start and steps");
 
-    const RecordedEpisode& any = recording.episodes.at(episodes.front().id);
+    const RecordedEpisode& any = *first;
     rltsc_sim::EnvironmentSpec recorded;  // what the bags say of the simulator
     recorded.action_dim = static_cast<int>(any.steps.begin()->second.action.size());
     recorded.state_dim = static_cast<int>(any.start.state.size());

@@ -10,8 +10,10 @@
 // Recorded topics (names as published): <sim>/episode_start (metadata and
 // the initial simulator state), <sim>/step_record (action, reward, end
 // marker), <sim>/camera/image_raw, <sim>/camera/camera_info,
-// <sim>/joint_states, /tf. Bag time is each message's stamp (simulated
-// time), so `rosbag play --clock` replays /clock in step with the stamps.
+// <sim>/joint_states, /tf, /tf_static. Bag time is each message's stamp
+// (simulated time), so `rosbag play --clock` replays /clock in step with the
+// stamps. Episodes carry their simulator incarnation's run id: a respawned
+// simulator's episodes never merge with the earlier ones'.
 
 #include <rltsc_msgs/EpisodeStart.h>
 #include <rltsc_msgs/StepRecord.h>
@@ -64,6 +66,8 @@ class Recorder {
                                       [this](const auto& e) { on_step_record(e); });
     subscribe<sensor_msgs::JointState>(node, sim_ + "/joint_states", [this](const auto& e) { write(e); });
     subscribe<tf2_msgs::TFMessage>(node, "/tf", [this](const auto& e) { write(e); });
+    // Latched: each simulator's set of fixed frames arrives once a connection (and again after load_task).
+    subscribe<tf2_msgs::TFMessage>(node, "/tf_static", [this](const auto& e) { write(e); });
     if (params.param("images", true)) {
       subscribe<sensor_msgs::Image>(node, sim_ + "/camera/image_raw", [this](const auto& e) { write(e); });
       subscribe<sensor_msgs::CameraInfo>(node, sim_ + "/camera/camera_info",

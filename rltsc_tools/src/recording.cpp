@@ -1,5 +1,7 @@
 #include "rltsc_tools/recording.h"
 
+#include <rltsc_msgs/EpisodeStartV1.h>
+#include <rltsc_msgs/StepRecordV1.h>
 #include <rosbag/bag.h>
 #include <rosbag/view.h>
 
@@ -106,6 +108,68 @@ class BagStructure {
 
 }  // namespace
 
+std::string EpisodeKey::text() const {
+  return simulator + " episode " + std::to_string(episode_id) +
+         (run_id.empty() ? "" : " (run " + run_id + ")");
+}
+
+std::string simulator_of(const std::string& topic) {
+  for (const std::string camera : {"/camera/image_raw", "/camera/camera_info"}) {
+    if (topic.size() > camera.size() &&
+        topic.compare(topic.size() - camera.size(), camera.size(), camera) == 0)
+      return topic.substr(0, topic.size() - camera.size());
+  }
+  const std::size_t slash = topic.rfind('/');
+  return slash == std::string::npos ? "" : topic.substr(0, slash);
+}
+
+const sensor_msgs::Image* Recording::frame(const std::string& simulator, const ros::Time& stamp) const {
+  const auto found = frames.find({simulator, stamp});
+  return found == frames.end() ? nullptr : &found->second;
+}
+
+namespace {
+
+// Bags written before run ids: the same fields but run_id (empty here).
+rltsc_msgs::EpisodeStart upgraded(const rltsc_msgs::EpisodeStartV1& old) {
+  rltsc_msgs::EpisodeStart msg;
+  msg.header = old.header;
+  msg.task = old.task;
+  msg.action_repeat = old.action_repeat;
+  msg.seed = old.seed;
+  msg.episode_id = old.episode_id;
+  msg.image_width = old.image_width;
+  msg.image_height = old.image_height;
+  msg.camera = old.camera;
+  msg.state = old.state;
+  msg.initial_state = old.initial_state;
+  return msg;
+}
+
+rltsc_msgs::StepRecord upgraded(const rltsc_msgs::StepRecordV1& old) {
+  rltsc_msgs::StepRecord msg;
+  msg.header = old.header;
+  msg.episode_id = old.episode_id;
+  msg.step_index = old.step_index;
+  msg.action = old.action;
+  msg.state = old.state;
+  msg.reward = old.reward;
+  msg.discount = old.discount;
+  msg.step_type = old.step_type;
+  return msg;
+}
+
+// A message of the current definition, or of the one before run ids (the
+// V1 type has the old fields, hence the old MD5 sum).
+template <typename Current, typename Before>
+Current either_version(const rosbag::MessageInstance& m, const std::string& name) {
+  if (auto msg = m.instantiate<Current>()) return *msg;
+  if (auto old = m.instantiate<Before>()) return upgraded(*old);
+  throw std::runtime_error(m.getTopic() + " holds " + name + " of another version");
+}
+
+}  // namespace
+
 bool RecordedEpisode::complete() const {
   if (steps.empty() || steps.rbegin()->second.step_type != rltsc_msgs::StepRecord::LAST) return false;
   return steps.begin()->first == 1 && steps.rbegin()->first == static_cast<std::int64_t>(steps.size());
@@ -121,24 +185,28 @@ void read_bag(const std::string& path, Recording& out) {
                              " (a bag cut short by a crash: `rosbag reindex` it first)");
   }
   std::size_t starts = 0, records = 0, frames = 0;
-  std::vector<std::int64_t> started_here;  // an episode lives in one bag: the recorder splits at starts
+  std::vector<EpisodeKey> started_here;  // an episode lives in one bag: the recorder splits at starts
   try {
     for (const rosbag::MessageInstance& m : rosbag::View(bag)) {
       const std::string& type = m.getDataType();
+      const std::string simulator = simulator_of(m.getTopic());
       if (type == "rltsc_msgs/EpisodeStart") {
-        auto msg = m.instantiate<rltsc_msgs::EpisodeStart>();
-        if (!msg) throw std::runtime_error(m.getTopic() + " holds EpisodeStart of another version");
-        out.episodes[msg->episode_id].start = *msg;
-        started_here.push_back(msg->episode_id);
+        const auto msg =
+            either_version<rltsc_msgs::EpisodeStart, rltsc_msgs::EpisodeStartV1>(m, "EpisodeStart");
+        const EpisodeKey key{simulator, msg.run_id, msg.episode_id};
+        out.episodes[key].key = key;
+        out.episodes[key].start = msg;
+        started_here.push_back(key);
         ++starts;
       } else if (type == "rltsc_msgs/StepRecord") {
-        auto msg = m.instantiate<rltsc_msgs::StepRecord>();
-        if (!msg) throw std::runtime_error(m.getTopic() + " holds StepRecord of another version");
-        out.episodes[msg->episode_id].steps[msg->step_index] = *msg;
+        const auto msg = either_version<rltsc_msgs::StepRecord, rltsc_msgs::StepRecordV1>(m, "StepRecord");
+        const EpisodeKey key{simulator, msg.run_id, msg.episode_id};
+        out.episodes[key].key = key;
+        out.episodes[key].steps[msg.step_index] = msg;
         ++records;
       } else if (type == "sensor_msgs/Image") {
         auto msg = m.instantiate<sensor_msgs::Image>();
-        if (msg) out.frames[msg->header.stamp] = *msg;
+        if (msg) out.frames[{simulator, msg->header.stamp}] = *msg;
         ++frames;
       }
     }
@@ -147,8 +215,8 @@ void read_bag(const std::string& path, Recording& out) {
   } catch (const std::runtime_error& error) {
     throw std::runtime_error("bag '" + path + "': " + error.what());
   }
-  for (const std::int64_t id : started_here) {
-    RecordedEpisode& episode = out.episodes[id];
+  for (const EpisodeKey& key : started_here) {
+    RecordedEpisode& episode = out.episodes[key];
     episode.frames_recorded = frames > 0 && episode.start.image_width > 0;
   }
   if (starts == 0) {

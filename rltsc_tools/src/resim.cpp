@@ -27,10 +27,11 @@ int main(int argc, char** argv) {
   std::size_t total_steps = 0;
   std::printf("%-8s %-18s %6s %7s %10s  %s\n", "episode", "task", "steps", "frames", "return",
               "re-simulation");
-  for (const auto& [id, episode] : recording.episodes) {
+  for (const auto& [key, episode] : recording.episodes) {
+    const long id = static_cast<long>(key.episode_id);
     if (!episode.has_start()) {
-      std::printf("%-8ld %-18s %6zu %7s %10s  skipped: its start is not in these bags\n",
-                  static_cast<long>(id), "?", episode.steps.size(), "-", "-");
+      std::printf("%-8ld %-18s %6zu %7s %10s  skipped: its start is not in these bags (%s)\n", id, "?",
+                  episode.steps.size(), "-", "-", key.text().c_str());
       continue;
     }
     rltsc_tools::Verdict v;
@@ -41,10 +42,10 @@ int main(int argc, char** argv) {
     }
     total_steps += v.steps;
     if (v.first_difference) ++differing;
-    std::printf("%-8ld %-18s %6zu %7zu %10.3f  %s%s\n", static_cast<long>(id), episode.start.task.c_str(),
-                v.steps, v.frames_compared, v.recorded_return,
+    std::printf("%-8ld %-18s %6zu %7zu %10.3f  %s%s  [%s]\n", id, episode.start.task.c_str(), v.steps,
+                v.frames_compared, v.recorded_return,
                 v.first_difference ? ("DIFFERS at " + *v.first_difference).c_str() : "matches",
-                v.complete ? "" : " (episode incomplete in the recording)");
+                v.complete ? "" : " (episode incomplete in the recording)", key.text().c_str());
   }
   std::printf("%zu episodes, %zu steps re-simulated, %d differ\n", recording.episodes.size(), total_steps,
               differing);

@@ -34,13 +34,13 @@ Verdict resimulate(const RecordedEpisode& episode, const Recording& recording) {
   auto compare_frame = [&](const ros::Time& stamp, const Image& frame,
                            std::int64_t index) -> std::optional<std::string> {
     if (frame.empty()) return std::nullopt;
-    const auto recorded = recording.frames.find(stamp);
-    if (recorded == recording.frames.end()) {
+    const sensor_msgs::Image* recorded = recording.frame(episode.key.simulator, stamp);
+    if (!recorded) {
       if (episode.frames_recorded) return at_step(index, "camera frame missing from the recording");
       return std::nullopt;  // recorded without images
     }
     ++v.frames_compared;
-    if (!(from_image_msg(recorded->second) == frame)) return at_step(index, "camera frame differs");
+    if (!(from_image_msg(*recorded) == frame)) return at_step(index, "camera frame differs");
     return std::nullopt;
   };
   if (!env.frames().empty()) v.first_difference = compare_frame(start.header.stamp, env.frames().back(), 0);

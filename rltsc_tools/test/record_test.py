@@ -75,6 +75,25 @@ class RecordTest(unittest.TestCase):
         for topic in ("/sim_0/camera/image_raw", "/sim_0/camera/camera_info", "/sim_0/joint_states", "/tf"):
             self.assertIn(counts[topic], (252, 253), topic)
 
+    def test_fixed_frames_and_the_simulators_run_id_are_recorded(self):
+        with rosbag.Bag(self.bag_path) as bag:
+            static = [msg for _, msg, _ in bag.read_messages(topics=["/tf_static"])]
+            runs = {msg.run_id for _, msg, _ in bag.read_messages(topics=["/sim_0/episode_start",
+                                                                          "/sim_0/step_record"])}
+        self.assertTrue(static, "no /tf_static in the bag")
+        self.assertIn("base_link", {t.child_frame_id for msg in static for t in msg.transforms})
+        self.assertEqual(len(runs), 1, runs)  # one simulator incarnation
+        self.assertTrue(next(iter(runs)), "an empty run id")
+        result = resim(self.bag_path)
+        self.assertIn("(run %s)]" % next(iter(runs)), result.stdout)
+
+    def test_a_bag_written_before_run_ids_still_reads(self):
+        old = os.path.join(os.path.dirname(os.path.realpath(__file__)), "fixtures", "bags", "before_run_ids.bag")
+        result = resim(old)
+        self.assertEqual(result.returncode, 0, result.stdout)
+        self.assertIn(" 0 differ", result.stdout)
+        self.assertNotIn("(run ", result.stdout)  # no run id in it: keyed by simulator and episode id alone
+
     def test_rosbag_info_reads_it(self):
         info = subprocess.run(["rosbag", "info", self.bag_path], stdout=subprocess.PIPE,
                               stderr=subprocess.STDOUT, text=True)
@@ -85,7 +104,7 @@ class RecordTest(unittest.TestCase):
     def test_bag_time_is_sim_time_and_play_clock_follows_the_stamps(self):
         with rosbag.Bag(self.bag_path) as bag:
             for topic, msg, t in bag.read_messages():
-                stamp = msg.transforms[0].header.stamp if topic == "/tf" else msg.header.stamp
+                stamp = msg.transforms[0].header.stamp if topic in ("/tf", "/tf_static") else msg.header.stamp
                 self.assertEqual(t, max(stamp, rospy.Time(0, 1)), topic)
         clock, seen = [], []
         rospy.Subscriber("/clock", Clock, lambda m: clock.append(m.clock), queue_size=1000)
