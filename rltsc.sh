@@ -33,7 +33,7 @@ PACKAGES=(
   python3-rosnode python3-rosgraph python3-rosparam python3-matplotlib python3-yaml
   python3-rospy libroscpp-dev librosbag-dev librosbag-storage-dev libtf2-ros-dev libtf2-dev libtf2-msgs-dev
   libsensor-msgs-dev libgeometry-msgs-dev libstd-msgs-dev libstd-srvs-dev
-  libcv-bridge-dev libdiagnostic-updater-dev python3-numpy
+  libcv-bridge-dev libdiagnostic-updater-dev libdiagnostic-msgs-dev python3-numpy
   python3-sensor-msgs python3-std-srvs python3-geometry-msgs python3-tf2-msgs python3-diagnostic-msgs
   libros-rosgraph-msgs-dev
   libmujoco-dev libqhull-dev libosmesa6-dev libpng-dev libyaml-cpp-dev

@@ -3,7 +3,8 @@
        roslaunch launch/deploy.launch checkpoint:=$PWD/runs/train image:=/camera/color/image_raw command:=/arm/command
      On a free-running simulator of the checkpoint's task (sim time):
        roslaunch launch/deploy.launch checkpoint:=$PWD/runs/train sim:=true task:=cartpole_swingup
-     The simulator scores every episode on /sim/episode_summary. -->
+     The simulator scores every episode on /sim/episode_summary. record:=true
+     also records the session into rosbags (bag_dir), to replay and judge offline. -->
 <launch>
   <arg name="checkpoint" doc="a checkpoint folder or learner.pt"/>
   <arg name="sim" default="false" doc="start a free-running simulator in namespace 'sim' and act on it"/>
@@ -19,6 +20,8 @@
   <arg name="stale_action" default="zero" doc="zero | hold"/>
   <arg name="fit" default="crop" doc="crop | stretch: how other image sizes become 84x84"/>
   <arg name="device" default="cpu"/>
+  <arg name="record" default="false" doc="record the session (camera raw and compressed, commands, diagnostics, tf) to rosbags in bag_dir"/>
+  <arg name="bag_dir" default="$(env PWD)/runs/deploy_bags" doc="with record: where the bags go"/>
 
   <group if="$(arg sim)">
     <!-- sim.launch sets /use_sim_time: the policy's timer follows the sim clock -->
@@ -39,5 +42,13 @@
     <remap from="image" to="$(arg image)"/>
     <remap from="command" to="$(arg command)"/>
     <remap from="episode_start" to="$(arg episode_start)"/>
+  </node>
+
+  <node if="$(arg record)" name="recorder" pkg="rltsc_tools" type="rltsc_recorder" output="screen">
+    <param name="mode" value="deploy"/>
+    <param name="camera" value="$(arg image)"/>
+    <param name="command" value="$(arg command)"/>
+    <param name="output_dir" value="$(arg bag_dir)"/>
+    <param name="prefix" value="deploy"/>
   </node>
 </launch>

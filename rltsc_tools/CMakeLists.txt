@@ -10,7 +10,7 @@ endif()
 # rosbag_storage the catkin way; its pluginlib dependency needs the shim
 # first (cmake/pluginlib_shim.cmake says why).
 include(${CMAKE_CURRENT_SOURCE_DIR}/cmake/pluginlib_shim.cmake)
-set(rltsc_tools_deps roscpp sensor_msgs tf2_msgs rosbag_storage rltsc_msgs rltsc_sim rltsc_agent)
+set(rltsc_tools_deps roscpp sensor_msgs std_msgs diagnostic_msgs tf2_msgs rosbag_storage rltsc_msgs rltsc_sim rltsc_agent)
 find_package(catkin REQUIRED COMPONENTS ${rltsc_tools_deps})
 # rltsc_agent_core's imported dependencies must be found in every directory
 # that links it.

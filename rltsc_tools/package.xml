@@ -11,6 +11,8 @@
   <depend>rosbag_storage</depend>
   <depend>sensor_msgs</depend>
   <depend>tf2_msgs</depend>
+  <depend>std_msgs</depend>
+  <depend>diagnostic_msgs</depend>
   <depend>rltsc_msgs</depend>
   <depend>rltsc_sim</depend>
   <depend>rltsc_agent</depend>
@@ -20,7 +22,6 @@
   <test_depend>rostest</test_depend>
   <test_depend>rosbag</test_depend>
   <test_depend>rosnode</test_depend>
-  <test_depend>std_msgs</test_depend>
   <!-- a one-node cluster for rltsc_sweep's test (tools/slurm_cluster.sh) -->
   <test_depend>slurm-wlm</test_depend>
   <test_depend>munge</test_depend>

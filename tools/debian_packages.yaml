@@ -15,7 +15,7 @@ keys:
   sensor_msgs: [libsensor-msgs-dev, python3-sensor-msgs]
   geometry_msgs: [libgeometry-msgs-dev, python3-geometry-msgs]
   rosgraph_msgs: [libros-rosgraph-msgs-dev]
-  diagnostic_msgs: [python3-diagnostic-msgs]
+  diagnostic_msgs: [python3-diagnostic-msgs, libdiagnostic-msgs-dev]
   tf2_ros: [libtf2-ros-dev, libtf2-dev]
   tf2_msgs: [libtf2-msgs-dev, python3-tf2-msgs]
   diagnostic_updater: [libdiagnostic-updater-dev]

@@ -1,11 +1,16 @@
 #!/usr/bin/python3
 """(a) closed loop through topics: free-running simulator + rltsc_policy_node."""
 
+import glob
+import os
 import signal
+import subprocess
+import tempfile
 import threading
 import time
 import unittest
 
+import rosbag
 import rospy
 import rostest
 from deploy_helpers import PolicyNode, make_checkpoint, wait_for
@@ -150,7 +155,9 @@ class DeployFreeRunTest(unittest.TestCase):
             wait_for(lambda: any(s.get("transport") == "compressed" and s.get("observation age (s)") not in
                                  (None, "-1") for s in statuses), 120, "the policy acting on compressed frames")
             with lock:
-                self.assertTrue(all(s.get("observations rejected") == "0" for s in statuses), statuses[-1])
+                # (the updater's first "starting up" status has no values: only full statuses count)
+                full = [s for s in statuses if "observations rejected" in s]
+                self.assertTrue(full and all(s["observations rejected"] == "0" for s in full), full[-3:])
             bad = CompressedImage(format="rgb8; png compressed rgb8", data=b"\x89PNG\r\n\x1a\n" + b"\x00" * 64)
             bad.header.stamp = rospy.Time.now()
             wait_for(lambda: corrupt.get_num_connections() > 0, 10, "the policy subscribed to the compressed topic")
@@ -164,6 +171,33 @@ class DeployFreeRunTest(unittest.TestCase):
             self.assertIsNone(policy.process.poll(), policy.output())
         finally:
             policy.stop()
+
+    def test_d_a_deploy_session_is_recorded(self):
+        out = tempfile.mkdtemp(prefix="rltsc_deploy_bags_")
+        recorder = subprocess.Popen(["rosrun", "rltsc_tools", "rltsc_recorder", "__name:=deploy_recorder",
+                                     "_mode:=deploy", "_camera:=/sim/camera/image_raw", "_command:=/sim/command",
+                                     "_output_dir:=" + out, "_prefix:=deploy"],
+                                    stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+        policy = PolicyNode("/sim", self.checkpoint, remaps=["image:=camera/image_raw"], transport="compressed")
+        try:
+            wait_for(lambda: rospy.get_param("/deploy_recorder/connected", False), 60, "the recorder connected")
+            time.sleep(3.0)
+        finally:
+            policy.stop()
+            subprocess.run(["rosnode", "kill", "/deploy_recorder"], stdout=subprocess.DEVNULL,
+                           stderr=subprocess.DEVNULL, timeout=30)
+            recorder.wait(timeout=30)
+        bags = glob.glob(out + "/deploy_*.bag")
+        self.assertEqual(len(bags), 1, os.listdir(out))
+        counts = {}
+        with rosbag.Bag(bags[0]) as bag:
+            for topic, _, _ in bag.read_messages():
+                counts[topic] = counts.get(topic, 0) + 1
+        # the compressed camera the policy used (the raw one has no subscriber but the recorder, so both)
+        self.assertGreater(counts.get("/sim/camera/image_raw/compressed", 0), 20, counts)
+        self.assertGreater(counts.get("/sim/command", 0), 20, counts)
+        self.assertGreater(counts.get("/diagnostics", 0), 0, counts)
+        self.assertGreater(counts.get("/tf_static", 0), 0, counts)
 
 
 if __name__ == "__main__":

@@ -1,5 +1,10 @@
-// rltsc_recorder: writes a simulator's episodes into rosbags. Parameters:
+// rltsc_recorder: writes a simulator's episodes into rosbags, or a deployed
+// policy's session (~mode deploy). Parameters:
+//   ~mode              sim | deploy                             (sim)
 //   ~sim               simulator namespace                      (sim_0)
+//   ~camera            deploy: the camera topic; <camera>/compressed too   (/camera/image_raw)
+//   ~command           deploy: the policy's command topic       (/command)
+//   ~stamped_command   deploy: its stamped copy, if any         ("")
 //   ~output_dir        where bags go                            (required)
 //   ~prefix            bag names: <prefix>_<YYYYmmdd-HHMMSS>_<n>.bag   (rltsc)
 //   ~episodes_per_bag  a new bag every N episodes; 0: one per session (0)
@@ -15,13 +20,16 @@
 // stamps. Episodes carry their simulator incarnation's run id: a respawned
 // simulator's episodes never merge with the earlier ones'.
 
+#include <diagnostic_msgs/DiagnosticArray.h>
 #include <rltsc_msgs/EpisodeStart.h>
 #include <rltsc_msgs/StepRecord.h>
 #include <ros/ros.h>
 #include <rosbag/bag.h>
 #include <sensor_msgs/CameraInfo.h>
+#include <sensor_msgs/CompressedImage.h>
 #include <sensor_msgs/Image.h>
 #include <sensor_msgs/JointState.h>
+#include <std_msgs/Float64MultiArray.h>
 #include <tf2_msgs/TFMessage.h>
 
 #include <algorithm>
@@ -58,21 +66,18 @@ class Recorder {
     session_ = stamp;
 
     ros::NodeHandle node;
-    // Every message is deserialized with its array lengths checked first
-    // (rltsc_sim/bounded_deserialize.h): a malformed one is dropped, logged.
-    subscribe<rltsc_msgs::EpisodeStart>(node, sim_ + "/episode_start",
-                                        [this](const auto& e) { on_episode_start(e); });
-    subscribe<rltsc_msgs::StepRecord>(node, sim_ + "/step_record",
-                                      [this](const auto& e) { on_step_record(e); });
-    subscribe<sensor_msgs::JointState>(node, sim_ + "/joint_states", [this](const auto& e) { write(e); });
+    const std::string mode = params.param<std::string>("mode", "sim");
+    if (mode == "sim") {
+      subscribe_simulator(node, params.param("images", true));
+    } else if (mode == "deploy") {
+      subscribe_deployment(node, params);
+    } else {
+      throw std::invalid_argument("~mode '" + mode + "' is not sim or deploy");
+    }
     subscribe<tf2_msgs::TFMessage>(node, "/tf", [this](const auto& e) { write(e); });
     // Latched: each simulator's set of fixed frames arrives once a connection (and again after load_task).
     subscribe<tf2_msgs::TFMessage>(node, "/tf_static", [this](const auto& e) { write(e); });
-    if (params.param("images", true)) {
-      subscribe<sensor_msgs::Image>(node, sim_ + "/camera/image_raw", [this](const auto& e) { write(e); });
-      subscribe<sensor_msgs::CameraInfo>(node, sim_ + "/camera/camera_info",
-                                         [this](const auto& e) { write(e); });
-    }
+    if (mode == "deploy") sim_ = params.param<std::string>("camera", "/camera/image_raw");
     ROS_INFO("rltsc_recorder: recording %s into %s/%s_%s_*.bag", sim_.c_str(), output_dir_.c_str(),
              prefix_.c_str(), session_.c_str());
     // ~connected turns true once every subscription has its publisher linked:
@@ -80,9 +85,7 @@ class Recorder {
     params.setParam("connected", false);
     connection_check_ =
         node.createWallTimer(ros::WallDuration(0.1), [this, params](const ros::WallTimerEvent&) {
-          for (const ros::Subscriber& sub : subs_) {
-            if (sub.getNumPublishers() == 0) return;
-          }
+          if (!connected()) return;
           params.setParam("connected", true);
           ROS_INFO("rltsc_recorder: connected to %s", sim_.c_str());
           connection_check_.stop();
@@ -100,6 +103,51 @@ class Recorder {
   }
 
  private:
+  // Every message is deserialized with its array lengths checked first
+  // (rltsc_sim/bounded_deserialize.h): a malformed one is dropped, logged.
+  void subscribe_simulator(ros::NodeHandle& node, bool images) {
+    subscribe<rltsc_msgs::EpisodeStart>(node, sim_ + "/episode_start",
+                                        [this](const auto& e) { on_episode_start(e); });
+    subscribe<rltsc_msgs::StepRecord>(node, sim_ + "/step_record",
+                                      [this](const auto& e) { on_step_record(e); });
+    subscribe<sensor_msgs::JointState>(node, sim_ + "/joint_states", [this](const auto& e) { write(e); });
+    if (images) {
+      subscribe<sensor_msgs::Image>(node, sim_ + "/camera/image_raw", [this](const auto& e) { write(e); });
+      subscribe<sensor_msgs::CameraInfo>(node, sim_ + "/camera/camera_info",
+                                         [this](const auto& e) { write(e); });
+    }
+  }
+
+  // A camera may publish raw, compressed or both; the connection check waits
+  // for the command topic and the camera's raw stream or compressed stream.
+  void subscribe_deployment(ros::NodeHandle& node, const ros::NodeHandle& params) {
+    const std::string camera = ros::names::resolve(params.param<std::string>("camera", "/camera/image_raw"));
+    subscribe<std_msgs::Float64MultiArray>(node, params.param<std::string>("command", "/command"),
+                                           [this](const auto& e) { write(e); });
+    subscribe<sensor_msgs::Image>(node, camera, [this](const auto& e) { write(e); });
+    subscribe<sensor_msgs::CompressedImage>(node, camera + "/compressed",
+                                            [this](const auto& e) { write(e); });
+    deploy_required_ = {subs_[0], subs_[1], subs_[2]};
+    const std::string stamped = params.param<std::string>("stamped_command", "");
+    if (!stamped.empty()) {
+      subscribe<sensor_msgs::JointState>(node, stamped, [this](const auto& e) { write(e); });
+    }
+    subscribe<diagnostic_msgs::DiagnosticArray>(node, "/diagnostics", [this](const auto& e) { write(e); });
+  }
+
+  // Every publisher linked (simulator mode), or the commands' and one of the
+  // camera's streams (deploy mode: a robot need not publish everything).
+  bool connected() const {
+    if (!deploy_required_.empty()) {
+      return deploy_required_[0].getNumPublishers() > 0 &&
+             (deploy_required_[1].getNumPublishers() > 0 || deploy_required_[2].getNumPublishers() > 0);
+    }
+    for (const ros::Subscriber& sub : subs_) {
+      if (sub.getNumPublishers() == 0) return false;
+    }
+    return true;
+  }
+
   // Queues deep enough never to drop a record because the disk was slow for a moment.
   template <typename M, typename Callback>
   void subscribe(ros::NodeHandle& node, const std::string& topic, Callback callback) {
@@ -125,6 +173,8 @@ class Recorder {
     ros::Time stamp;
     if constexpr (std::is_same_v<M, tf2_msgs::TFMessage>) {
       if (!msg.transforms.empty()) stamp = msg.transforms.front().header.stamp;
+    } else if constexpr (std::is_same_v<M, std_msgs::Float64MultiArray>) {
+      stamp = ros::Time::now();  // a command has no stamp: when it arrived
     } else {
       stamp = msg.header.stamp;
     }
@@ -154,6 +204,7 @@ class Recorder {
   rosbag::compression::CompressionType compression_ = rosbag::compression::LZ4;
   std::unique_ptr<rosbag::Bag> bag_;
   std::vector<ros::Subscriber> subs_;
+  std::vector<ros::Subscriber> deploy_required_;  ///< deploy mode: command, camera raw, camera compressed
   ros::WallTimer connection_check_;
 };
 
