@@ -45,7 +45,6 @@ struct SimNodeConfig {
   bool publish_images = true;       ///< camera topics (only while subscribed)
   bool publish_compressed = false;  ///< also camera/image_raw/compressed (PNG), as real cameras send
   bool publish_clock = true;        ///< /clock from sim time
-  double realtime_factor = 1.0;     ///< free_run: sim seconds per wall second
 };
 
 SimNodeConfig read_config(const ros::NodeHandle& params) {
@@ -73,10 +72,9 @@ SimNodeConfig read_config(const ros::NodeHandle& params) {
   if (mode != "lockstep" && mode != "free_run")
     throw std::invalid_argument("~mode '" + mode + "' is not lockstep or free_run");
   config.server.free_run = mode == "free_run";
-  params.param("realtime_factor", config.realtime_factor, 1.0);
-  if (!(config.realtime_factor > 0) || !std::isfinite(config.realtime_factor))
+  params.param("realtime_factor", config.server.realtime_factor, 1.0);
+  if (!(config.server.realtime_factor > 0) || !std::isfinite(config.server.realtime_factor))
     throw std::invalid_argument("~realtime_factor must be a positive number");
-  config.server.realtime_factor = config.realtime_factor;
   params.param("command_timeout", config.server.command_timeout, 0.0);
   if (!(config.server.command_timeout >= 0) || !std::isfinite(config.server.command_timeout))
     throw std::invalid_argument(
@@ -161,12 +159,10 @@ class SimNode : public SimServer::Listener {
     if (server.free_run) {
       // A wall-clock timer: the simulation keeps real time (scaled) whatever
       // /use_sim_time says, as a robot's world does.
-      const Environment* env = server_.environment();
-      const double period = env ? env->spec().control_timestep * env->spec().action_repeat : 0.01;
-      free_run_timer_ = node.createWallTimer(ros::WallDuration(period / config_.realtime_factor),
-                                             &SimNode::on_free_run_tick, this);
+      const double period = server_.agent_step_seconds() / server.realtime_factor;
+      free_run_timer_ = node.createWallTimer(ros::WallDuration(period), &SimNode::on_free_run_tick, this);
       ROS_INFO("rltsc_sim: free-running at %.3g x real time, one agent step every %.4f s",
-               config_.realtime_factor, period / config_.realtime_factor);
+               server.realtime_factor, period);
     }
   }
 
@@ -307,7 +303,7 @@ class SimNode : public SimServer::Listener {
     status.add("episode", server_.episode_id());
     status.add("step in episode", server_.steps_in_episode());
     if (free_run) {
-      status.add("realtime factor", config_.realtime_factor);
+      status.add("realtime factor", config_.server.realtime_factor);
       status.add("command timeout (s, wall clock)", server_.command_timeout_s());
       status.add("forced steps (safe action, since start)", server_.forced_steps_total());
     }

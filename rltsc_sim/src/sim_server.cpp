@@ -252,10 +252,13 @@ std::optional<std::string> SimServer::free_run_tick() {
   return std::nullopt;
 }
 
+double SimServer::agent_step_seconds() const {
+  return env_ ? env_->spec().control_timestep * env_->spec().action_repeat : 0.01;
+}
+
 double SimServer::command_timeout_s() const {
   if (config_.command_timeout > 0) return config_.command_timeout;
-  const double agent_step = env_ ? env_->spec().control_timestep * env_->spec().action_repeat : 0.01;
-  return 2 * agent_step / config_.realtime_factor;
+  return 2 * agent_step_seconds() / config_.realtime_factor;
 }
 
 double SimServer::seconds_since_command() const {

@@ -77,7 +77,6 @@ class Recorder {
     subscribe<tf2_msgs::TFMessage>(node, "/tf", [this](const auto& e) { write(e); });
     // Latched: each simulator's set of fixed frames arrives once a connection (and again after load_task).
     subscribe<tf2_msgs::TFMessage>(node, "/tf_static", [this](const auto& e) { write(e); });
-    if (mode == "deploy") sim_ = params.param<std::string>("camera", "/camera/image_raw");
     ROS_INFO("rltsc_recorder: recording %s into %s/%s_%s_*.bag", sim_.c_str(), output_dir_.c_str(),
              prefix_.c_str(), session_.c_str());
     // ~connected turns true once every subscription has its publisher linked:
@@ -122,6 +121,7 @@ class Recorder {
   // for the command topic and the camera's raw stream or compressed stream.
   void subscribe_deployment(ros::NodeHandle& node, const ros::NodeHandle& params) {
     const std::string camera = ros::names::resolve(params.param<std::string>("camera", "/camera/image_raw"));
+    sim_ = camera;  // what the log lines name
     subscribe<std_msgs::Float64MultiArray>(node, params.param<std::string>("command", "/command"),
                                            [this](const auto& e) { write(e); });
     subscribe<sensor_msgs::Image>(node, camera, [this](const auto& e) { write(e); });

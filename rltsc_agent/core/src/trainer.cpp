@@ -242,12 +242,13 @@ bool Trainer::open_run() {
     load_checkpoint(config_.train.resume);
     eta_origin_steps_ = run_.env_steps;
   }
+  const std::string yaml = to_yaml(config_);
   std::ofstream config_file(dir + "/config.yaml");
-  config_file << to_yaml(config_);
+  config_file << yaml;
   config_file.close();
   if (!config_file)
     throw std::runtime_error("writing '" + dir + "/config.yaml' failed (disk full or not writable)");
-  std::printf("resolved config:\n%s", to_yaml(config_).c_str());
+  std::printf("resolved config:\n%s", yaml.c_str());
   if (config_.agent.pixels()) std::printf("encoders: %s\n", encoder_precision(config_.agent).c_str());
   return fresh;
 }

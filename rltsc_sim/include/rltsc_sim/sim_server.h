@@ -84,6 +84,9 @@ class SimServer {
   /// (before the first command, once none has come for command_timeout_s(),
   /// and zeros instead of a bad one); an episode's end starts the next.
   std::optional<std::string> free_run_tick();
+  /// Simulated seconds of one agent step of the loaded task (action repeat x
+  /// control timestep); 0.01 while no task is loaded.
+  double agent_step_seconds() const;
   /// Free run: the command timeout in wall seconds (config.command_timeout,
   /// or two agent steps of the loaded task at the realtime factor).
   double command_timeout_s() const;
