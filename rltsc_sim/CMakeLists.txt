@@ -28,7 +28,7 @@ catkin_package(
 # The core's outputs go where catkin looks for them.
 set_target_properties(rltsc_sim_core PROPERTIES
   ARCHIVE_OUTPUT_DIRECTORY ${CATKIN_DEVEL_PREFIX}/${CATKIN_PACKAGE_LIB_DESTINATION})
-set_target_properties(rltsc_rollout PROPERTIES
+set_target_properties(rltsc_rollout rltsc_task PROPERTIES
   RUNTIME_OUTPUT_DIRECTORY ${CATKIN_DEVEL_PREFIX}/${CATKIN_PACKAGE_BIN_DESTINATION})
 
 add_library(rltsc_sim_ros src/ros_conversions.cpp src/sim_server.cpp)
@@ -62,7 +62,7 @@ file(CREATE_LINK ${CMAKE_CURRENT_SOURCE_DIR}/mjcf ${CATKIN_DEVEL_PREFIX}/${CATKI
 install(TARGETS rltsc_sim_core rltsc_sim_ros
   ARCHIVE DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
   LIBRARY DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION})
-install(TARGETS rltsc_sim_node rltsc_scripted_policy rltsc_rollout rltsc_sim_bench
+install(TARGETS rltsc_sim_node rltsc_scripted_policy rltsc_rollout rltsc_task rltsc_sim_bench
   RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
 install(DIRECTORY include/ core/include/ DESTINATION ${CATKIN_GLOBAL_INCLUDE_DESTINATION})
 install(DIRECTORY mjcf DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINATION})
@@ -71,6 +71,7 @@ if(CATKIN_ENABLE_TESTING)
   find_package(rostest REQUIRED)
   catkin_add_gtest(rltsc_sim_core_test ${RLTSC_SIM_CORE_TEST_SOURCES})
   target_link_libraries(rltsc_sim_core_test rltsc_sim_core ${GTEST_MAIN_LIBRARIES})
+  target_compile_definitions(rltsc_sim_core_test PRIVATE RLTSC_SOURCE_DIR="${RLTSC_SOURCE_DIR}")
   catkin_add_gtest(rltsc_sim_ros_conversions_test test/test_ros_conversions.cpp test/test_bounded_deserialize.cpp
     test/test_sim_server.cpp)
   target_link_libraries(rltsc_sim_ros_conversions_test rltsc_sim_ros ${GTEST_MAIN_LIBRARIES})

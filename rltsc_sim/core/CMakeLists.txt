@@ -13,6 +13,7 @@ endif()
 
 find_package(mujoco REQUIRED)
 find_package(PNG REQUIRED)
+find_package(yaml-cpp REQUIRED)  # task files
 # One GL backend per build: libEGL and libOSMesa in one process make
 # MuJoCo's GL loader pick EGL's entry points and fail under OSMesa.
 set(RLTSC_SIM_RENDER "auto" CACHE STRING
@@ -44,6 +45,9 @@ add_library(rltsc_sim_core STATIC
   src/tasks/cheetah_run.cpp
   src/tasks/walker_walk.cpp
   src/tasks/ball_in_cup_catch.cpp
+  src/task_file/yaml_reader.cpp
+  src/task_file/file_task.cpp
+  src/task_file/task_file.cpp
 )
 set_target_properties(rltsc_sim_core PROPERTIES POSITION_INDEPENDENT_CODE ON)
 target_include_directories(rltsc_sim_core
@@ -55,7 +59,7 @@ target_compile_options(rltsc_sim_core PRIVATE -Wall -Wextra)
 # gets its own link (../CMakeLists.txt) and the install space a copy.
 file(MAKE_DIRECTORY ${CMAKE_BINARY_DIR}/share/rltsc_sim)
 file(CREATE_LINK ${CMAKE_CURRENT_SOURCE_DIR}/../mjcf ${CMAKE_BINARY_DIR}/share/rltsc_sim/mjcf SYMBOLIC)
-target_link_libraries(rltsc_sim_core PUBLIC mujoco::mujoco PRIVATE PNG::PNG)
+target_link_libraries(rltsc_sim_core PUBLIC mujoco::mujoco PRIVATE PNG::PNG yaml-cpp)
 if(rltsc_sim_render_backend STREQUAL "egl")
   if(NOT EGL_LIBRARY OR NOT EGL_INCLUDE_DIR)
     message(FATAL_ERROR "RLTSC_SIM_RENDER=egl but libEGL / EGL/egl.h were not found")
@@ -83,7 +87,9 @@ else()
   set(OSMesa_INCLUDE_DIRS "")
   set(OSMesa_LIBRARIES ${OSMESA_LIBRARY})
 endif()
-set(RLTSC_SIM_CORE_DEPENDS mujoco PNG ${rltsc_sim_gl})
+get_target_property(yaml-cpp_LIBRARIES yaml-cpp LOCATION)
+set(yaml-cpp_INCLUDE_DIRS ${YAML_CPP_INCLUDE_DIR})
+set(RLTSC_SIM_CORE_DEPENDS mujoco PNG yaml-cpp ${rltsc_sim_gl})
 get_directory_property(rltsc_sim_core_has_parent PARENT_DIRECTORY)
 if(rltsc_sim_core_has_parent)
   set(RLTSC_SIM_CORE_DEPENDS ${RLTSC_SIM_CORE_DEPENDS} PARENT_SCOPE)
@@ -93,6 +99,10 @@ if(rltsc_sim_core_has_parent)
     set(${dep}_LIBRARIES "${${dep}_LIBRARIES}" PARENT_SCOPE)
   endforeach()
 endif()
+
+add_executable(rltsc_task tools/task_tool.cpp)
+target_link_libraries(rltsc_task PRIVATE rltsc_sim_core)
+target_compile_options(rltsc_task PRIVATE -Wall -Wextra)
 
 add_executable(rltsc_rollout tools/rollout.cpp)
 target_link_libraries(rltsc_rollout PRIVATE rltsc_sim_core)
@@ -104,9 +114,13 @@ set(RLTSC_SIM_CORE_TEST_SOURCES
   ${CMAKE_CURRENT_SOURCE_DIR}/test/test_tolerance.cpp
   ${CMAKE_CURRENT_SOURCE_DIR}/test/test_tasks.cpp
   ${CMAKE_CURRENT_SOURCE_DIR}/test/test_environment.cpp
-  ${CMAKE_CURRENT_SOURCE_DIR}/test/test_rendering.cpp)
+  ${CMAKE_CURRENT_SOURCE_DIR}/test/test_rendering.cpp
+  ${CMAKE_CURRENT_SOURCE_DIR}/test/test_task_files.cpp)
+# Where the tests find the suite's task files (config/task_files).
+get_filename_component(RLTSC_SOURCE_DIR ${CMAKE_CURRENT_SOURCE_DIR}/../.. ABSOLUTE)
 if(rltsc_sim_core_has_parent)
   set(RLTSC_SIM_CORE_TEST_SOURCES ${RLTSC_SIM_CORE_TEST_SOURCES} PARENT_SCOPE)
+  set(RLTSC_SOURCE_DIR ${RLTSC_SOURCE_DIR} PARENT_SCOPE)
 endif()
 option(RLTSC_SIM_CORE_TESTS "Build the core unit tests with plain CTest" OFF)
 if(RLTSC_SIM_CORE_TESTS)
@@ -114,5 +128,6 @@ if(RLTSC_SIM_CORE_TESTS)
   find_package(GTest REQUIRED)
   add_executable(rltsc_sim_core_test ${RLTSC_SIM_CORE_TEST_SOURCES})
   target_link_libraries(rltsc_sim_core_test PRIVATE rltsc_sim_core GTest::gtest_main)
+  target_compile_definitions(rltsc_sim_core_test PRIVATE RLTSC_SOURCE_DIR="${RLTSC_SOURCE_DIR}")
   add_test(NAME rltsc_sim_core_test COMMAND rltsc_sim_core_test)
 endif()

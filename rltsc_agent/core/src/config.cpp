@@ -14,6 +14,7 @@
 #include "rltsc_sim/quote_input.h"
 #include "rltsc_sim/share_dir.h"
 #include "rltsc_sim/task.h"
+#include "rltsc_sim/task_file.h"
 
 namespace rltsc_agent {
 namespace {
@@ -117,6 +118,7 @@ const std::vector<std::pair<std::string, Field>>& fields() {
       {"threads", field(a, &A::threads, "threads")},
       {"blas_threads", field(a, &A::blas_threads, "blas_threads")},
       {"task", field(t, &T::task, "task")},
+      {"task_digest", field(t, &T::task_digest, "task_digest")},
       {"action_repeat", field(t, &T::action_repeat, "action_repeat")},
       {"env_steps", field(t, &T::env_steps, "env_steps")},
       {"eval_every", field(t, &T::eval_every, "eval_every")},
@@ -338,12 +340,13 @@ ResolvedConfig resolve_config(const std::string& config_dir, const std::vector<s
     if (key == "mode") config.agent.mode = value;
   }
   // Both names become file names below: only known ones (a mode of "." or
-  // "../x" read other files; found by fuzz_config).
-  rltsc_sim::find_task(config.train.task);
+  // "../x" read other files; found by fuzz_config). A task file is loaded
+  // and checked here, before anything runs; its name is a plain word.
+  const rltsc_sim::TaskInfo task = rltsc_sim::resolve_task(config.train.task);
   config.agent.validate_mode();
   const std::string mode_file = config_dir + "/modes/" + config.agent.mode + ".yaml";
   if (std::filesystem::exists(mode_file)) apply_yaml_file(config, mode_file);
-  const std::string task_file = config_dir + "/tasks/" + config.train.task + ".yaml";
+  const std::string task_file = config_dir + "/tasks/" + task.name + ".yaml";
   if (std::filesystem::exists(task_file)) apply_yaml_file(config, task_file);
   for (const auto& [key, value] : parsed) apply_setting(config, key, value);
   config.agent.validate();
@@ -351,10 +354,38 @@ ResolvedConfig resolve_config(const std::string& config_dir, const std::vector<s
   // The task's own action repeat lives in its definition; the config records
   // the value in force, so that logs and checkpoints say it.
   if (config.train.action_repeat == 0) {
-    config.train.action_repeat = rltsc_sim::find_task(config.train.task).default_action_repeat;
+    config.train.action_repeat = task.default_action_repeat;
   }
+  if (!task.file.empty()) config.train.task = std::filesystem::absolute(task.file).lexically_normal().string();
+  config.train.task_digest = task.digest;
   return config;
 }
+
+std::string task_name(const std::string& task) {
+  return rltsc_sim::is_task_file(task) ? rltsc_sim::load_task_file(task).name : task;
+}
+
+namespace {
+
+// A checkpoint of a task file is only good for that file as it was.
+void check_task_file_unchanged(const TrainConfig& train, const std::string& checkpoint) {
+  if (!rltsc_sim::is_task_file(train.task)) return;
+  rltsc_sim::TaskInfo now;
+  try {
+    now = rltsc_sim::load_task_file(train.task);
+  } catch (const std::invalid_argument& error) {
+    throw std::runtime_error("checkpoint '" + checkpoint + "' was trained on task file '" + train.task +
+                             "', which no longer loads: " + error.what());
+  }
+  if (!train.task_digest.empty() && now.digest != train.task_digest) {
+    throw std::runtime_error("checkpoint '" + checkpoint + "' was trained on task file '" + train.task +
+                             "' with digest " + train.task_digest + "; the file, its MJCF or an asset has changed " +
+                             "since (digest now " + now.digest + "), so its policy is not for this task. Restore " +
+                             "the file (the run folder keeps its text as task.yaml) or train anew");
+  }
+}
+
+}  // namespace
 
 std::vector<std::pair<std::string, std::string>> legacy_defaults() {
   return {{"actor_head", "shared"},    {"contrastive_step", "joint"}, {"bf16_mlp", "false"},
@@ -393,6 +424,7 @@ CheckpointRun checkpoint_run(const std::string& checkpoint, const std::vector<st
   }
   run.config.agent.validate();
   run.config.train.validate();
+  check_task_file_unchanged(run.config.train, checkpoint);
   run.learner_path = learner.string();
   return run;
 }

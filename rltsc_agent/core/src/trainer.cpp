@@ -9,6 +9,8 @@
 #include <fstream>
 #include <future>
 
+#include "rltsc_sim/task_file.h"
+
 namespace rltsc_agent {
 rltsc_sim::EnvironmentConfig env_config(const ResolvedConfig& c) {
   rltsc_sim::EnvironmentConfig e;
@@ -36,7 +38,7 @@ Trainer::Trainer(const ResolvedConfig& config)
 
 Trainer::Trainer(const ResolvedConfig& config, std::vector<std::unique_ptr<EnvironmentSource>> training,
                  std::unique_ptr<EnvironmentSource> evaluation)
-    : config_(config), eval_source_(std::move(evaluation)) {
+    : config_(config), task_name_(task_name(config.train.task)), eval_source_(std::move(evaluation)) {
   run_.rng.seed(config.train.seed);
   prepare_training_process(config_.agent);
   if (training.empty()) throw std::invalid_argument("a trainer needs at least one training source");
@@ -68,8 +70,8 @@ void Trainer::check_sources() const {
     auto refuse = [&](const std::string& what) {
       throw std::invalid_argument("environment source '" + source.name() + "' " + what);
     };
-    if (spec.task != config_.train.task)
-      refuse("runs task '" + spec.task + "', the config says '" + config_.train.task + "'");
+    if (spec.task != task_name_)
+      refuse("runs task '" + spec.task + "', the config says '" + task_name_ + "'");
     if (config_.train.action_repeat > 0 && spec.action_repeat != config_.train.action_repeat) {
       refuse("has action repeat " + std::to_string(spec.action_repeat) + ", the config says " +
              std::to_string(config_.train.action_repeat));
@@ -248,6 +250,12 @@ bool Trainer::open_run() {
   config_file.close();
   if (!config_file)
     throw std::runtime_error("writing '" + dir + "/config.yaml' failed (disk full or not writable)");
+  if (rltsc_sim::is_task_file(config_.train.task)) {
+    // The file's text as trained on: the user's copy may change later.
+    std::ofstream task_copy(dir + "/task.yaml");
+    task_copy << rltsc_sim::load_task_file(config_.train.task).file_text;
+    if (!task_copy) throw std::runtime_error("writing '" + dir + "/task.yaml' failed (disk full or not writable)");
+  }
   std::printf("resolved config:\n%s", yaml.c_str());
   if (config_.agent.pixels()) std::printf("encoders: %s\n", encoder_precision(config_.agent).c_str());
   return fresh;

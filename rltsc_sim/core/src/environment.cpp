@@ -10,6 +10,7 @@
 #include "rltsc_sim/binary_io.h"
 #include "rltsc_sim/quote_input.h"
 #include "rltsc_sim/share_dir.h"
+#include "rltsc_sim/task_file.h"
 
 namespace rltsc_sim {
 
@@ -49,11 +50,11 @@ void validate_config(const EnvironmentConfig& config) {
   if (config.frame_stack < 1 || config.frame_stack > kMaxFrameStack)
     throw std::invalid_argument("frame_stack " + std::to_string(config.frame_stack) + " is not in [1, " +
                                 std::to_string(kMaxFrameStack) + "]");
-  if (config.render && (config.image_width <= 0 || config.image_height <= 0 ||
-                        config.image_width > kMaxImageSide || config.image_height > kMaxImageSide)) {
-    throw std::invalid_argument("image size " + std::to_string(config.image_width) + "x" +
-                                std::to_string(config.image_height) + " is not within 1.." +
-                                std::to_string(kMaxImageSide) + " pixels a side");
+  for (const auto& [name, side] : {std::pair<const char*, int>{"image_width", config.image_width},
+                                   std::pair<const char*, int>{"image_height", config.image_height}}) {
+    if (config.render && (side < 0 || side > kMaxImageSide))
+      throw std::invalid_argument(std::string(name) + " " + std::to_string(side) + " is not within 1.." +
+                                  std::to_string(kMaxImageSide) + " pixels (0: the task's own)");
   }
 }
 
@@ -68,28 +69,32 @@ void copy_into(const std::vector<double>& from, double* to) { std::copy(from.beg
 }  // namespace
 
 Environment::Environment(EnvironmentConfig config)
-    : config_(std::move(config)), info_(&find_task(config_.task)) {
+    : config_(std::move(config)), info_(config_.task_info ? *config_.task_info : resolve_task(config_.task)) {
   validate_config(config_);
-  const std::string path =
-      !config_.mjcf_path.empty()
-          ? config_.mjcf_path
-          : (config_.mjcf_dir.empty() ? default_mjcf_dir() : config_.mjcf_dir) + "/" + info_->mjcf_file;
+  // A task file's model is its own; a registered task's is in the MJCF folder.
+  std::string path = config_.mjcf_path;
+  if (path.empty()) path = info_.mjcf_path;
+  if (path.empty()) path = (config_.mjcf_dir.empty() ? default_mjcf_dir() : config_.mjcf_dir) + "/" + info_.mjcf_file;
   physics_ = std::make_unique<Physics>(path);
-  task_ = info_->make(*physics_);
+  task_ = info_.make(*physics_);
+  // The resolved camera and size, so that config() says what is rendered.
+  if (config_.camera.empty()) config_.camera = info_.camera.empty() ? "0" : info_.camera;
+  if (config_.image_width == 0) config_.image_width = info_.image_width > 0 ? info_.image_width : kDefaultImageSide;
+  if (config_.image_height == 0) config_.image_height = info_.image_height > 0 ? info_.image_height : kDefaultImageSide;
   // A model with a joint more or less loads, but its state would not be the
   // task's: learners and checkpoints are sized by state_dim.
   const std::size_t state_size = task_->state_observation(*physics_).size();
-  if (state_size != static_cast<std::size_t>(info_->state_dim)) {
-    throw std::invalid_argument("model '" + path + "' gives " + info_->name + " a state observation of " +
+  if (state_size != static_cast<std::size_t>(info_.state_dim)) {
+    throw std::invalid_argument("model '" + path + "' gives " + info_.name + " a state observation of " +
                                 std::to_string(state_size) + " values, not the task's " +
-                                std::to_string(info_->state_dim) + " (a joint missing or added?)");
+                                std::to_string(info_.state_dim) + " (a joint missing or added?)");
   }
   const double timestep = physics_->model()->opt.timestep;
-  const double substeps = info_->control_timestep / timestep;
+  const double substeps = info_.substeps > 0 ? info_.substeps : info_.control_timestep / timestep;
   if (!(timestep > 0) || !(substeps <= kMaxSubsteps))
     throw std::invalid_argument("physics timestep " + std::to_string(timestep) + " s of '" + path +
                                 "' does not fit the control timestep " +
-                                std::to_string(info_->control_timestep) + " s (at most " +
+                                std::to_string(info_.control_timestep) + " s (at most " +
                                 std::to_string(static_cast<int>(kMaxSubsteps)) + " substeps)");
   substeps_ = static_cast<int>(std::lround(substeps));
   if (substeps_ < 1) throw std::invalid_argument("control timestep shorter than physics timestep");
@@ -98,24 +103,24 @@ Environment::Environment(EnvironmentConfig config)
     renderer_ = std::make_unique<Renderer>(physics_->model(), config_.image_width, config_.image_height,
                                            config_.render_backend);
   }
-  const int repeat = config_.action_repeat > 0 ? config_.action_repeat : info_->default_action_repeat;
-  spec_.task = info_->name;
+  const int repeat = config_.action_repeat > 0 ? config_.action_repeat : info_.default_action_repeat;
+  spec_.task = info_.name;
   const mjModel* model = physics_->model();
-  spec_.action_dim = model->nu;
-  for (int a = 0; a < model->nu; ++a) {
+  action_map_ = task_->action_map(*physics_);
+  spec_.action_dim = static_cast<int>(action_map_.actuators.size());
+  for (int a : action_map_.actuators) {
     const char* name = mj_id2name(model, mjOBJ_ACTUATOR, a);
     spec_.actuator_names.push_back(name && *name ? name : "actuator" + std::to_string(a));
-    const bool limited = model->actuator_ctrllimited[a];
-    spec_.action_low.push_back(limited ? model->actuator_ctrlrange[2 * a] : -1.0);
-    spec_.action_high.push_back(limited ? model->actuator_ctrlrange[2 * a + 1] : 1.0);
+    spec_.action_low.push_back(-1.0);
+    spec_.action_high.push_back(1.0);
   }
-  spec_.state_dim = info_->state_dim;
+  spec_.state_dim = info_.state_dim;
   spec_.image_width = config_.render ? config_.image_width : 0;
   spec_.image_height = config_.render ? config_.image_height : 0;
   spec_.frame_stack = config_.frame_stack;
   spec_.action_repeat = repeat;
-  spec_.control_timestep = info_->control_timestep;
-  spec_.episode_agent_steps = (kEpisodeControlSteps + repeat - 1) / repeat;
+  spec_.control_timestep = info_.control_timestep;
+  spec_.episode_agent_steps = (info_.episode_control_steps + repeat - 1) / repeat;
 }
 
 Environment::~Environment() = default;
@@ -124,7 +129,7 @@ TimeStep Environment::reset(std::optional<std::uint64_t> seed) {
   if (seed) random_.seed(*seed);
   // The clock moves one control step past the previous episode's end, so
   // every published stamp is strictly later than the one before it.
-  if (episode_id_ >= 0) time_before_episode_ += physics_->data()->time + info_->control_timestep;
+  if (episode_id_ >= 0) time_before_episode_ += physics_->data()->time + info_.control_timestep;
   physics_->reset_data();
   physics_->forward_without_actuation();
   task_->initialize_episode(*physics_, random_);
@@ -156,17 +161,21 @@ TimeStep Environment::step(const std::vector<double>& action) {
   if (!episode_running_) throw std::logic_error("step() called with no running episode; call reset()");
   validate_action(action);
   mjData* data = physics_->data();
-  std::copy(action.begin(), action.end(), data->ctrl);
+  for (std::size_t k = 0; k < action.size(); ++k) {
+    data->ctrl[action_map_.actuators[k]] = action_map_.offset[k] + action_map_.scale[k] * action[k];
+  }
   double reward = 0;
-  for (int k = 0; k < spec_.action_repeat && control_step_ < kEpisodeControlSteps; ++k) {
+  bool terminated = false;
+  for (int k = 0; k < spec_.action_repeat && control_step_ < info_.episode_control_steps && !terminated; ++k) {
     physics_->step(substeps_);
     reward += task_->reward(*physics_);
     ++control_step_;
+    terminated = task_->terminated(*physics_);
   }
   ++step_index_;
-  const bool last = control_step_ >= kEpisodeControlSteps;
+  const bool last = terminated || control_step_ >= info_.episode_control_steps;
   if (last) episode_running_ = false;
-  TimeStep time_step = make_time_step(last ? StepType::kLast : StepType::kMid, reward);
+  TimeStep time_step = make_time_step(last ? StepType::kLast : StepType::kMid, reward, terminated ? 0.0 : 1.0);
   if (config_.render) {
     frames_.pop_front();
     frames_.push_back(time_step.frame);
@@ -174,11 +183,11 @@ TimeStep Environment::step(const std::vector<double>& action) {
   return time_step;
 }
 
-TimeStep Environment::make_time_step(StepType type, double reward) {
+TimeStep Environment::make_time_step(StepType type, double reward, double discount) {
   TimeStep time_step;
   time_step.step_type = type;
   time_step.reward = reward;
-  time_step.discount = 1.0;
+  time_step.discount = discount;
   time_step.step_index = step_index_;
   time_step.episode_id = episode_id_;
   time_step.sim_time = time_before_episode_ + physics_->data()->time;

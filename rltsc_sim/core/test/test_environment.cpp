@@ -274,7 +274,7 @@ TEST(Environment, ConfigsThatWouldHangOrExhaustMemoryAreRefused) {
   EXPECT_NE(error_of(config).find("frame_stack 65 is not in [1, 64]"), std::string::npos) << error_of(config);
   config = EnvironmentConfig{};
   config.image_width = 100000;
-  EXPECT_NE(error_of(config).find("image size 100000x84 is not within 1..4096"), std::string::npos)
+  EXPECT_NE(error_of(config).find("image_width 100000 is not within 1..4096"), std::string::npos)
       << error_of(config);
 }
 

@@ -31,7 +31,8 @@ struct Options {
 
 void print_usage() {
   std::cout << "usage: rltsc_rollout [options]\n"
-               "  --task NAME           task (default cartpole_swingup); --list-tasks lists them\n"
+               "  --task NAME|FILE      a registered task or a task file (.yaml; default cartpole_swingup);\n"
+               "                        --list-tasks lists the registered ones\n"
                "  --policy P            random | zero | constant (default random)\n"
                "  --constant V          action value for --policy constant (default 0)\n"
                "  --episodes N          episodes to run (default 1)\n"
@@ -40,8 +41,8 @@ void print_usage() {
                "  --save-frames DIR     write the camera frame of every agent step as PNG\n"
                "  --frame-every N       only every Nth frame (default 1)\n"
                "  --render              render every agent step's frame without saving it (for frames/s)\n"
-               "  --width W --height H  image size (default 84 x 84)\n"
-               "  --camera C            camera name or index (default 0)\n"
+               "  --width W --height H  image size (default: the task's, 84 x 84 unless its file says)\n"
+               "  --camera C            camera name or index (default: the task's, else camera 0)\n"
                "  --backend B           osmesa | egl (default: the one this build has)\n";
 }
 

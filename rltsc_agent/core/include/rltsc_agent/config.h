@@ -112,7 +112,12 @@ std::string encoder_precision(const AgentConfig& config);
 
 /// What the in-process trainer runs.
 struct TrainConfig {
+  /// A registered task's name or a task file's path (made absolute by
+  /// resolve_config, so that a resume from elsewhere finds it).
   std::string task = "cartpole_swingup";
+  /// A task file's rltsc_sim::task_file_digest when the run began ("" for a
+  /// registered task): checkpoint_run refuses the file once it has changed.
+  std::string task_digest;
   int action_repeat = 0;    ///< 0: the task's own (resolve_config fills it in)
   long env_steps = 100000;  ///< environment steps (agent steps x repeat)
   long eval_every = 10000;  ///< environment steps between evaluations
@@ -127,6 +132,10 @@ struct TrainConfig {
 
   void validate() const;
 };
+
+/// The name the task's environments report (EnvironmentSpec::task): a
+/// registered task's own, or the `name` in a task file.
+std::string task_name(const std::string& task);
 
 /// Both configs, as resolved from files and overrides.
 struct ResolvedConfig {

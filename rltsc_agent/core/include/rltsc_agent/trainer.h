@@ -115,6 +115,7 @@ class Trainer {
   }
 
   ResolvedConfig config_;
+  std::string task_name_;  ///< what the sources must report: task_name(config_.train.task)
   std::vector<Stream> streams_;
   std::unique_ptr<EnvironmentSource> eval_source_;
   std::unique_ptr<Learner> learner_;

@@ -16,11 +16,13 @@
 
 namespace rltsc_sim {
 
-/// Where an episode boundary is. Time limits end episodes with discount 1;
-/// none of the six tasks terminates, so discount is always 1 here.
+/// Where an episode boundary is. Time limits end episodes with discount 1,
+/// a task's termination with discount 0 (none of the six suite tasks
+/// terminates).
 enum class StepType : std::uint8_t { kFirst = 0, kMid = 1, kLast = 2 };
 
-/// Control steps in every episode of every task.
+/// Control steps in an episode of each of the six suite tasks (a task
+/// file sets its own: TaskInfo::episode_control_steps).
 constexpr int kEpisodeControlSteps = 1000;
 
 /// The suite's MJCF folder: share/rltsc_sim/mjcf of this devel or install
@@ -28,25 +30,33 @@ constexpr int kEpisodeControlSteps = 1000;
 std::string default_mjcf_dir();
 
 struct EnvironmentConfig {
-  std::string task = "cartpole_swingup";  ///< a registered task name
+  std::string task = "cartpole_swingup";  ///< a registered task name or a task file (.yaml)
   /// Control steps per agent step (rewards summed); 0 = the task's default.
   int action_repeat = 0;
   int frame_stack = 3;       ///< frames kept by frame_stack()
   bool render = true;        ///< false: no GL context, no pixels
-  int image_width = 84;      ///< pixels
-  int image_height = 84;     ///< pixels
-  std::string camera = "0";  ///< a camera name, or its index in the model
+  int image_width = 0;   ///< pixels; 0 = the task's (84 unless its file says)
+  int image_height = 0;  ///< pixels; 0 = the task's (84 unless its file says)
+  std::string camera;    ///< a camera name or index; "" = the task's (camera 0 unless its file says)
   RenderBackend render_backend = built_render_backend();
   std::string mjcf_dir;   ///< "" = default_mjcf_dir()
   std::string mjcf_path;  ///< overrides mjcf_dir/<task file> if set
+  /// The task itself, already loaded (a remote load_task's file text):
+  /// used instead of resolving `task` when set.
+  std::shared_ptr<const TaskInfo> task_info;
 };
+
+/// The image side a task gets when neither it nor the config names one.
+constexpr int kDefaultImageSide = 84;
 
 /// What the learner needs to size its networks.
 struct EnvironmentSpec {
   std::string task;
   int action_dim = 0;                           ///< actions are in [action_low, action_high]
   std::vector<std::string> actuator_names;      ///< per action dimension (MJCF names)
-  std::vector<double> action_low, action_high;  ///< the actuators' control ranges
+  /// -1 and 1: the agent acts in [-1, 1]; the task maps that onto each
+  /// actuator's ctrlrange (Task::action_map).
+  std::vector<double> action_low, action_high;
   int state_dim = 0;
   int image_width = 0;
   int image_height = 0;
@@ -54,7 +64,7 @@ struct EnvironmentSpec {
   int frame_stack = 0;
   int action_repeat = 0;
   double control_timestep = 0;  ///< seconds
-  int episode_agent_steps = 0;  ///< ceil(1000 / action_repeat)
+  int episode_agent_steps = 0;  ///< ceil(episode control steps / action_repeat)
 };
 
 /// The result of reset() or step().
@@ -115,8 +125,9 @@ class Environment {
   /// continues its stream. The frame stack is filled with the first frame.
   TimeStep reset(std::optional<std::uint64_t> seed = std::nullopt);
 
-  /// Applies `action` (clamped to [-1, 1] by the actuators) for action_repeat
-  /// control steps, or fewer if the episode ends. Throws std::invalid_argument
+  /// Applies `action` (in [-1, 1], mapped onto the actuators' ranges by the
+  /// task's action map; MuJoCo clamps to ctrlrange) for action_repeat control
+  /// steps, or fewer if the episode ends (time limit or termination). Throws std::invalid_argument
   /// on a wrong length or a non-finite value, and std::logic_error if no
   /// episode is running; the state is untouched in both cases.
   TimeStep step(const std::vector<double>& action);
@@ -140,6 +151,7 @@ class Environment {
   const EnvironmentSpec& spec() const { return spec_; }
   const EnvironmentConfig& config() const { return config_; }
   const Physics& physics() const { return *physics_; }
+  const TaskInfo& task_info() const { return info_; }
   int camera_id() const { return camera_id_; }
   /// A camera of this model by name or index, as EnvironmentConfig::camera
   /// takes it; std::invalid_argument naming it if there is none.
@@ -151,11 +163,12 @@ class Environment {
   void validate_action(const std::vector<double>& action) const;
 
  private:
-  TimeStep make_time_step(StepType type, double reward);
+  TimeStep make_time_step(StepType type, double reward, double discount = 1.0);
   Image render_observation();
 
   EnvironmentConfig config_;
-  const TaskInfo* info_;
+  TaskInfo info_;
+  Task::ActionMap action_map_;
   std::unique_ptr<Physics> physics_;
   std::unique_ptr<Task> task_;
   std::unique_ptr<Renderer> renderer_;

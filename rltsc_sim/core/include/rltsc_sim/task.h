@@ -27,9 +27,24 @@ class Task {
 
   /// The physical-state observation (what sac_state learns from).
   virtual std::vector<double> state_observation(const Physics& physics) const = 0;
+
+  /// True when the state ends the episode early, with discount 0 (a fall,
+  /// a collision). None of the six suite tasks terminates.
+  virtual bool terminated(const Physics& /*physics*/) const { return false; }
+
+  /// How an action in [-1, 1]^n drives the model's actuators: action[k]
+  /// sets ctrl[actuators[k]] = offset[k] + scale[k] * action[k]; actuators
+  /// not listed stay at 0. The default drives every actuator over its
+  /// ctrlrange (identity for the suite's [-1, 1] ranges).
+  struct ActionMap {
+    std::vector<int> actuators;
+    std::vector<double> offset, scale;
+  };
+  virtual ActionMap action_map(const Physics& physics) const;
 };
 
-/// A registered task: its name, model file and timing.
+/// A task's facts: its name, model file and timing, and for a task file
+/// where it came from.
 struct TaskInfo {
   std::string name;           ///< e.g. "cartpole_swingup"
   std::string mjcf_file;      ///< file name inside the MJCF folder
@@ -37,6 +52,15 @@ struct TaskInfo {
   int default_action_repeat;  ///< pixel-RL literature's action repeat
   int state_dim;              ///< length of state_observation()
   std::function<std::unique_ptr<Task>(const Physics&)> make;
+  int episode_control_steps = 1000;  ///< control steps before the time limit
+  std::string mjcf_path;  ///< the model's full path; "" = mjcf_file in the MJCF folder
+  std::string camera;     ///< the task's camera ("" = the config's)
+  int image_width = 0, image_height = 0;  ///< the task's image size (0 = the config's)
+  int substeps = 0;       ///< physics steps per control step (0 = from the timesteps)
+  std::string file;       ///< the task file it was loaded from ("" = registered)
+  std::string file_text;  ///< that file's YAML
+  std::string digest;     ///< task_file_digest of the file, its MJCF and assets
+  std::string summary;    ///< the file's terms, as describe_task prints them
 };
 
 /// All registered tasks, in a fixed order.

@@ -6,6 +6,20 @@
 
 namespace rltsc_sim {
 
+Task::ActionMap Task::action_map(const Physics& physics) const {
+  const mjModel* model = physics.model();
+  ActionMap map;
+  for (int a = 0; a < model->nu; ++a) {
+    map.actuators.push_back(a);
+    const bool limited = model->actuator_ctrllimited[a];
+    const double low = limited ? model->actuator_ctrlrange[2 * a] : -1.0;
+    const double high = limited ? model->actuator_ctrlrange[2 * a + 1] : 1.0;
+    map.offset.push_back((low + high) / 2);
+    map.scale.push_back((high - low) / 2);
+  }
+  return map;
+}
+
 const std::vector<TaskInfo>& registered_tasks() {
   static const std::vector<TaskInfo> tasks = {
       tasks::cartpole_swingup(), tasks::finger_spin(), tasks::reacher_easy(),

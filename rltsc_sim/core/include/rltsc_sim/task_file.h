@@ -1,0 +1,46 @@
+#pragma once
+
+#include <memory>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include "rltsc_sim/task.h"
+
+namespace rltsc_sim {
+
+/// A task file that cannot be used: one message naming the file, the line
+/// and column where they are known, the key and the problem.
+class TaskFileError : public std::invalid_argument {
+ public:
+  using std::invalid_argument::invalid_argument;
+};
+
+/// True for a task given as a file rather than a registered name: anything
+/// ending in .yaml or .yml.
+bool is_task_file(const std::string& name_or_file);
+
+/// Reads, checks and compiles a task file (docs/tasks.md): the YAML, its
+/// MJCF (a path relative to the file, or package://PKG/PATH), and every
+/// name in it against the compiled model. Throws TaskFileError.
+TaskInfo load_task_file(const std::string& path);
+
+/// The same from the file's text, as a remote load_task sends it:
+/// `base_dir` is where relative paths in it start.
+TaskInfo load_task_text(const std::string& yaml_text, const std::string& file_label,
+                        const std::string& base_dir);
+
+/// A registered task by name, or a task file by path (is_task_file);
+/// std::invalid_argument (TaskFileError for files) naming the problem.
+TaskInfo resolve_task(const std::string& name_or_file);
+
+/// What `rltsc_task check` prints: the spec, the observation's terms with
+/// their index ranges, the reward's expression and the reset's draws.
+std::string describe_task(const TaskInfo& info);
+
+/// FNV-1a 64-bit digest of the task file, its MJCF and every file the MJCF
+/// names (includes, meshes, textures), as 16 hex digits: a changed file
+/// changes it.
+std::string task_file_digest(const std::string& yaml_text, const std::string& mjcf_path);
+
+}  // namespace rltsc_sim

@@ -1,0 +1,237 @@
+// Task files: a task described in YAML over an MJCF model, loaded at run
+// time. The terms are in file_task.cpp; this file reads the top level,
+// finds and compiles the model, and makes the TaskInfo.
+
+#include "rltsc_sim/task_file.h"
+
+#include <cmath>
+#include <cstdint>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <regex>
+#include <sstream>
+
+#include "rltsc_sim/physics.h"
+#include "rltsc_sim/quote_input.h"
+#include "rltsc_sim/share_dir.h"
+#include "task_file/file_task.h"
+#include "task_file/yaml_reader.h"
+
+namespace rltsc_sim {
+
+namespace fs = std::filesystem;
+using task_file::At;
+
+namespace {
+
+constexpr std::uintmax_t kMaxTaskFileBytes = 1u << 20;
+constexpr int kMaxEpisodeControlSteps = 1000000;
+constexpr int kMaxSubsteps = 10000;
+
+std::string read_whole_file(const std::string& path, std::uintmax_t limit, const char* what) {
+  std::error_code error;
+  if (!fs::exists(path, error)) throw TaskFileError(std::string(what) + " " + task_file::file_label(path) + " does not exist");
+  if (!fs::is_regular_file(path, error))
+    throw TaskFileError(std::string(what) + " " + task_file::file_label(path) + " is not a regular file");
+  if (fs::file_size(path, error) > limit)
+    throw TaskFileError(std::string(what) + " " + task_file::file_label(path) + " is over " + std::to_string(limit >> 10) + " KiB");
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw TaskFileError(std::string(what) + " " + task_file::file_label(path) + " cannot be read");
+  std::ostringstream bytes;
+  bytes << in.rdbuf();
+  return bytes.str();
+}
+
+/// package://PKG/PATH: share/PKG/PATH of this devel or install space (the
+/// MJCF folder's own override, $RLTSC_MJCF_DIR, holds for rltsc_sim/mjcf).
+std::string resolve_model_path(const At& at, const std::string& base_dir) {
+  const std::string model = at.text();
+  const std::string scheme = "package://";
+  if (model.rfind(scheme, 0) == 0) {
+    const std::string rest = model.substr(scheme.size());
+    const auto slash = rest.find('/');
+    const auto second = slash == std::string::npos ? std::string::npos : rest.find('/', slash + 1);
+    if (slash == std::string::npos || second == std::string::npos)
+      at.fail(quote_input(model) + " is not package://PACKAGE/FOLDER/FILE");
+    const std::string package = rest.substr(0, slash);
+    const std::string folder = rest.substr(slash + 1, second - slash - 1);
+    const char* env = package == "rltsc_sim" && folder == "mjcf" ? "RLTSC_MJCF_DIR" : "RLTSC_TASK_PACKAGE_DIR";
+    try {
+      return find_share_dir(package, folder, env) + "/" + rest.substr(second + 1);
+    } catch (const std::runtime_error& error) {
+      at.fail(error.what());
+    }
+  }
+  const fs::path path(model);
+  return (path.is_absolute() ? path : fs::path(base_dir) / path).lexically_normal().string();
+}
+
+std::uint64_t fnv1a(const std::string& bytes, std::uint64_t hash) {
+  for (unsigned char c : bytes) {
+    hash ^= c;
+    hash *= 0x100000001b3ULL;
+  }
+  return hash;
+}
+
+// Every file="..." an MJCF names, relative to the main model's folder (as
+// MuJoCo resolves includes) or its meshdir/texturedir, once each, in order.
+void hash_model_files(const fs::path& file, const fs::path& model_dir, std::uint64_t& hash, std::vector<fs::path>& seen,
+                      int depth) {
+  for (const fs::path& done : seen) {
+    if (done == file) return;
+  }
+  seen.push_back(file);
+  std::ifstream in(file, std::ios::binary);
+  std::ostringstream bytes;
+  bytes << in.rdbuf();
+  const std::string text = bytes.str();
+  hash = fnv1a(file.filename().string() + '\0' + text, hash);
+  if (depth > 8 || file.extension() != ".xml") return;
+  static const std::regex dirs(R"re((meshdir|texturedir|assetdir)\s*=\s*"([^"]*)")re");
+  std::vector<fs::path> folders = {model_dir};
+  for (std::sregex_iterator it(text.begin(), text.end(), dirs), end; it != end; ++it) folders.push_back(model_dir / (*it)[2].str());
+  static const std::regex files(R"re(\bfile\s*=\s*"([^"]*)")re");
+  for (std::sregex_iterator it(text.begin(), text.end(), files), end; it != end; ++it) {
+    for (const fs::path& folder : folders) {
+      std::error_code error;
+      const fs::path candidate = (folder / (*it)[1].str()).lexically_normal();
+      if (fs::is_regular_file(candidate, error)) {
+        hash_model_files(candidate, model_dir, hash, seen, depth + 1);
+        break;
+      }
+    }
+  }
+}
+
+std::string digest_text(std::uint64_t hash) {
+  char text[17];
+  std::snprintf(text, sizeof(text), "%016llx", static_cast<unsigned long long>(hash));
+  return text;
+}
+
+}  // namespace
+
+bool is_task_file(const std::string& name_or_file) {
+  auto ends_with = [&](const std::string& suffix) {
+    return name_or_file.size() >= suffix.size() &&
+           name_or_file.compare(name_or_file.size() - suffix.size(), suffix.size(), suffix) == 0;
+  };
+  return ends_with(".yaml") || ends_with(".yml");
+}
+
+std::string task_file_digest(const std::string& yaml_text, const std::string& mjcf_path) {
+  std::uint64_t hash = fnv1a(yaml_text, 0xcbf29ce484222325ULL);
+  std::vector<fs::path> seen;
+  hash_model_files(fs::path(mjcf_path), fs::path(mjcf_path).parent_path(), hash, seen, 0);
+  return digest_text(hash);
+}
+
+TaskInfo load_task_text(const std::string& yaml_text, const std::string& file_label, const std::string& base_dir) {
+  YAML::Node root_node;
+  try {
+    root_node = YAML::Load(yaml_text);
+  } catch (const YAML::Exception& error) {
+    // yaml-cpp's mark is 0-based; its message repeats it, so say it once.
+    throw TaskFileError("task file " + task_file::file_label(file_label) + ", line " + std::to_string(error.mark.line + 1) +
+                        ", column " + std::to_string(error.mark.column + 1) + ": not valid YAML: " + error.msg);
+  }
+  const At root(root_node, "", &file_label);
+  if (!root.is_map()) root.fail("a task file is a map (name:, model:, observation:, reward:, ...)");
+  root.only_keys({"name", "description", "model", "control_timestep", "substeps", "action_repeat", "episode_length",
+                  "camera", "actuators", "observation", "reward", "termination", "reset", "settle"});
+  TaskInfo info;
+  info.name = root["name"].text();
+  // The name becomes run folders and file names.
+  if (!std::regex_match(info.name, std::regex("[A-Za-z0-9_][A-Za-z0-9_.-]{0,63}")))
+    root["name"].fail(quote_input(info.name) + " is not a name of letters, digits, '_', '.' or '-' (at most 64)");
+  info.mjcf_path = resolve_model_path(root["model"], base_dir);
+  info.mjcf_file = fs::path(info.mjcf_path).filename().string();
+  std::unique_ptr<Physics> physics;
+  try {
+    physics = std::make_unique<Physics>(info.mjcf_path);
+  } catch (const std::runtime_error& error) {
+    root["model"].fail(error.what());
+  }
+  const double timestep = physics->model()->opt.timestep;
+  if (root.has("substeps")) info.substeps = root["substeps"].integer(1, kMaxSubsteps);
+  if (root.has("control_timestep")) {
+    info.control_timestep = root["control_timestep"].number();
+    if (!(info.control_timestep > 0)) root["control_timestep"].fail("must be > 0 seconds");
+    const double ratio = info.control_timestep / timestep;
+    const long rounded = std::lround(ratio);
+    if (rounded < 1 || rounded > kMaxSubsteps || std::abs(ratio - rounded) > 1e-6 * ratio)
+      root["control_timestep"].fail(std::to_string(info.control_timestep) + " s is not a whole number (1.." +
+                                    std::to_string(kMaxSubsteps) + ") of the model's timestep " +
+                                    std::to_string(timestep) + " s");
+    if (info.substeps > 0 && info.substeps != rounded)
+      root["substeps"].fail(std::to_string(info.substeps) + " substeps of " + std::to_string(timestep) +
+                            " s do not make the control timestep " + std::to_string(info.control_timestep) + " s");
+  } else if (info.substeps > 0) {
+    info.control_timestep = info.substeps * timestep;
+  } else {
+    root.fail("needs control_timestep (seconds) or substeps (physics steps per control step)");
+  }
+  info.default_action_repeat = root.has("action_repeat") ? root["action_repeat"].integer(1, 1000) : 1;
+  info.episode_control_steps =
+      root.has("episode_length") ? root["episode_length"].integer(1, kMaxEpisodeControlSteps) : 1000;
+  if (root.has("camera")) {
+    const At camera = root["camera"];
+    const At name = camera.is_map() ? camera["name"] : camera;
+    if (camera.is_map()) camera.only_keys({"name", "width", "height"});
+    info.camera = name.text();
+    if (mj_name2id(physics->model(), mjOBJ_CAMERA, info.camera.c_str()) < 0) {
+      std::vector<std::string> cameras;
+      for (int c = 0; c < physics->model()->ncam; ++c) {
+        const char* n = mj_id2name(physics->model(), mjOBJ_CAMERA, c);
+        if (n) cameras.push_back(n);
+      }
+      name.fail("the model has no camera named " + quote_input(info.camera) +
+                " (nearest: " + task_file::nearest_names(info.camera, cameras) + ")");
+    }
+    if (camera.is_map() && camera.has("width")) info.image_width = camera["width"].integer(1, 4096);
+    if (camera.is_map() && camera.has("height")) info.image_height = camera["height"].integer(1, 4096);
+  }
+  std::unique_ptr<Task> task = task_file::build_file_task(root, *physics, &info.summary);
+  info.state_dim = static_cast<int>(task->state_observation(*physics).size());
+  info.file = file_label;
+  info.file_text = yaml_text;
+  info.digest = task_file_digest(yaml_text, info.mjcf_path);
+  // Each Environment reads the file again into a task of its own (yaml-cpp
+  // nodes are not safe to share between threads).
+  info.make = [yaml_text, file_label](const Physics& model) {
+    const std::string label = file_label;
+    const At again(YAML::Load(yaml_text), "", &label);
+    return task_file::build_file_task(again, model);
+  };
+  return info;
+}
+
+TaskInfo load_task_file(const std::string& path) {
+  const std::string text = read_whole_file(path, kMaxTaskFileBytes, "task file");
+  return load_task_text(text, path, fs::path(path).parent_path().string());
+}
+
+TaskInfo resolve_task(const std::string& name_or_file) {
+  if (is_task_file(name_or_file)) return load_task_file(name_or_file);
+  return find_task(name_or_file);
+}
+
+std::string describe_task(const TaskInfo& info) {
+  std::ostringstream out;
+  out << "task " << info.name << (info.file.empty() ? " (registered)" : " from " + info.file) << "\n"
+      << "model: " << (info.mjcf_path.empty() ? info.mjcf_file : info.mjcf_path) << "\n"
+      << "control timestep: " << info.control_timestep << " s";
+  if (info.substeps > 0) out << " (" << info.substeps << " substeps)";
+  out << "\naction repeat: " << info.default_action_repeat << "\nepisode: " << info.episode_control_steps
+      << " control steps (" << info.episode_control_steps * info.control_timestep << " s)\n"
+      << "camera: " << (info.camera.empty() ? "the config's" : info.camera);
+  if (info.image_width > 0) out << ", " << info.image_width << "x" << info.image_height;
+  out << "\nstate observation: " << info.state_dim << " values\n";
+  if (!info.digest.empty()) out << "digest: " << info.digest << "\n";
+  out << info.summary;
+  return out.str();
+}
+
+}  // namespace rltsc_sim
