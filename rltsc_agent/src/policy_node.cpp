@@ -10,8 +10,11 @@
 //   ~stamped_command topic of a stamped copy of each command (sensor_msgs/JointState:
 //                    actuator names, values in effort); empty: none  ("")
 //   ~stale_action    zero | hold: what is sent while stale              (zero)
-//   ~max_delta       rate limit: the most a command may change per dimension
-//                    from the last one; 0: off (stops are never limited)  (0)
+//   ~max_delta       rate limit: the most an action ([-1, 1] units) may change per
+//                    dimension from the last one; 0: off (stops are never limited)  (0)
+//   ~command_scale, ~command_offset   the robot's command units per dimension
+//                    (command = offset + scale * action); must equal the checkpoint's,
+//                    which come from its task file's `command` ([] : the checkpoint's)
 //   ~fit             crop | stretch: how other image sizes become the input   (crop)
 //   ~transport       raw: image (sensor_msgs/Image) | compressed: image/compressed
 //                    (sensor_msgs/CompressedImage, JPEG or PNG), as image_transport names it (raw)
@@ -89,6 +92,8 @@ PolicyNodeConfig read_config(const ros::NodeHandle& params) {
   c.deployment.max_delta = params.param("max_delta", 0.0);
   c.deployment.input_width = params.param("input_width", 84);
   c.deployment.input_height = params.param("input_height", 84);
+  c.deployment.command_scale = params.param("command_scale", std::vector<double>{});
+  c.deployment.command_offset = params.param("command_offset", std::vector<double>{});
   return c;
 }
 
@@ -255,7 +260,7 @@ class PolicyNode {
                         -decision.observation_age, config_.deployment.max_future,
                         config_.deployment.stale_action == StaleAction::kZero ? "zero" : "held");
     }
-    if (decision.status != PolicyStatus::kDisabled) publish_command(decision.action);
+    if (decision.status != PolicyStatus::kDisabled) publish_command(decision.command);
     statistics_.add(ms, decision.status != PolicyStatus::kDisabled);
     statistics_.last = decision;
   }
@@ -266,15 +271,15 @@ class PolicyNode {
 
   /// The command, and its stamped copy (~stamped_command) by which a driver
   /// can judge its age: the actuators' names, the values in `effort`.
-  void publish_command(const std::vector<double>& action) {
+  void publish_command(const std::vector<double>& robot_command) {
     std_msgs::Float64MultiArray command;
-    command.data = action;
+    command.data = robot_command;
     command_pub_.publish(command);
     if (!stamped_pub_) return;
     sensor_msgs::JointState stamped;
     stamped.header.stamp = ros::Time::now();
     stamped.name = policy_.task_spec().actuator_names;
-    stamped.effort = action;
+    stamped.effort = robot_command;
     stamped_pub_.publish(stamped);
   }
 

@@ -207,8 +207,19 @@ std::string SimServer::pause(bool paused) {
                           : "lockstep mode: the simulation advances only when stepped";
 }
 
-std::optional<std::string> SimServer::command(const std::vector<double>& action) {
+std::vector<double> SimServer::action_of_command(const std::vector<double>& command) const {
+  // A robot's driver takes the task's command units; the environment acts in [-1, 1].
+  const TaskInfo& task = env_->task_info();
+  if (task.command_scale.size() != command.size()) return command;  // identity, or a size step() refuses
+  std::vector<double> action(command.size());
+  for (std::size_t k = 0; k < command.size(); ++k)
+    action[k] = (command[k] - task.command_offset[k]) / task.command_scale[k];
+  return action;
+}
+
+std::optional<std::string> SimServer::command(const std::vector<double>& robot_command) {
   if (!env_) return std::nullopt;
+  const std::vector<double> action = action_of_command(robot_command);
   if (config_.free_run) {
     latest_command_ = action;
     fresh_command_ = true;

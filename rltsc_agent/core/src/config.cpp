@@ -2,6 +2,7 @@
 
 #include <yaml-cpp/yaml.h>
 
+#include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <functional>
@@ -119,6 +120,8 @@ const std::vector<std::pair<std::string, Field>>& fields() {
       {"blas_threads", field(a, &A::blas_threads, "blas_threads")},
       {"task", field(t, &T::task, "task")},
       {"task_digest", field(t, &T::task_digest, "task_digest")},
+      {"command_scale", field(t, &T::command_scale, "command_scale")},
+      {"command_offset", field(t, &T::command_offset, "command_offset")},
       {"action_repeat", field(t, &T::action_repeat, "action_repeat")},
       {"env_steps", field(t, &T::env_steps, "env_steps")},
       {"eval_every", field(t, &T::eval_every, "eval_every")},
@@ -358,7 +361,34 @@ ResolvedConfig resolve_config(const std::string& config_dir, const std::vector<s
   }
   if (!task.file.empty()) config.train.task = std::filesystem::absolute(task.file).lexically_normal().string();
   config.train.task_digest = task.digest;
+  if (config.train.command_scale.empty()) config.train.command_scale = numbers_to_text(task.command_scale);
+  if (config.train.command_offset.empty()) config.train.command_offset = numbers_to_text(task.command_offset);
   return config;
+}
+
+std::vector<double> numbers_from_text(const std::string& text, const std::string& what) {
+  std::vector<double> values;
+  std::istringstream in(text);
+  for (std::string token; in >> token;) {
+    std::size_t used = 0;
+    double value = NAN;
+    try {
+      value = std::stod(token, &used);
+    } catch (const std::exception&) {
+      used = 0;
+    }
+    if (used != token.size() || !std::isfinite(value))
+      throw std::invalid_argument(what + ": '" + token + "' is not a finite number");
+    values.push_back(value);
+  }
+  return values;
+}
+
+std::string numbers_to_text(const std::vector<double>& values) {
+  std::ostringstream out;
+  out.precision(17);
+  for (std::size_t i = 0; i < values.size(); ++i) out << (i ? " " : "") << values[i];
+  return out.str();
 }
 
 std::string task_name(const std::string& task) {

@@ -60,7 +60,44 @@ DeployedPolicy::DeployedPolicy(const CheckpointRun& run, DeploymentConfig config
   learner_ =
       std::make_unique<Learner>(run_config_.agent, observation_spec(input, run_config_.agent.frame_stack), 0);
   learner_->load(run.learner_path);
-  last_command_.assign(task_spec_.action_dim, 0.0);
+  resolve_command_map(run.config.train);
+  last_command_ = zero_command_action_;
+}
+
+void DeployedPolicy::resolve_command_map(const TrainConfig& trained) {
+  const std::size_t dim = task_spec_.action_dim;
+  auto trained_values = [&](const std::string& text, const char* key, double identity) {
+    std::vector<double> values = numbers_from_text(text, std::string("the checkpoint's ") + key);
+    if (values.empty()) values.assign(dim, identity);
+    if (values.size() != dim)
+      throw std::invalid_argument(std::string("the checkpoint's ") + key + " has " + std::to_string(values.size()) +
+                                  " values; the task has " + std::to_string(dim) + " action dimensions");
+    return values;
+  };
+  command_scale_ = trained_values(trained.command_scale, "command_scale", 1.0);
+  command_offset_ = trained_values(trained.command_offset, "command_offset", 0.0);
+  auto check_given = [&](const std::vector<double>& given, const std::vector<double>& own, const char* key) {
+    if (!given.empty() && given != own)
+      throw std::invalid_argument(std::string("~") + key + " [" + numbers_to_text(given) +
+                                  "] is not the mapping this checkpoint was trained with [" + numbers_to_text(own) +
+                                  "]: set it in the task file (command:) or at training (" + key +
+                                  "=...) and train again");
+  };
+  check_given(config_.command_scale, command_scale_, "command_scale");
+  check_given(config_.command_offset, command_offset_, "command_offset");
+  zero_command_action_.resize(dim);
+  for (std::size_t k = 0; k < dim; ++k) {
+    if (!(command_scale_[k] != 0) || !std::isfinite(command_scale_[k]))
+      throw std::invalid_argument("command_scale[" + std::to_string(k) + "] must be finite and not 0");
+    zero_command_action_[k] = -command_offset_[k] / command_scale_[k];
+  }
+}
+
+std::vector<double> DeployedPolicy::to_command(const std::vector<double>& action) const {
+  std::vector<double> command(action.size());
+  for (std::size_t k = 0; k < action.size(); ++k)
+    command[k] = action[k] == zero_command_action_[k] ? 0.0 : command_offset_[k] + command_scale_[k] * action[k];
+  return command;
 }
 
 double DeployedPolicy::control_period() const {
@@ -102,8 +139,8 @@ void DeployedPolicy::set_estop(bool engaged) {
 }
 
 std::vector<double> DeployedPolicy::stop_command() {
-  last_command_.assign(task_spec_.action_dim, 0.0);
-  return last_command_;
+  last_command_ = zero_command_action_;
+  return std::vector<double>(task_spec_.action_dim, 0.0);
 }
 
 std::vector<double> DeployedPolicy::rate_limited(std::vector<double> action) {
@@ -118,7 +155,7 @@ std::vector<double> DeployedPolicy::rate_limited(std::vector<double> action) {
 
 std::vector<double> DeployedPolicy::stale_action() const {
   if (config_.stale_action == StaleAction::kHold) return last_command_;
-  return std::vector<double>(task_spec_.action_dim, 0.0);
+  return zero_command_action_;
 }
 
 std::vector<double> DeployedPolicy::clamp(const std::vector<float>& action) const {
@@ -138,7 +175,8 @@ PolicyDecision DeployedPolicy::act(double now) {
   }
   if (estopped_) {
     decision.status = PolicyStatus::kEstopped;
-    decision.action = stop_command();
+    decision.command = stop_command();
+    decision.action = last_command_;
     restart();
     return decision;
   }
@@ -147,6 +185,7 @@ PolicyDecision DeployedPolicy::act(double now) {
   if (!have || ahead || decision.observation_age > config_.max_image_age) {
     decision.status = !have ? PolicyStatus::kWaiting : ahead ? PolicyStatus::kAhead : PolicyStatus::kStale;
     decision.action = rate_limited(stale_action());
+    decision.command = to_command(decision.action);
     restart();
     return decision;
   }
@@ -164,6 +203,7 @@ PolicyDecision DeployedPolicy::act(double now) {
   }
   decision.status = PolicyStatus::kActing;
   decision.action = rate_limited(clamp(learner_->act(observation, true)));
+  decision.command = to_command(decision.action);
   return decision;
 }
 

@@ -135,7 +135,7 @@ EvalResult Trainer::evaluate() {
 TrainerProgress Trainer::progress() const {
   TrainerProgress p;
   p.mode = config_.agent.mode;
-  p.task = config_.train.task;
+  p.task = task_name_;
   p.env_steps = run_.env_steps;
   p.env_steps_total = config_.train.env_steps;
   p.agent_steps = run_.agent_steps;

@@ -2,6 +2,9 @@
 
 #include <filesystem>
 #include <fstream>
+#include <iterator>
+
+#include <unistd.h>
 
 #include "rltsc_agent/config.h"
 #include "rltsc_agent/conv_weight_grad.h"
@@ -273,6 +276,61 @@ TEST(Config, YamlRoundTrip) {
   apply_yaml_file(back, path);
   EXPECT_EQ(to_yaml(back), to_yaml(c));
   EXPECT_EQ(back.train.seed, 7);
+}
+
+}  // namespace
+}  // namespace rltsc_agent
+
+namespace rltsc_agent {
+namespace {
+
+namespace fs = std::filesystem;
+
+TEST(Config, ATaskFileIsRecordedAndACheckpointRefusesItOnceChanged) {
+  const fs::path dir = fs::temp_directory_path() / ("rltsc_config_task_file_" + std::to_string(::getpid()));
+  fs::create_directories(dir / "run" / "checkpoint");
+  // A copy of the suite's arm task with its model by package://, so it loads from anywhere.
+  const std::string source = default_config_dir() + "/task_files/arm_reach.yaml";
+  std::ifstream in(source);
+  std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  const fs::path task = dir / "my_arm.yaml";
+  std::ofstream(task) << text;
+  const fs::path cwd = fs::current_path();
+  fs::current_path(dir);  // a relative path is made absolute
+  const ResolvedConfig c = resolve_config(default_config_dir(), {"task=my_arm.yaml", "mode=sac_state"});
+  fs::current_path(cwd);
+  EXPECT_EQ(c.train.task, task.string());
+  EXPECT_EQ(c.train.task_digest.size(), 16u);
+  EXPECT_EQ(c.train.action_repeat, 4);  // the file's
+  EXPECT_EQ(task_name(c.train.task), "arm_reach");
+  EXPECT_EQ(numbers_from_text(c.train.command_scale, "scale").size(), 3u);  // command: ctrl
+  std::ofstream(dir / "run" / "config.yaml") << to_yaml(c);
+  std::ofstream(dir / "run" / "checkpoint" / "learner.pt") << "x";
+  const std::string checkpoint = (dir / "run" / "checkpoint").string();
+  EXPECT_EQ(checkpoint_run(checkpoint, {}).config.train.command_scale, c.train.command_scale);
+  // A comment is no change; a bound is.
+  std::ofstream(task) << "# edited\n" << text;
+  EXPECT_NO_THROW(checkpoint_run(checkpoint, {}));
+  std::string changed = text;
+  changed.replace(changed.find("bounds: [0, 0.04]"), 17, "bounds: [0, 0.05]");
+  std::ofstream(task) << changed;
+  try {
+    checkpoint_run(checkpoint, {});
+    FAIL() << "a checkpoint of a changed task file was accepted";
+  } catch (const std::runtime_error& error) {
+    EXPECT_NE(std::string(error.what()).find("has changed since"), std::string::npos) << error.what();
+  }
+  fs::remove(task);
+  EXPECT_THROW(checkpoint_run(checkpoint, {}), std::runtime_error);
+  fs::remove_all(dir);
+}
+
+TEST(Config, NumbersRoundTripExactly) {
+  const std::vector<double> values = {0.1, -2.9, 1.0 / 3.0, 1e-300};
+  EXPECT_EQ(numbers_from_text(numbers_to_text(values), "x"), values);
+  EXPECT_TRUE(numbers_from_text("", "x").empty());
+  EXPECT_THROW(numbers_from_text("1 nan", "x"), std::invalid_argument);
+  EXPECT_THROW(numbers_from_text("1 two", "x"), std::invalid_argument);
 }
 
 }  // namespace

@@ -3,6 +3,8 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
+
 #include <cmath>
 #include <filesystem>
 
@@ -285,6 +287,46 @@ TEST(DeployedPolicy, StatePolicyActsOnTheNewestState) {
   const std::vector<float> expected =
       reference->act(torch::tensor(std::vector<float>(state.begin(), state.end())), true);
   EXPECT_FLOAT_EQ(decision.action[0], expected[0]);
+}
+
+TEST(DeployedPolicy, CommandsAreInTheRobotsUnitsTheCheckpointRecords) {
+  // A cartpole run trained with commands of 0.5 + 2 a (robot units); stops
+  // are exactly 0 in those units, and the rate limit ramps in action units.
+  CheckpointRun run = saved_run("sac_state", "command_map");
+  run.config.train.command_scale = "2";
+  run.config.train.command_offset = "0.5";
+  const auto reference = load_learner(run, false);
+  DeploymentConfig config;
+  config.max_delta = 0.1;
+  DeployedPolicy policy(run, config);
+  EXPECT_EQ(policy.stop_command(), std::vector<double>{0.0});
+  const std::vector<double> state = {0.1, -0.9, 0.2, 0.3, -0.4};
+  policy.observe_state(state, 3.0);
+  const PolicyDecision first = policy.act(3.1);
+  ASSERT_EQ(first.status, PolicyStatus::kActing);
+  // From the stop (the action -0.25 commands 0) at most 0.1 further.
+  const double wanted = reference->act(torch::tensor(std::vector<float>(state.begin(), state.end())), true)[0];
+  const double expected_action = std::clamp(wanted, -0.25 - 0.1, -0.25 + 0.1);
+  EXPECT_DOUBLE_EQ(first.action[0], expected_action);
+  EXPECT_DOUBLE_EQ(first.command[0], 0.5 + 2 * expected_action);
+  policy.set_estop(true);
+  const PolicyDecision stopped = policy.act(3.2);
+  EXPECT_EQ(stopped.command, std::vector<double>{0.0});
+  // The node's parameters may restate the mapping, not change it.
+  config.command_scale = {2.0};
+  config.command_offset = {0.5};
+  EXPECT_NO_THROW(DeployedPolicy(run, config));
+  config.command_scale = {3.0};
+  try {
+    DeployedPolicy other(run, config);
+    FAIL() << "a ~command_scale other than the checkpoint's was taken";
+  } catch (const std::invalid_argument& error) {
+    EXPECT_NE(std::string(error.what()).find("not the mapping this checkpoint was trained with [2]"), std::string::npos)
+        << error.what();
+  }
+  // A checkpoint without a mapping commands the action itself.
+  DeployedPolicy plain(saved_run("sac_state", "no_command_map"), {});
+  EXPECT_EQ(plain.to_command({0.25}), std::vector<double>{0.25});
 }
 
 TEST(DeployedPolicy, BadObservationsAreRefusedByName) {

@@ -84,9 +84,23 @@ TEST(TaskFile, SuiteFilesRecordTheirSourceAndDigest) {
   EXPECT_EQ(info.digest.size(), 16u);
   EXPECT_NE(info.file_text.find("reacher"), std::string::npos);
   EXPECT_NE(describe_task(info).find("[2, 4) offset"), std::string::npos) << describe_task(info);
-  // Another file's digest differs; the same file's does not.
+  // Another file's digest differs; the same file's does not, nor do its comments.
   EXPECT_EQ(load_task_file(suite_task_file("reacher_easy")).digest, info.digest);
   EXPECT_NE(load_task_file(suite_task_file("cartpole_swingup")).digest, info.digest);
+  const std::string dir = std::string(RLTSC_SOURCE_DIR) + "/config/task_files";
+  EXPECT_EQ(load_task_text("# a comment\n" + info.file_text, "x.yaml", dir).digest, info.digest);
+  std::string changed = info.file_text;
+  changed.replace(changed.find("0.06"), 4, "0.07");
+  EXPECT_NE(load_task_text(changed, "x.yaml", dir).digest, info.digest);
+}
+
+TEST(TaskFile, ArmReachMapsCommandsToRadiansAndDefinesSuccess) {
+  const TaskInfo info = load_task_file(suite_task_file("arm_reach"));
+  EXPECT_EQ(info.success_return, 200.0);
+  // command: ctrl, the servos' ranges: shoulder over [-0.17, 1.9] rad.
+  ASSERT_EQ(info.command_scale.size(), 3u);
+  EXPECT_NEAR(info.command_offset[1] + info.command_scale[1] * -1.0, -0.17, 1e-12);
+  EXPECT_NEAR(info.command_offset[1] + info.command_scale[1] * 1.0, 1.9, 1e-12);
 }
 
 // A folder of task files and models written by the test.

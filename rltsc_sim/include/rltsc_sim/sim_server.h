@@ -78,8 +78,11 @@ class SimServer {
 
   /// A command topic message. Lockstep: one step unless a service call came
   /// within lockstep_timeout; free run: held from the next tick on.
-  /// Errors are returned (the node logs them, throttled).
-  std::optional<std::string> command(const std::vector<double>& action);
+  /// Errors are returned (the node logs them, throttled). The command is in
+  /// the robot's units, as a deployed policy publishes it: a task with a
+  /// command map (TaskInfo::command_scale) is stepped with its inverse.
+  std::optional<std::string> command(const std::vector<double>& robot_command);
+  std::vector<double> action_of_command(const std::vector<double>& command) const;
   /// Free run: one agent step with the held command, or the safe action
   /// (before the first command, once none has come for command_timeout_s(),
   /// and zeros instead of a bad one); an episode's end starts the next.

@@ -118,6 +118,10 @@ struct TrainConfig {
   /// A task file's rltsc_sim::task_file_digest when the run began ("" for a
   /// registered task): checkpoint_run refuses the file once it has changed.
   std::string task_digest;
+  /// The robot's command units, as "k1 k2 ..." per action dimension ("" =
+  /// the action itself): from the task file's `command`, recorded so that a
+  /// deployed policy publishes what the run trained for.
+  std::string command_scale, command_offset;
   int action_repeat = 0;    ///< 0: the task's own (resolve_config fills it in)
   long env_steps = 100000;  ///< environment steps (agent steps x repeat)
   long eval_every = 10000;  ///< environment steps between evaluations
@@ -132,6 +136,11 @@ struct TrainConfig {
 
   void validate() const;
 };
+
+/// "0.5 1 2" <-> {0.5, 1, 2} (exact: 17 significant digits); std::invalid_argument
+/// naming `what` for a token that is not a finite number.
+std::vector<double> numbers_from_text(const std::string& text, const std::string& what);
+std::string numbers_to_text(const std::vector<double>& values);
 
 /// The name the task's environments report (EnvironmentSpec::task): a
 /// registered task's own, or the `name` in a task file.

@@ -36,6 +36,10 @@ struct DeploymentConfig {
   double max_delta = 0;
   int input_width = 84;  ///< the frame size the policy was trained on (rltsc_train: 84)
   int input_height = 84;
+  /// The robot's command units (command = offset + scale * action). Empty:
+  /// the checkpoint's (its task file's `command`, or the action itself);
+  /// given, they must be the checkpoint's: a policy commands what it trained for.
+  std::vector<double> command_scale, command_offset;
 };
 
 enum class PolicyStatus {
@@ -50,7 +54,8 @@ const char* to_string(PolicyStatus status);
 
 struct PolicyDecision {
   PolicyStatus status = PolicyStatus::kWaiting;
-  std::vector<double> action;   ///< empty when disabled
+  std::vector<double> action;   ///< in [-1, 1] (the learner's units); empty when disabled
+  std::vector<double> command;  ///< the action in the robot's units: what is published
   double observation_age = -1;  ///< s; -1 without an observation
 };
 
@@ -93,15 +98,21 @@ class DeployedPolicy {
   /// restarts the frame stack, as re-enabling does.
   void set_estop(bool engaged);
   bool estopped() const { return estopped_; }
-  /// What a stop sends (zeros), remembered as the last command so that the
-  /// rate limit ramps up from it.
+  /// What a stop sends: zeros in the robot's units, remembered (as the
+  /// action that commands them) so that the rate limit ramps up from it.
   std::vector<double> stop_command();
+  /// `action` in the robot's units: offset + scale * action; exactly 0
+  /// where the action is the one that commands 0.
+  std::vector<double> to_command(const std::vector<double>& action) const;
+  const std::vector<double>& command_scale() const { return command_scale_; }
+  const std::vector<double>& command_offset() const { return command_offset_; }
 
   /// The action at time `now`, clamped to the task's action bounds and then
   /// to max_delta of the last command.
   PolicyDecision act(double now);
 
  private:
+  void resolve_command_map(const TrainConfig& trained);
   std::vector<double> stale_action() const;
   std::vector<double> clamp(const std::vector<float>& action) const;
   /// `action` moved at most max_delta from the last command; the result
@@ -119,7 +130,9 @@ class DeployedPolicy {
   std::optional<rltsc_sim::Image> newest_frame_;
   std::optional<std::vector<double>> newest_state_;
   double newest_stamp_ = -std::numeric_limits<double>::infinity();
-  std::vector<double> last_command_;  ///< the last command sent (held by kHold)
+  std::vector<double> last_command_;  ///< the last command sent, as an action (held by kHold)
+  std::vector<double> command_scale_, command_offset_;
+  std::vector<double> zero_command_action_;  ///< the action whose command is 0
 };
 
 }  // namespace rltsc_agent

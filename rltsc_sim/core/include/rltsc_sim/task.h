@@ -1,6 +1,7 @@
 #pragma once
 
 #include <functional>
+#include <limits>
 #include <memory>
 #include <string>
 #include <vector>
@@ -61,6 +62,12 @@ struct TaskInfo {
   std::string file_text;  ///< that file's YAML
   std::string digest;     ///< task_file_digest of the file, its MJCF and assets
   std::string summary;    ///< the file's terms, as describe_task prints them
+  /// The robot's command units: command = offset + scale * action per
+  /// dimension, what a deployed policy publishes and the free-running
+  /// simulator takes. Empty: the action itself, in [-1, 1].
+  std::vector<double> command_scale, command_offset;
+  /// An episode whose return reaches this succeeded (NaN: the file sets none).
+  double success_return = std::numeric_limits<double>::quiet_NaN();
 };
 
 /// All registered tasks, in a fixed order.

@@ -1,5 +1,7 @@
 #pragma once
 
+#include <mujoco/mujoco.h>
+
 #include <memory>
 #include <stdexcept>
 #include <string>
@@ -38,9 +40,9 @@ TaskInfo resolve_task(const std::string& name_or_file);
 /// their index ranges, the reward's expression and the reset's draws.
 std::string describe_task(const TaskInfo& info);
 
-/// FNV-1a 64-bit digest of the task file, its MJCF and every file the MJCF
-/// names (includes, meshes, textures), as 16 hex digits: a changed file
-/// changes it.
-std::string task_file_digest(const std::string& yaml_text, const std::string& mjcf_path);
+/// FNV-1a 64-bit digest, as 16 hex digits, of the task file's parsed YAML
+/// and of the compiled model (mj_saveModel's bytes: the MJCF, its includes,
+/// meshes and textures). Any changed value changes it; comments do not.
+std::string task_file_digest(const std::string& yaml_text, const mjModel* model);
 
 }  // namespace rltsc_sim

@@ -10,6 +10,8 @@
 #include <filesystem>
 #include <fstream>
 #include <regex>
+
+#include <mujoco/mujoco.h>
 #include <sstream>
 
 #include "rltsc_sim/physics.h"
@@ -75,40 +77,33 @@ std::uint64_t fnv1a(const std::string& bytes, std::uint64_t hash) {
   return hash;
 }
 
-// Every file="..." an MJCF names, relative to the main model's folder (as
-// MuJoCo resolves includes) or its meshdir/texturedir, once each, in order.
-void hash_model_files(const fs::path& file, const fs::path& model_dir, std::uint64_t& hash, std::vector<fs::path>& seen,
-                      int depth) {
-  for (const fs::path& done : seen) {
-    if (done == file) return;
-  }
-  seen.push_back(file);
-  std::ifstream in(file, std::ios::binary);
-  std::ostringstream bytes;
-  bytes << in.rdbuf();
-  const std::string text = bytes.str();
-  hash = fnv1a(file.filename().string() + '\0' + text, hash);
-  if (depth > 8 || file.extension() != ".xml") return;
-  static const std::regex dirs(R"re((meshdir|texturedir|assetdir)\s*=\s*"([^"]*)")re");
-  std::vector<fs::path> folders = {model_dir};
-  for (std::sregex_iterator it(text.begin(), text.end(), dirs), end; it != end; ++it) folders.push_back(model_dir / (*it)[2].str());
-  static const std::regex files(R"re(\bfile\s*=\s*"([^"]*)")re");
-  for (std::sregex_iterator it(text.begin(), text.end(), files), end; it != end; ++it) {
-    for (const fs::path& folder : folders) {
-      std::error_code error;
-      const fs::path candidate = (folder / (*it)[1].str()).lexically_normal();
-      if (fs::is_regular_file(candidate, error)) {
-        hash_model_files(candidate, model_dir, hash, seen, depth + 1);
-        break;
-      }
-    }
-  }
-}
-
 std::string digest_text(std::uint64_t hash) {
   char text[17];
   std::snprintf(text, sizeof(text), "%016llx", static_cast<unsigned long long>(hash));
   return text;
+}
+
+// command: ctrl (the actuators' own units) or {scale: [...], offset: [...]}.
+void read_command_map(const At& root, const Task::ActionMap& actions, TaskInfo& info) {
+  if (!root.has("command")) return;
+  const At command = root["command"];
+  const std::size_t dim = actions.actuators.size();
+  if (command.is_text()) {
+    if (command.text() != "ctrl") command.fail("is 'ctrl' or {scale: [...], offset: [...]}");
+    info.command_scale = actions.scale;
+    info.command_offset = actions.offset;
+  } else {
+    command.only_keys({"scale", "offset"});
+    info.command_scale = command.has("scale") ? command["scale"].numbers(dim) : std::vector<double>(dim, 1.0);
+    info.command_offset = command.has("offset") ? command["offset"].numbers(dim) : std::vector<double>(dim, 0.0);
+    for (double scale : info.command_scale) {
+      if (scale == 0) command["scale"].fail("a scale of 0 makes every action the same command");
+    }
+  }
+  std::ostringstream text;
+  text << "commands (robot units): offset + scale * action:";
+  for (std::size_t k = 0; k < dim; ++k) text << " [" << info.command_offset[k] << " + " << info.command_scale[k] << " a]";
+  info.summary += text.str() + "\n";
 }
 
 }  // namespace
@@ -121,11 +116,14 @@ bool is_task_file(const std::string& name_or_file) {
   return ends_with(".yaml") || ends_with(".yml");
 }
 
-std::string task_file_digest(const std::string& yaml_text, const std::string& mjcf_path) {
-  std::uint64_t hash = fnv1a(yaml_text, 0xcbf29ce484222325ULL);
-  std::vector<fs::path> seen;
-  hash_model_files(fs::path(mjcf_path), fs::path(mjcf_path).parent_path(), hash, seen, 0);
-  return digest_text(hash);
+std::string task_file_digest(const std::string& yaml_text, const mjModel* model) {
+  // The parsed YAML and the compiled model: comments and layout do not
+  // count, every value, name and asset (meshes, textures) does.
+  std::uint64_t hash = fnv1a(YAML::Dump(YAML::Load(yaml_text)), 0xcbf29ce484222325ULL);
+  const int size = mj_sizeModel(model);
+  std::string bytes(static_cast<std::size_t>(size), '\0');
+  mj_saveModel(model, nullptr, bytes.data(), size);
+  return digest_text(fnv1a(bytes, hash));
 }
 
 TaskInfo load_task_text(const std::string& yaml_text, const std::string& file_label, const std::string& base_dir) {
@@ -140,7 +138,8 @@ TaskInfo load_task_text(const std::string& yaml_text, const std::string& file_la
   const At root(root_node, "", &file_label);
   if (!root.is_map()) root.fail("a task file is a map (name:, model:, observation:, reward:, ...)");
   root.only_keys({"name", "description", "model", "control_timestep", "substeps", "action_repeat", "episode_length",
-                  "camera", "actuators", "observation", "reward", "termination", "reset", "settle"});
+                  "camera", "actuators", "command", "observation", "reward", "termination", "reset", "settle",
+                  "success"});
   TaskInfo info;
   info.name = root["name"].text();
   // The name becomes run folders and file names.
@@ -195,9 +194,16 @@ TaskInfo load_task_text(const std::string& yaml_text, const std::string& file_la
   }
   std::unique_ptr<Task> task = task_file::build_file_task(root, *physics, &info.summary);
   info.state_dim = static_cast<int>(task->state_observation(*physics).size());
+  read_command_map(root, task->action_map(*physics), info);
+  if (root.has("success")) {
+    const At success = root["success"];
+    success.only_keys({"return_at_least"});
+    info.success_return = success["return_at_least"].number();
+    info.summary += "success: an episode's return of at least " + std::to_string(info.success_return) + "\n";
+  }
   info.file = file_label;
   info.file_text = yaml_text;
-  info.digest = task_file_digest(yaml_text, info.mjcf_path);
+  info.digest = task_file_digest(yaml_text, physics->model());
   // Each Environment reads the file again into a task of its own (yaml-cpp
   // nodes are not safe to share between threads).
   info.make = [yaml_text, file_label](const Physics& model) {
