@@ -59,7 +59,7 @@ target_compile_options(rltsc_sim_core PRIVATE -Wall -Wextra)
 # gets its own link (../CMakeLists.txt) and the install space a copy.
 file(MAKE_DIRECTORY ${CMAKE_BINARY_DIR}/share/rltsc_sim)
 file(CREATE_LINK ${CMAKE_CURRENT_SOURCE_DIR}/../mjcf ${CMAKE_BINARY_DIR}/share/rltsc_sim/mjcf SYMBOLIC)
-target_link_libraries(rltsc_sim_core PUBLIC mujoco::mujoco PRIVATE PNG::PNG yaml-cpp)
+target_link_libraries(rltsc_sim_core PUBLIC mujoco::mujoco ${CMAKE_DL_LIBS} PRIVATE PNG::PNG yaml-cpp)
 if(rltsc_sim_render_backend STREQUAL "egl")
   if(NOT EGL_LIBRARY OR NOT EGL_INCLUDE_DIR)
     message(FATAL_ERROR "RLTSC_SIM_RENDER=egl but libEGL / EGL/egl.h were not found")

@@ -7,16 +7,19 @@
 #include <cmath>
 #include <cstdint>
 #include <cstdio>
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <regex>
 
+#include <dlfcn.h>
 #include <mujoco/mujoco.h>
 #include <sstream>
 
 #include "rltsc_sim/physics.h"
 #include "rltsc_sim/quote_input.h"
 #include "rltsc_sim/share_dir.h"
+#include "rltsc_sim/task_plugin.h"
 #include "task_file/file_task.h"
 #include "task_file/yaml_reader.h"
 
@@ -83,6 +86,62 @@ std::string digest_text(std::uint64_t hash) {
   return text;
 }
 
+using PluginFactory = Task* (*)(const Physics&);
+
+// plugin: LIBRARY:CLASS. The library is looked for as given (absolute, or
+// by the loader's own search: LD_LIBRARY_PATH, ld.so.cache), beside the task
+// file, and in the lib folder of each $CMAKE_PREFIX_PATH entry (a catkin
+// workspace's devel or install space). It stays loaded for the process.
+PluginFactory load_plugin(const At& at, const std::string& base_dir) {
+  const std::string spec = at.text();
+  const auto colon = spec.rfind(':');
+  if (colon == std::string::npos || colon == 0 || colon + 1 == spec.size())
+    at.fail(quote_input(spec) + " is not LIBRARY:CLASS (e.g. libmy_tasks.so:MyTask)");
+  const std::string library = spec.substr(0, colon), class_name = spec.substr(colon + 1);
+  if (!std::regex_match(class_name, std::regex("[A-Za-z_][A-Za-z0-9_]*")))
+    at.fail(quote_input(class_name) + " is not a C++ class name");
+  std::vector<std::string> candidates;
+  if (fs::path(library).is_absolute()) {
+    candidates.push_back(library);
+  } else {
+    candidates.push_back((fs::path(base_dir) / library).string());
+    if (const char* prefixes = std::getenv("CMAKE_PREFIX_PATH")) {
+      std::istringstream list(prefixes);
+      for (std::string prefix; std::getline(list, prefix, ':');) {
+        if (!prefix.empty()) candidates.push_back((fs::path(prefix) / "lib" / library).string());
+      }
+    }
+    if (library.find('/') == std::string::npos) candidates.push_back(library);  // the loader's own search
+  }
+  void* handle = nullptr;
+  std::string errors;
+  for (const std::string& candidate : candidates) {
+    std::error_code error;
+    const bool is_path = candidate.find('/') != std::string::npos;
+    if (is_path && !fs::exists(candidate, error)) continue;
+    handle = dlopen(candidate.c_str(), RTLD_NOW | RTLD_LOCAL);
+    if (handle) break;
+    errors += std::string("\n  ") + dlerror();
+  }
+  if (!handle) {
+    std::string searched;
+    for (const std::string& candidate : candidates) searched += "\n  " + candidate;
+    at.fail("plugin library " + quote_input(library) + " does not load" +
+            (errors.empty() ? " (not found; searched:" + searched + ")" : ":" + errors));
+  }
+  using Version = int (*)();
+  const auto version = reinterpret_cast<Version>(dlsym(handle, ("rltsc_task_plugin_api_version_" + class_name).c_str()));
+  const auto factory = reinterpret_cast<PluginFactory>(dlsym(handle, ("rltsc_task_plugin_new_" + class_name).c_str()));
+  if (!version || !factory)
+    at.fail("plugin library " + quote_input(library) + " has no task class " + quote_input(class_name) +
+            " (its source needs RLTSC_TASK_PLUGIN(" + class_name + "), rltsc_sim/task_plugin.h)");
+  if (version() != RLTSC_TASK_PLUGIN_API_VERSION)
+    at.fail("plugin class " + quote_input(class_name) + " was built against task plugin API " +
+            std::to_string(version()) + "; this rltsc_sim has " + std::to_string(RLTSC_TASK_PLUGIN_API_VERSION) +
+            ": rebuild it");
+  return factory;
+}
+
 // command: ctrl (the actuators' own units) or {scale: [...], offset: [...]}.
 void read_command_map(const At& root, const Task::ActionMap& actions, TaskInfo& info) {
   if (!root.has("command")) return;
@@ -139,7 +198,7 @@ TaskInfo load_task_text(const std::string& yaml_text, const std::string& file_la
   if (!root.is_map()) root.fail("a task file is a map (name:, model:, observation:, reward:, ...)");
   root.only_keys({"name", "description", "model", "control_timestep", "substeps", "action_repeat", "episode_length",
                   "camera", "actuators", "command", "observation", "reward", "termination", "reset", "settle",
-                  "success"});
+                  "success", "plugin"});
   TaskInfo info;
   info.name = root["name"].text();
   // The name becomes run folders and file names.
@@ -192,7 +251,22 @@ TaskInfo load_task_text(const std::string& yaml_text, const std::string& file_la
     if (camera.is_map() && camera.has("width")) info.image_width = camera["width"].integer(1, 4096);
     if (camera.is_map() && camera.has("height")) info.image_height = camera["height"].integer(1, 4096);
   }
-  std::unique_ptr<Task> task = task_file::build_file_task(root, *physics, &info.summary);
+  std::unique_ptr<Task> task;
+  if (root.has("plugin")) {
+    for (const char* own : {"observation", "reward", "termination", "reset", "settle", "actuators"}) {
+      if (root.has(own)) root[own].fail("a plugin task's " + std::string(own) + " is its class's own: remove this key");
+    }
+    const PluginFactory factory = load_plugin(root["plugin"], base_dir);
+    info.make = [factory](const Physics& model) { return std::unique_ptr<Task>(factory(model)); };
+    try {
+      task = info.make(*physics);
+    } catch (const std::exception& error) {
+      root["plugin"].fail(std::string("the class's constructor failed: ") + error.what());
+    }
+    info.summary = "plugin: " + root["plugin"].text() + " (reset, reward, observation and termination are its own)\n";
+  } else {
+    task = task_file::build_file_task(root, *physics, &info.summary);
+  }
   info.state_dim = static_cast<int>(task->state_observation(*physics).size());
   read_command_map(root, task->action_map(*physics), info);
   if (root.has("success")) {
@@ -206,11 +280,13 @@ TaskInfo load_task_text(const std::string& yaml_text, const std::string& file_la
   info.digest = task_file_digest(yaml_text, physics->model());
   // Each Environment reads the file again into a task of its own (yaml-cpp
   // nodes are not safe to share between threads).
-  info.make = [yaml_text, file_label](const Physics& model) {
-    const std::string label = file_label;
-    const At again(YAML::Load(yaml_text), "", &label);
-    return task_file::build_file_task(again, model);
-  };
+  if (!root.has("plugin")) {
+    info.make = [yaml_text, file_label](const Physics& model) {
+      const std::string label = file_label;
+      const At again(YAML::Load(yaml_text), "", &label);
+      return task_file::build_file_task(again, model);
+    };
+  }
   return info;
 }
 
