@@ -79,6 +79,7 @@ if(CATKIN_ENABLE_TESTING)
   # Node tests: a gtest client against a launched rltsc_sim_node.
   add_rostest_gtest(rltsc_sim_node_client_test test/sim_node.test test/sim_node_client_test.cpp)
   target_link_libraries(rltsc_sim_node_client_test rltsc_sim_ros)
+  target_compile_definitions(rltsc_sim_node_client_test PRIVATE RLTSC_SOURCE_DIR="${RLTSC_SOURCE_DIR}")
   add_dependencies(rltsc_sim_node_client_test rltsc_sim_node)
   add_rostest(test/sim_node_bad_task.test DEPENDENCIES rltsc_sim_node_client_test)
   add_executable(rltsc_sim_command_publisher test/command_publisher.cpp)

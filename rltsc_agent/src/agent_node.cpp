@@ -290,7 +290,8 @@ int run_policy(ros::NodeHandle& params, bool evaluate_only, const std::vector<st
                                               : simulator_names(params).front();
   prepare_training_process(config.agent);
   RosEnvironment source(simulator, simulator_waits(params), stop_requested);
-  if (source.spec().task != config.train.task || source.spec().action_repeat != config.train.action_repeat) {
+  if (source.spec().task != task_name(config.train.task) ||
+      source.spec().action_repeat != config.train.action_repeat) {
     ROS_INFO("simulator '%s' runs %s; loading the checkpoint's task %s", source.name().c_str(),
              source.spec().task.c_str(), config.train.task.c_str());
     source.load_task(config.train.task, config.train.action_repeat);

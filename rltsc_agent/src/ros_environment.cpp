@@ -1,5 +1,7 @@
 #include "rltsc_agent/ros_environment.h"
 
+#include "rltsc_sim/task_file.h"
+
 #include <rltsc_msgs/GetSpec.h>
 #include <rltsc_msgs/LoadTask.h>
 #include <rltsc_msgs/Reset.h>
@@ -96,12 +98,19 @@ void RosEnvironment::load_task(const std::string& task, int action_repeat) {
   rltsc_msgs::LoadTask load;
   load.request.task = task;
   load.request.action_repeat = action_repeat;
+  if (rltsc_sim::is_task_file(task)) {
+    // The simulator may be on another host: send the file and its compiled model.
+    const rltsc_sim::TaskInfo info = rltsc_sim::load_task_file(task);
+    load.request.task_file_text = info.file_text;
+    load.request.model_mjb = rltsc_sim::compiled_model(info);
+  }
   if (!call(load_client_, load)) throw std::runtime_error("simulator '" + ns_ + "' did not answer load_task");
   if (!load.response.success) {
     throw std::runtime_error("simulator '" + ns_ + "' cannot load task '" + task +
                              "': " + load.response.message);
   }
   spec_ = rltsc_sim::from_spec_msg(load.response.spec);
+  loaded_task_ = task;
   episode_id_ = -1;
 }
 
@@ -134,7 +143,7 @@ void RosEnvironment::wait_for_simulator(const std::string& why) {
       ROS_WARN(
           "simulator '%s' is back with task '%s' (action repeat %d); loading '%s' (action repeat %d) again",
           ns_.c_str(), back.task.c_str(), back.action_repeat, spec_.task.c_str(), spec_.action_repeat);
-      load_task(spec_.task, spec_.action_repeat);
+      load_task(loaded_task_.empty() ? spec_.task : loaded_task_, spec_.action_repeat);
     }
     ROS_INFO("simulator '%s' is back", ns_.c_str());
     return;

@@ -1,11 +1,17 @@
 #include "rltsc_sim/sim_server.h"
 
+#include <unistd.h>
+
+#include <filesystem>
+#include <fstream>
+
 #include <ros/console.h>
 
 #include <algorithm>
 #include <limits>
 
 #include "rltsc_sim/quote_input.h"
+#include "rltsc_sim/task_file.h"
 
 namespace rltsc_sim {
 
@@ -147,13 +153,39 @@ bool SimServer::reset(rltsc_msgs::Reset::Request& req, rltsc_msgs::Reset::Respon
   });
 }
 
+TaskInfo SimServer::received_task(const rltsc_msgs::LoadTask::Request& req) {
+  std::string model_path;
+  if (!req.model_mjb.empty()) {
+    namespace fs = std::filesystem;
+    const fs::path dir = fs::temp_directory_path() / ("rltsc_sim_" + std::to_string(::getpid()));
+    fs::create_directories(dir);
+    model_path = (dir / ("task_" + std::to_string(++received_models_) + ".mjb")).string();
+    std::ofstream out(model_path, std::ios::binary);
+    out.write(reinterpret_cast<const char*>(req.model_mjb.data()), static_cast<std::streamsize>(req.model_mjb.size()));
+    out.close();  // MuJoCo reads it next
+    if (!out) throw std::runtime_error("cannot write the received model to '" + model_path + "'");
+  }
+  const std::string base_dir = std::filesystem::path(req.task).parent_path().string();
+  return load_task_text(req.task_file_text, req.task, base_dir, model_path);
+}
+
 bool SimServer::load_task(rltsc_msgs::LoadTask::Request& req, rltsc_msgs::LoadTask::Response& res) {
   last_service_call_ = Clock::now();
   EnvironmentConfig env_config = config_.env;
   env_config.task = req.task;
   env_config.mjcf_path = req.mjcf_path;
   env_config.action_repeat = req.action_repeat;
-  if (const auto error = load(env_config)) {
+  std::optional<std::string> error;
+  if (!req.task_file_text.empty()) {
+    // A task file sent whole: its compiled model goes to a file of our own.
+    try {
+      env_config.task_info = std::make_shared<TaskInfo>(received_task(req));
+    } catch (const std::exception& failure) {
+      error = failure.what();
+    }
+  }
+  if (!error) error = load(env_config);
+  if (error) {
     res.success = false;
     res.message = "cannot load task " + quote_input(req.task) + ": " + *error;
     if (env_) res.message += " (still serving " + env_->spec().task + ")";

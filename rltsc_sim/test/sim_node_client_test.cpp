@@ -11,6 +11,7 @@
 
 #include "rltsc_msgs/GetSpec.h"
 #include "rltsc_msgs/LoadTask.h"
+#include "rltsc_sim/task_file.h"
 #include "rltsc_msgs/Reset.h"
 #include "rltsc_msgs/Step.h"
 
@@ -174,6 +175,47 @@ TEST(SimNode, SpecAndLoadTask) {
   ASSERT_TRUE(finger.response.success) << finger.response.message;
   EXPECT_EQ(finger.response.spec.action_dim, 2);
   EXPECT_TRUE(step_with({0.1, 0.1}).response.success);
+
+  rltsc_msgs::LoadTask back;
+  back.request.task = "cartpole_swingup";
+  EXPECT_TRUE(call("sim/load_task", back).response.success);
+}
+
+TEST(SimNode, ATaskFileSentWholeLoadsWhereItsFilesAreNot) {
+  // As the agent sends it to a simulator on another host: the YAML and the
+  // compiled model; the path only labels it, and the file's own model line
+  // names nothing on this host.
+  const std::string path = std::string(RLTSC_SOURCE_DIR) + "/config/task_files/arm_reach.yaml";
+  const rltsc_sim::TaskInfo info = rltsc_sim::load_task_file(path);
+  std::string text = info.file_text;
+  const std::string model_line = "model: package://rltsc_sim/mjcf/arm.xml";
+  ASSERT_NE(text.find(model_line), std::string::npos);
+  text.replace(text.find(model_line), model_line.size(), "model: not_on_this_host.xml");
+  rltsc_msgs::LoadTask load;
+  load.request.task = "/elsewhere/robots/arm_reach.yaml";
+  load.request.task_file_text = text;
+  load.request.model_mjb = rltsc_sim::compiled_model(info);
+  load = call("sim/load_task", load);
+  ASSERT_TRUE(load.response.success) << load.response.message;
+  EXPECT_EQ(load.response.spec.task, "arm_reach");
+  EXPECT_EQ(load.response.spec.action_dim, 3);
+  EXPECT_EQ(load.response.spec.episode_agent_steps, 63);
+  EXPECT_TRUE(step_with({0.1, 0.2, -0.3}).response.success);
+
+  // Without the model, the file's model line must name a file here: it does not.
+  rltsc_msgs::LoadTask no_model = load;
+  no_model.request.model_mjb.clear();
+  no_model = call("sim/load_task", no_model);
+  EXPECT_FALSE(no_model.response.success);
+  EXPECT_NE(no_model.response.message.find("key 'model'"), std::string::npos) << no_model.response.message;
+  EXPECT_NE(no_model.response.message.find("still serving arm_reach"), std::string::npos) << no_model.response.message;
+
+  rltsc_msgs::LoadTask bad = load;
+  bad.request.task_file_text = text + "rewrd: 1\n";
+  bad = call("sim/load_task", bad);
+  EXPECT_FALSE(bad.response.success);
+  EXPECT_NE(bad.response.message.find("unknown key 'rewrd'"), std::string::npos) << bad.response.message;
+  EXPECT_TRUE(step_with({0.0, 0.0, 0.0}).response.success);  // the arm still steps
 
   rltsc_msgs::LoadTask back;
   back.request.task = "cartpole_swingup";

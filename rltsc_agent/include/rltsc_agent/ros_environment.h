@@ -40,8 +40,10 @@ class RosEnvironment : public EnvironmentSource {
   rltsc_sim::TimeStep step(const std::vector<double>& action) override;
   std::string name() const override { return ns_; }
   /// Makes the simulator load `task` (action_repeat 0: the task's default);
-  /// std::runtime_error with the simulator's message if it cannot. A
-  /// simulator that comes back from a restart is given this task again.
+  /// std::runtime_error with the simulator's message if it cannot. A task
+  /// file is sent whole (its text and compiled model), so the simulator may
+  /// be on another host. A simulator that comes back from a restart is
+  /// given this task again.
   void load_task(const std::string& task, int action_repeat);
 
   /// Whether the last call to simulator `ns` (resolved) missed its deadline
@@ -66,6 +68,7 @@ class RosEnvironment : public EnvironmentSource {
   ros::NodeHandle node_;
   ros::ServiceClient step_client_, reset_client_, spec_client_, load_client_;
   rltsc_sim::EnvironmentSpec spec_;
+  std::string loaded_task_;  ///< what load_task was given ("" = the simulator's own task)
   std::int64_t episode_id_ = -1;
 };
 

@@ -83,6 +83,9 @@ class SimServer {
   /// command map (TaskInfo::command_scale) is stepped with its inverse.
   std::optional<std::string> command(const std::vector<double>& robot_command);
   std::vector<double> action_of_command(const std::vector<double>& command) const;
+  /// A load_task request's task file text and compiled model as a task;
+  /// TaskFileError (or std::runtime_error) naming the problem.
+  TaskInfo received_task(const rltsc_msgs::LoadTask::Request& req);
   /// Free run: one agent step with the held command, or the safe action
   /// (before the first command, once none has come for command_timeout_s(),
   /// and zeros instead of a bad one); an episode's end starts the next.
@@ -118,6 +121,7 @@ class SimServer {
   std::int64_t steps_in_episode() const { return current_.steps; }
 
  private:
+  int received_models_ = 0;  ///< compiled models received by load_task, for their file names
   /// The running episode's score, for its summary.
   struct EpisodeScore {
     std::int64_t episode_id = -1, seed = -1, steps = 0;

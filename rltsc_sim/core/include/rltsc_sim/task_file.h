@@ -2,6 +2,7 @@
 
 #include <mujoco/mujoco.h>
 
+#include <cstdint>
 #include <memory>
 #include <stdexcept>
 #include <string>
@@ -28,9 +29,14 @@ bool is_task_file(const std::string& name_or_file);
 TaskInfo load_task_file(const std::string& path);
 
 /// The same from the file's text, as a remote load_task sends it:
-/// `base_dir` is where relative paths in it start.
+/// `base_dir` is where relative paths in it start; a `model_path` given
+/// replaces the file's model (a compiled .mjb the sender made).
 TaskInfo load_task_text(const std::string& yaml_text, const std::string& file_label,
-                        const std::string& base_dir);
+                        const std::string& base_dir, const std::string& model_path = "");
+
+/// The task's model compiled by MuJoCo (mj_saveModel): every include, mesh
+/// and texture in one buffer, loadable where none of its files are.
+std::vector<std::uint8_t> compiled_model(const TaskInfo& info);
 
 /// A registered task by name, or a task file by path (is_task_file);
 /// std::invalid_argument (TaskFileError for files) naming the problem.

@@ -10,9 +10,11 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <iterator>
 #include <regex>
 
 #include <dlfcn.h>
+#include <unistd.h>
 #include <mujoco/mujoco.h>
 #include <sstream>
 
@@ -78,6 +80,21 @@ std::uint64_t fnv1a(const std::string& bytes, std::uint64_t hash) {
     hash *= 0x100000001b3ULL;
   }
   return hash;
+}
+
+// mj_saveModel's bytes. Through a file: a buffer of mj_sizeModel bytes
+// ends in padding that mj_loadModel refuses ("Model file is too large").
+std::vector<std::uint8_t> model_bytes(const mjModel* model) {
+  char path[] = "/tmp/rltsc_model_XXXXXX";
+  const int fd = mkstemp(path);
+  if (fd < 0) throw std::runtime_error("cannot create a temporary file for the compiled model");
+  close(fd);
+  mj_saveModel(model, path, nullptr, 0);
+  std::ifstream in(path, std::ios::binary);
+  std::vector<std::uint8_t> bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  std::remove(path);
+  if (bytes.empty()) throw std::runtime_error("MuJoCo wrote no compiled model");
+  return bytes;
 }
 
 std::string digest_text(std::uint64_t hash) {
@@ -178,14 +195,13 @@ bool is_task_file(const std::string& name_or_file) {
 std::string task_file_digest(const std::string& yaml_text, const mjModel* model) {
   // The parsed YAML and the compiled model: comments and layout do not
   // count, every value, name and asset (meshes, textures) does.
-  std::uint64_t hash = fnv1a(YAML::Dump(YAML::Load(yaml_text)), 0xcbf29ce484222325ULL);
-  const int size = mj_sizeModel(model);
-  std::string bytes(static_cast<std::size_t>(size), '\0');
-  mj_saveModel(model, nullptr, bytes.data(), size);
-  return digest_text(fnv1a(bytes, hash));
+  const std::uint64_t hash = fnv1a(YAML::Dump(YAML::Load(yaml_text)), 0xcbf29ce484222325ULL);
+  const std::vector<std::uint8_t> bytes = model_bytes(model);
+  return digest_text(fnv1a(std::string(bytes.begin(), bytes.end()), hash));
 }
 
-TaskInfo load_task_text(const std::string& yaml_text, const std::string& file_label, const std::string& base_dir) {
+TaskInfo load_task_text(const std::string& yaml_text, const std::string& file_label, const std::string& base_dir,
+                        const std::string& model_path) {
   YAML::Node root_node;
   try {
     root_node = YAML::Load(yaml_text);
@@ -204,7 +220,7 @@ TaskInfo load_task_text(const std::string& yaml_text, const std::string& file_la
   // The name becomes run folders and file names.
   if (!std::regex_match(info.name, std::regex("[A-Za-z0-9_][A-Za-z0-9_.-]{0,63}")))
     root["name"].fail(quote_input(info.name) + " is not a name of letters, digits, '_', '.' or '-' (at most 64)");
-  info.mjcf_path = resolve_model_path(root["model"], base_dir);
+  info.mjcf_path = model_path.empty() ? resolve_model_path(root["model"], base_dir) : model_path;
   info.mjcf_file = fs::path(info.mjcf_path).filename().string();
   std::unique_ptr<Physics> physics;
   try {
@@ -288,6 +304,11 @@ TaskInfo load_task_text(const std::string& yaml_text, const std::string& file_la
     };
   }
   return info;
+}
+
+std::vector<std::uint8_t> compiled_model(const TaskInfo& info) {
+  const Physics physics(info.mjcf_path);
+  return model_bytes(physics.model());
 }
 
 TaskInfo load_task_file(const std::string& path) {
