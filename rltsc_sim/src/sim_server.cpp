@@ -175,6 +175,7 @@ bool SimServer::load_task(rltsc_msgs::LoadTask::Request& req, rltsc_msgs::LoadTa
   env_config.task = req.task;
   env_config.mjcf_path = req.mjcf_path;
   env_config.action_repeat = req.action_repeat;
+  env_config.task_info.reset();  // the previous load's received file, if any
   std::optional<std::string> error;
   if (!req.task_file_text.empty()) {
     // A task file sent whole: its compiled model goes to a file of our own.

@@ -1,7 +1,9 @@
 #!/usr/bin/python3
 """rltsc_env against a running rltsc_sim_node (cartpole_swingup, lockstep)."""
 
+import os
 import subprocess
+import tempfile
 import unittest
 
 import numpy as np
@@ -73,6 +75,22 @@ class PythonClientTest(unittest.TestCase):
         with self.assertRaisesRegex(rltsc_env.SimulatorError, "no simulator service /nowhere/get_spec"):
             rltsc_env.RltscEnv("/nowhere", timeout=1)
         self.env.step([0.0])  # the episode survived all of it
+
+    def test_load_task_takes_a_task_file(self):
+        here = os.path.dirname(os.path.abspath(__file__))
+        path = os.path.join(here, "..", "..", "config", "task_files", "reacher_easy.yaml")
+        self.env.load_task(path)
+        self.assertEqual(self.env.spec.task, "reacher_easy")
+        self.assertEqual(self.env.spec.action_dim, 2)
+        self.env.reset(seed=2)
+        self.env.step([0.1, -0.1])
+        with self.assertRaisesRegex(rltsc_env.SimulatorError, "unknown key 'rewrd'"):
+            bad = os.path.join(tempfile.mkdtemp(), "bad.yaml")
+            with open(bad, "w") as handle:
+                handle.write(open(path).read() + "rewrd: 1\n")
+            self.env.load_task(bad)
+        self.assertEqual(self.env.spec.task, "reacher_easy")  # still serving
+        self.env.load_task("cartpole_swingup")
 
     def test_state_round_trip_continues_bit_identically(self):
         env = self.env

@@ -217,9 +217,12 @@ TEST(SimNode, ATaskFileSentWholeLoadsWhereItsFilesAreNot) {
   EXPECT_NE(bad.response.message.find("unknown key 'rewrd'"), std::string::npos) << bad.response.message;
   EXPECT_TRUE(step_with({0.0, 0.0, 0.0}).response.success);  // the arm still steps
 
+  // A name after a file is that name's task, not the file's again.
   rltsc_msgs::LoadTask back;
   back.request.task = "cartpole_swingup";
-  EXPECT_TRUE(call("sim/load_task", back).response.success);
+  back = call("sim/load_task", back);
+  EXPECT_TRUE(back.response.success);
+  EXPECT_EQ(back.response.spec.task, "cartpole_swingup");
 }
 
 // Run by sim_node_bad_task.test: the node was started with an unknown task.

@@ -18,6 +18,7 @@ there or refuses a request (with its message).
 """
 
 import collections
+import os
 import math
 
 import numpy as np
@@ -172,8 +173,16 @@ class RltscEnv:
         return np.array(r.observation)
 
     def load_task(self, task, action_repeat=0):
-        """Switches the simulator to another task (action_repeat 0: its own)."""
-        self._call("load_task", srv.LoadTask, task, "", int(action_repeat))
+        """Switches the simulator to another task (action_repeat 0: its own): a registered
+        name, or a task file's path (.yaml), whose text is sent so that the simulator need
+        not share this disk. Its model is then found on the simulator's host (package://
+        or an absolute path there); rltsc_train's agent also sends the compiled model."""
+        text = ""
+        if task.endswith((".yaml", ".yml")):
+            with open(task) as handle:
+                text = handle.read()
+            task = os.path.abspath(task)
+        self._call("load_task", srv.LoadTask, task, "", int(action_repeat), text, b"")
         self.spec = self._fetch_spec()
         self._frames = collections.deque(maxlen=self.frame_stack)
 
