@@ -9,7 +9,7 @@
 #   tools/fuzz.sh seeds                   rewrite fuzz/corpus/TARGET/ from the targets' seed writers
 #   tools/fuzz.sh replay TARGET FILE...   run inputs once (a finding, a regression)
 #
-# Targets: fuzz_sim_requests, fuzz_mjcf, fuzz_bag, fuzz_checkpoint, fuzz_config.
+# Targets: fuzz_sim_requests, fuzz_mjcf, fuzz_bag, fuzz_checkpoint, fuzz_config, fuzz_task_file.
 # The working corpus grows in build/fuzz/corpus/TARGET (seeded from
 # fuzz/corpus/TARGET); a crash, leak, timeout or sanitizer report stops
 # the run and leaves its input in build/fuzz/findings/TARGET/. A fixed
@@ -17,7 +17,7 @@
 set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 BUILD="$ROOT/build/fuzz"
-TARGETS=(fuzz_sim_requests fuzz_mjcf fuzz_bag fuzz_checkpoint fuzz_config)
+TARGETS=(fuzz_sim_requests fuzz_mjcf fuzz_bag fuzz_checkpoint fuzz_config fuzz_task_file)
 export PATH="/usr/bin:$PATH"  # Debian's python3 for catkin's CMake
 # Third-party libraries are not instrumented: their process-lifetime
 # caches are not leaks of ours, and their containers trip ASan's overflow check.
@@ -33,6 +33,7 @@ options() {
     fuzz_bag) echo "-max_len=65536" ;;
     fuzz_checkpoint) echo "-max_len=262144" ;;
     fuzz_config) echo "-max_len=16384" ;;
+    fuzz_task_file) echo "-max_len=16384" ;;
     *) echo "unknown target '$1' (one of: ${TARGETS[*]})" >&2; exit 2 ;;
   esac
 }

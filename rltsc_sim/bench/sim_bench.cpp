@@ -3,7 +3,10 @@
 // service, for every task, with the ratio b/a. Both in one run, alternating
 // a and b for several rounds: the ratio is the median of each round's b/a
 // (a pair a few seconds apart, so the machine's drift over minutes cancels),
-// with the quartiles of those ratios beside it.
+// with the quartiles of those ratios beside it. Then (c) the three suite
+// tasks written as task files (config/task_files) against their C++
+// classes: physics-only agent steps, the ratio file/class per round the
+// same way (target: at most 1.10).
 
 #include <ros/ros.h>
 
@@ -15,6 +18,7 @@
 #include "rltsc_msgs/Reset.h"
 #include "rltsc_msgs/Step.h"
 #include "rltsc_sim/environment.h"
+#include "rltsc_sim/share_dir.h"
 #include "rltsc_sim/statistics.h"
 
 namespace {
@@ -58,6 +62,40 @@ double service_fps(ros::ServiceClient& step_client, ros::ServiceClient& reset_cl
 
 double median(const std::vector<double>& values) { return rltsc_sim::percentile(values, 0.5); }
 
+// Microseconds per agent step without rendering: the task's own cost
+// (reward, observation, termination) beside the physics.
+double state_step_us(const std::string& task, int steps) {
+  rltsc_sim::EnvironmentConfig config;
+  config.task = task;
+  config.render = false;
+  rltsc_sim::Environment env(config);
+  env.reset(0);
+  const int dim = env.spec().action_dim;
+  const auto start = Clock::now();
+  for (int i = 0; i < steps; ++i) {
+    if (env.step(action_at(i, dim)).last()) env.reset();
+  }
+  return 1e6 * seconds_since(start) / steps;
+}
+
+void compare_task_files(const std::string& folder, int steps, int rounds) {
+  std::printf("\n%-18s %14s %14s %10s %15s\n", "task", "class us/step", "file us/step", "file/class",
+              "quartiles");
+  for (const char* task : {"reacher_easy", "cartpole_swingup", "walker_walk"}) {
+    const std::string file = folder + "/" + task + ".yaml";
+    state_step_us(file, steps / 10);  // warm up (and load errors before timing)
+    std::vector<double> by_class, by_file, ratios;
+    for (int round = 0; round < rounds; ++round) {
+      by_class.push_back(state_step_us(task, steps));
+      by_file.push_back(state_step_us(file, steps));
+      ratios.push_back(by_file.back() / by_class.back());
+    }
+    std::printf("%-18s %14.2f %14.2f %10.3f %7.3f-%.3f\n", task, median(by_class), median(by_file),
+                median(ratios), rltsc_sim::percentile(ratios, 0.25), rltsc_sim::percentile(ratios, 0.75));
+  }
+  std::printf("target: a file task's step at most 1.10 x its class's\n");
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -67,6 +105,12 @@ int main(int argc, char** argv) {
   params.param("steps", steps, steps);
   params.param("rounds", rounds, rounds);
   const std::string sim = params.param<std::string>("sim", "sim");
+  const std::string task_files = params.param<std::string>(
+      "task_files", rltsc_sim::find_share_dir("rltsc_agent", "config", "RLTSC_CONFIG_DIR") + "/task_files");
+  if (params.param("files_only", false)) {  // (c) alone: no simulator node needed
+    compare_task_files(task_files, params.param("file_steps", 5000), std::max(rounds, 5));
+    return 0;
+  }
   if (!ros::service::waitForService(sim + "/step", ros::Duration(30))) {
     std::fprintf(stderr, "rltsc_sim_bench: no service %s/step\n", sim.c_str());
     return 1;
@@ -102,5 +146,6 @@ int main(int argc, char** argv) {
     ++tasks;
   }
   std::printf("mean ros/core ratio: %.3f (target >= 0.9)\n", ratio_sum / tasks);
+  compare_task_files(task_files, params.param("file_steps", 5000), std::max(rounds, 5));
   return 0;
 }
