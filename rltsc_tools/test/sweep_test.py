@@ -42,6 +42,32 @@ task_settings:
         self.assertIn("8 runs: 8 pending", result.stdout)
         self.assertFalse(os.path.exists(self.out()), "plan must not write anything")
 
+    def test_a_task_file_runs_under_its_own_name(self):
+        # The path is relative to the protocol's folder; the run folder takes the file's name.
+        with open(os.path.join(ROOT, "config", "task_files", "reacher_easy.yaml")) as f:
+            text = f.read().replace("name: reacher_easy", "name: my_reacher")
+        os.makedirs(os.path.join(self.tmp, "robots"))
+        with open(os.path.join(self.tmp, "robots", "reacher_copy.yaml"), "w") as f:
+            f.write(text)
+        protocol = write_protocol(self.tmp, "files", """tasks: [robots/reacher_copy.yaml, cartpole_swingup]
+modes: [sac_state]
+seeds: 1
+budget: {env_steps: 2000, eval_every: 1000}
+""")
+        result = sweep("plan", protocol, "--out", self.out())
+        self.assertEqual(result.returncode, 0, result.stdout)
+        lines = {line.split(" | ")[0].strip("| "): line for line in result.stdout.splitlines() if " | " in line}
+        self.assertIn("my_reacher-sac_state-s1", lines)
+        self.assertIn("task=" + os.path.join(self.tmp, "robots", "reacher_copy.yaml"), lines["my_reacher-sac_state-s1"])
+        missing = write_protocol(self.tmp, "missing", """tasks: [robots/none.yaml]
+modes: [sac_state]
+seeds: 1
+budget: {env_steps: 2000, eval_every: 1000}
+""")
+        result = sweep("plan", missing, "--out", self.out("missing"))
+        self.assertNotEqual(result.returncode, 0)
+        self.assertIn("none.yaml' does not exist", result.stdout)
+
     def test_local_run_stopped_resumes_and_reports(self):
         protocol = write_protocol(self.tmp, "local", """tasks: [cartpole_swingup, reacher_easy]
 modes: [sac_state]
