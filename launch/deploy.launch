@@ -3,12 +3,14 @@
        roslaunch launch/deploy.launch checkpoint:=$PWD/runs/train image:=/camera/color/image_raw command:=/arm/command
      On a free-running simulator of the checkpoint's task (sim time):
        roslaunch launch/deploy.launch checkpoint:=$PWD/runs/train sim:=true task:=cartpole_swingup
+     (a task file's policy: task:=$PWD/config/task_files/arm_reach.yaml; it publishes the file's
+     command units, which the simulator converts back)
      The simulator scores every episode on /sim/episode_summary. record:=true
      also records the session into rosbags (bag_dir), to replay and judge offline. -->
 <launch>
   <arg name="checkpoint" doc="a checkpoint folder or learner.pt"/>
   <arg name="sim" default="false" doc="start a free-running simulator in namespace 'sim' and act on it"/>
-  <arg name="task" default="cartpole_swingup" doc="sim:=true: the task the checkpoint was trained on"/>
+  <arg name="task" default="cartpole_swingup" doc="sim:=true: the task the checkpoint was trained on (a name, or its task file's absolute path)"/>
   <arg name="realtime_factor" default="1.0" doc="sim:=true: sim seconds per wall second"/>
   <arg name="seed" default="0" doc="sim:=true: seed of the first episode (then +1 per episode)"/>
   <arg name="image" default="$(eval '/sim/camera/image_raw' if sim else '/camera/image_raw')" doc="camera topic"/>

@@ -1,12 +1,12 @@
 <!-- One simulator node in namespace $(arg ns): /$(arg ns)/step, /$(arg ns)/reset,
      /$(arg ns)/camera/image_raw, ... Optionally rviz on its camera and tf. -->
 <launch>
-  <arg name="task" default="cartpole_swingup" doc="cartpole_swingup, finger_spin, reacher_easy, cheetah_run, walker_walk, ball_in_cup_catch"/>
+  <arg name="task" default="cartpole_swingup" doc="cartpole_swingup, finger_spin, reacher_easy, cheetah_run, walker_walk, ball_in_cup_catch, or a task file's absolute path (.yaml)"/>
   <arg name="seed" default="0"/>
   <arg name="action_repeat" default="0" doc="0: the task's default"/>
-  <arg name="image_width" default="84"/>
-  <arg name="image_height" default="84"/>
-  <arg name="camera" default="0" doc="camera name or index"/>
+  <arg name="image_width" default="0" doc="0: the task's (84 unless its file says)"/>
+  <arg name="image_height" default="0" doc="0: the task's (84 unless its file says)"/>
+  <arg name="camera" default="" doc="camera name or index ('': the task's, else camera 0)"/>
   <arg name="ns" default="sim"/>
   <arg name="frame_prefix" default="" doc="tf prefix, for several simulators"/>
   <arg name="publish_clock" default="true"/>

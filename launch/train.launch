@@ -4,7 +4,7 @@
        roslaunch launch/train.launch task:=cartpole_swingup mode:=rltsc env_steps:=100000
        roslaunch launch/train.launch resume:=$PWD/runs/train/checkpoint   (same other args) -->
 <launch>
-  <arg name="task" default="cartpole_swingup" doc="cartpole_swingup, finger_spin, reacher_easy, cheetah_run, walker_walk, ball_in_cup_catch"/>
+  <arg name="task" default="cartpole_swingup" doc="cartpole_swingup, finger_spin, reacher_easy, cheetah_run, walker_walk, ball_in_cup_catch, or a task file's absolute path (.yaml; the agent sends it to the simulators)"/>
   <arg name="mode" default="rltsc" doc="rltsc, rltsc_no_tsc, curl, sac_state"/>
   <arg name="seed" default="1"/>
   <arg name="env_steps" default="10000" doc="environment steps to train for"/>

@@ -88,6 +88,7 @@ if(CATKIN_ENABLE_TESTING)
   rltsc_targets_here(chaos_nodes rltsc_sim_node rltsc_recorder)
   add_rostest(test/train_session.test DEPENDENCIES rltsc_agent_node rltsc_train ${other_nodes})
   add_rostest(test/agent_recovery.test DEPENDENCIES rltsc_agent_node ${other_nodes})
+  add_rostest(test/train_task_file.test DEPENDENCIES rltsc_agent_node ${other_nodes})
   add_rostest(test/agent_bad_params.test DEPENDENCIES rltsc_agent_node)
   add_rostest(test/chaos.test DEPENDENCIES rltsc_agent_node ${chaos_nodes})
   # Deployment: closed loop through topics with a free-running simulator,

@@ -74,7 +74,7 @@ bool RosEnvironment::call(ros::ServiceClient& client, Service& service) {
 }
 
 RosEnvironment::RosEnvironment(const std::string& ns, const SimulatorWaits& waits,
-                               const std::atomic<bool>& give_up)
+                               const std::atomic<bool>& give_up, const std::string& task, int action_repeat)
     : ns_(ros::names::resolve(ns)), waits_(waits), give_up_(give_up), node_(ns_) {
   if (waits_.sim_timeout_s <= 0 || waits_.service_timeout_s <= 0)
     throw std::invalid_argument("~sim_timeout and ~service_timeout must be positive");
@@ -87,6 +87,17 @@ RosEnvironment::RosEnvironment(const std::string& ns, const SimulatorWaits& wait
   if (!call(spec_client_, get_spec)) {
     throw std::runtime_error("simulator '" + ns_ + "' did not answer get_spec within " +
                              std::to_string(waits_.service_timeout_s) + " s");
+  }
+  if (!task.empty()) {
+    const rltsc_sim::EnvironmentSpec running = rltsc_sim::from_spec_msg(get_spec.response.spec);
+    const std::string wanted = rltsc_sim::is_task_file(task) ? rltsc_sim::load_task_file(task).name : task;
+    if (!get_spec.response.success || running.task != wanted ||
+        (action_repeat > 0 && running.action_repeat != action_repeat)) {
+      ROS_INFO("simulator '%s' runs %s; loading %s", ns_.c_str(),
+               get_spec.response.success ? running.task.c_str() : "no task", task.c_str());
+      load_task(task, action_repeat);
+      return;
+    }
   }
   if (!get_spec.response.success) {
     throw std::runtime_error("simulator '" + ns_ + "' has no task: " + get_spec.response.message);

@@ -130,7 +130,7 @@ int main(int argc, char** argv) {
     for (const auto& [key, recorded] : recording.episodes) {
       const std::int64_t id = key.episode_id;
       if (!recorded.has_start() || recorded.steps.empty()) continue;  // nothing to judge
-      if (recorded.start.task != config.train.task ||
+      if (recorded.start.task != rltsc_agent::task_name(config.train.task) ||
           recorded.start.action_repeat != config.train.action_repeat) {
         throw std::runtime_error("checkpoint '" + run.learner_path + "' is for " + config.train.task +
                                  " (action repeat " + std::to_string(config.train.action_repeat) +

@@ -17,11 +17,13 @@ std::string at_step(std::int64_t index, const std::string& what) {
 
 }  // namespace
 
-Verdict resimulate(const RecordedEpisode& episode, const Recording& recording) {
+Verdict resimulate(const RecordedEpisode& episode, const Recording& recording,
+                   const std::map<std::string, std::string>& task_files) {
   Verdict v;
   const rltsc_msgs::EpisodeStart& start = episode.start;
   EnvironmentConfig config;
-  config.task = start.task;
+  const auto file = task_files.find(start.task);
+  config.task = file != task_files.end() ? file->second : start.task;
   config.action_repeat = start.action_repeat;
   config.render = start.image_width > 0;
   if (config.render) {

@@ -3,7 +3,9 @@
 // watch and a per-step trace (actions, rewards, state) to read.
 //   rltsc_play CHECKPOINT [--episodes N] [--seed S] [--frames DIR] [--trace FILE] ... [key=value ...]
 
+#include <algorithm>
 #include <cerrno>
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
@@ -158,7 +160,7 @@ int main(int argc, char** argv) {
     if (!options.trace_path.empty()) trace = std::make_unique<Trace>(options.trace_path, source.spec());
 
     std::printf("%s: %s on %s (action repeat %d), %d episode(s) from seed %llu\n", run.learner_path.c_str(),
-                config.agent.mode.c_str(), config.train.task.c_str(), source.spec().action_repeat,
+                config.agent.mode.c_str(), source.spec().task.c_str(), source.spec().action_repeat,
                 options.episodes, static_cast<unsigned long long>(options.seed));
     const std::uint64_t seed = options.seed;
     double episode_return = 0;  // printed as each episode ends: a pixel episode takes seconds
@@ -182,6 +184,14 @@ int main(int argc, char** argv) {
         });
     std::printf("mean return %.1f +- %.1f over %zu episode(s)\n", result.mean, result.std,
                 result.returns.size());
+    // A task file may say what solved means (success: {return_at_least: R}).
+    const double success = env.task_info().success_return;
+    if (!std::isnan(success)) {
+      const auto solved = std::count_if(result.returns.begin(), result.returns.end(),
+                                        [success](double r) { return r >= success; });
+      std::printf("succeeded in %ld of %zu episode(s) (return >= %g, the task file's success)\n",
+                  static_cast<long>(solved), result.returns.size(), success);
+    }
   } catch (const std::exception& error) {
     std::fprintf(stderr, "rltsc_play: %s\n", error.what());
     return 1;

@@ -29,7 +29,10 @@ class RosEnvironment : public EnvironmentSource {
   /// Waits up to waits.sim_timeout_s for it; std::runtime_error naming `ns`
   /// if it does not come. While `give_up` is set (shutting down), calls fail
   /// at once instead of waiting for a simulator that is going away too.
-  RosEnvironment(const std::string& ns, const SimulatorWaits& waits, const std::atomic<bool>& give_up);
+  /// With a `task`, a simulator that runs another (or none: a task file it
+  /// could not read on its host) is given it by load_task.
+  RosEnvironment(const std::string& ns, const SimulatorWaits& waits, const std::atomic<bool>& give_up,
+                 const std::string& task = "", int action_repeat = 0);
 
   const rltsc_sim::EnvironmentSpec& spec() const override { return spec_; }
   rltsc_sim::TimeStep reset(std::optional<std::uint64_t> seed) override;

@@ -1,5 +1,8 @@
 #pragma once
 
+#include <map>
+#include <string>
+
 // Re-simulation of recorded episodes (rltsc_resim; the bag fuzzer runs it
 // on every episode it reads).
 
@@ -22,6 +25,9 @@ struct Verdict {
 /// recorded state and compares rewards, discounts, end markers and, where
 /// recorded, camera frames step by step. Throws what the environment
 /// throws for a start it cannot load or restore.
-Verdict resimulate(const RecordedEpisode& episode, const Recording& recording);
+/// `task_files`: task name -> task file, for episodes of tasks loaded from
+/// a file (the bag records the task's name); a registered name needs none.
+Verdict resimulate(const RecordedEpisode& episode, const Recording& recording,
+                   const std::map<std::string, std::string>& task_files = {});
 
 }  // namespace rltsc_tools
