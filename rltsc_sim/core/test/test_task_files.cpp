@@ -7,6 +7,7 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <iterator>
 #include <random>
 
 #include <unistd.h>
@@ -361,6 +362,39 @@ TEST_F(TaskFileFolder, FilesThatCannotBeReadOrCompiledAreRefused) {
       << error_of(bad_timestep);
   const std::string bad_name = write("bad_name.yaml", "name: ../up\nmodel: slider.xml\n");
   EXPECT_NE(error_of(bad_name).find("is not a name"), std::string::npos) << error_of(bad_name);
+}
+
+TEST_F(TaskFileFolder, AUrdfBecomesAnMjcfThatATaskFileCanUse) {
+  // Two links on a revolute joint; MuJoCo's import makes no actuator, so
+  // the test adds one, as docs/tasks.md shows, and writes a task over it.
+  const std::string urdf = write("two_links.urdf", R"(<robot name="two_links">
+  <link name="base"><inertial><mass value="1"/><inertia ixx="0.01" iyy="0.01" izz="0.01" ixy="0" ixz="0" iyz="0"/></inertial>
+    <visual><geometry><box size="0.1 0.1 0.1"/></geometry></visual><collision><geometry><box size="0.1 0.1 0.1"/></geometry></collision></link>
+  <link name="arm"><inertial><origin xyz="0 0 0.15"/><mass value="0.5"/><inertia ixx="0.004" iyy="0.004" izz="0.001" ixy="0" ixz="0" iyz="0"/></inertial>
+    <collision><origin xyz="0 0 0.15"/><geometry><cylinder radius="0.02" length="0.3"/></geometry></collision></link>
+  <joint name="shoulder" type="revolute"><parent link="base"/><child link="arm"/><origin xyz="0 0 0.05"/>
+    <axis xyz="0 1 0"/><limit lower="-1.5" upper="1.5" effort="5" velocity="2"/></joint>
+</robot>)");
+  const std::string mjcf = (dir_ / "two_links.xml").string();
+  const UrdfConversion found = from_urdf(urdf, mjcf);
+  EXPECT_EQ(found.joints, 1);
+  EXPECT_EQ(found.actuators, 0);
+  std::ifstream in(mjcf);
+  std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  ASSERT_NE(text.find("shoulder"), std::string::npos);
+  text.replace(text.rfind("</mujoco>"), 9,
+               "<actuator><motor name=\"shoulder\" joint=\"shoulder\" ctrlrange=\"-5 5\" ctrllimited=\"true\"/>"
+               "</actuator></mujoco>");
+  std::ofstream(mjcf) << text;
+  const TaskInfo info = load_task_file(write("two_links.yaml", "name: two_links\nmodel: two_links.xml\nsubsteps: 5\n"
+                                             "observation: [{joint_positions: [shoulder]}]\n"
+                                             "reward: {upright: body/arm}\n"));
+  EXPECT_EQ(info.state_dim, 1);
+  Environment env(state_only(info.file));
+  env.reset(0);
+  env.step({1.0});
+  EXPECT_DOUBLE_EQ(env.physics().data()->ctrl[0], 5.0);
+  EXPECT_THROW(from_urdf((dir_ / "none.urdf").string(), mjcf), std::runtime_error);
 }
 
 TEST(TaskFile, ResolveTaskTakesNamesAndFiles) {

@@ -51,15 +51,9 @@ int check(const std::string& path) {
 }
 
 int from_urdf(const std::string& urdf, const std::string& out) {
-  if (!std::filesystem::exists(urdf)) throw std::runtime_error("URDF file '" + urdf + "' does not exist");
-  char error[1000] = "";
-  mjModel* model = mj_loadXML(urdf.c_str(), nullptr, error, sizeof(error));
-  if (!model) throw std::runtime_error("MuJoCo cannot load '" + urdf + "': " + error);
-  const int saved = mj_saveLastXML(out.c_str(), model, error, sizeof(error));
-  std::printf("%s: %d bodies, %d joints, %d geoms, %d actuators, %d cameras\n", urdf.c_str(), model->nbody,
-              model->njnt, model->ngeom, model->nu, model->ncam);
-  mj_deleteModel(model);
-  if (!saved) throw std::runtime_error("MuJoCo cannot write '" + out + "': " + error);
+  const rltsc_sim::UrdfConversion found = rltsc_sim::from_urdf(urdf, out);
+  std::printf("%s: %d bodies, %d joints, %d geoms, %d actuators, %d cameras\n", urdf.c_str(), found.bodies,
+              found.joints, found.geoms, found.actuators, found.cameras);
   std::printf("wrote %s; add <actuator> and <camera> elements before writing a task file over it\n", out.c_str());
   return 0;
 }

@@ -38,6 +38,16 @@ TaskInfo load_task_text(const std::string& yaml_text, const std::string& file_la
 /// and texture in one buffer, loadable where none of its files are.
 std::vector<std::uint8_t> compiled_model(const TaskInfo& info);
 
+/// What from_urdf found in the URDF.
+struct UrdfConversion {
+  int bodies = 0, joints = 0, geoms = 0, actuators = 0, cameras = 0;
+};
+/// Converts a URDF into MJCF through MuJoCo itself (mj_loadXML reads URDF,
+/// mj_saveLastXML writes what it compiled). MuJoCo 2.2 makes no actuators
+/// or cameras from a URDF: add them to `mjcf_out` (docs/tasks.md).
+/// std::runtime_error with MuJoCo's message.
+UrdfConversion from_urdf(const std::string& urdf, const std::string& mjcf_out);
+
 /// A registered task by name, or a task file by path (is_task_file);
 /// std::invalid_argument (TaskFileError for files) naming the problem.
 TaskInfo resolve_task(const std::string& name_or_file);

@@ -311,6 +311,19 @@ std::vector<std::uint8_t> compiled_model(const TaskInfo& info) {
   return model_bytes(physics.model());
 }
 
+UrdfConversion from_urdf(const std::string& urdf, const std::string& mjcf_out) {
+  std::error_code exists_error;
+  if (!fs::is_regular_file(urdf, exists_error)) throw std::runtime_error("URDF file '" + urdf + "' does not exist");
+  char error[1000] = "";
+  mjModel* model = mj_loadXML(urdf.c_str(), nullptr, error, sizeof(error));
+  if (!model) throw std::runtime_error("MuJoCo cannot load '" + urdf + "': " + error);
+  const UrdfConversion found{model->nbody, model->njnt, model->ngeom, model->nu, model->ncam};
+  const int saved = mj_saveLastXML(mjcf_out.c_str(), model, error, sizeof(error));
+  mj_deleteModel(model);
+  if (!saved) throw std::runtime_error("MuJoCo cannot write '" + mjcf_out + "': " + error);
+  return found;
+}
+
 TaskInfo load_task_file(const std::string& path) {
   const std::string text = read_whole_file(path, kMaxTaskFileBytes, "task file");
   return load_task_text(text, path, fs::path(path).parent_path().string());
