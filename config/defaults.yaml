@@ -71,7 +71,10 @@ conv_weight_grad: auto
 encoder_chunk: 0        # >0: encode batches in chunks of this size (memory)
 
 # --- the training run
-task: cartpole_swingup  # cartpole_swingup | finger_spin | reacher_easy | cheetah_run | walker_walk | ball_in_cup_catch
+task: cartpole_swingup  # cartpole_swingup | finger_spin | reacher_easy | cheetah_run | walker_walk | ball_in_cup_catch, or a task file (.yaml; docs/tasks.md)
+task_digest: ""         # set by rltsc_train for a task file: its digest, so that a checkpoint refuses the file once changed
+command_scale: ""       # robot command units per action dimension, "k1 k2 ..." ("": the task file's command, else the action)
+command_offset: ""      # a deployed policy publishes offset + scale * action (rltsc_policy_node)
 action_repeat: 0        # 0: the task's own (its definition); the resolved value is recorded
 seed: 1                 # seeds the networks, replay sampling, augmentation and environment resets
 env_steps: 100000       # environment steps to train for (agent steps x action repeat)
