@@ -99,6 +99,7 @@ if(CATKIN_ENABLE_TESTING)
   # rltsc_play: a checkpoint played back in process, its trace and frames.
   add_rostest(test/play.test DEPENDENCIES rltsc_play rltsc_train)
   add_rostest(test/deploy_free_run.test DEPENDENCIES rltsc_policy_node rltsc_train ${other_nodes})
+  add_rostest(test/deploy_task_file.test DEPENDENCIES rltsc_policy_node rltsc_train ${other_nodes})
   add_rostest(test/deploy_topics.test DEPENDENCIES rltsc_policy_node rltsc_agent_node rltsc_train ${other_nodes})
   # The C++ standard the core asks for, read off libtorch's headers.
   add_rostest(test/torch_cxx_standard.test)

@@ -17,10 +17,10 @@ def wait_for(predicate, timeout, what):
     rostest_helpers.wait_for(predicate, timeout, what, poll=0.02)
 
 
-def make_checkpoint(mode="rltsc"):
-    """A short real training run (100 updates) of cartpole_swingup; its folder."""
+def make_checkpoint(mode="rltsc", task="cartpole_swingup"):
+    """A short real training run (100 updates) of `task` (a name or a task file); its folder."""
     out = tempfile.mkdtemp(prefix="rltsc_deploy_ckpt_")
-    run = subprocess.run(["rosrun", "rltsc_agent", "rltsc_train", "mode=" + mode, "task=cartpole_swingup", "seed=2",
+    run = subprocess.run(["rosrun", "rltsc_agent", "rltsc_train", "mode=" + mode, "task=" + task, "seed=2",
                           "env_steps=1600", "output_dir=" + out] + TINY.split(),
                          stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, timeout=600)
     assert run.returncode == 0, run.stdout
