@@ -31,9 +31,12 @@ double seconds_since(Clock::time_point start) {
 
 std::vector<double> action_at(int i, int dim) { return std::vector<double>(dim, (i % 7) / 3.5 - 1.0); }
 
-double core_fps(const std::string& task, int steps) {
+// Agent steps per second of the core loop: with rendering (a), or the
+// physics and the task's terms alone (c).
+double core_fps(const std::string& task, int steps, bool render = true) {
   rltsc_sim::EnvironmentConfig config;
   config.task = task;
+  config.render = render;
   rltsc_sim::Environment env(config);
   env.reset(0);
   const int dim = env.spec().action_dim;
@@ -64,19 +67,7 @@ double median(const std::vector<double>& values) { return rltsc_sim::percentile(
 
 // Microseconds per agent step without rendering: the task's own cost
 // (reward, observation, termination) beside the physics.
-double state_step_us(const std::string& task, int steps) {
-  rltsc_sim::EnvironmentConfig config;
-  config.task = task;
-  config.render = false;
-  rltsc_sim::Environment env(config);
-  env.reset(0);
-  const int dim = env.spec().action_dim;
-  const auto start = Clock::now();
-  for (int i = 0; i < steps; ++i) {
-    if (env.step(action_at(i, dim)).last()) env.reset();
-  }
-  return 1e6 * seconds_since(start) / steps;
-}
+double state_step_us(const std::string& task, int steps) { return 1e6 / core_fps(task, steps, false); }
 
 void compare_task_files(const std::string& folder, int steps, int rounds) {
   std::printf("\n%-18s %14s %14s %10s %15s\n", "task", "class us/step", "file us/step", "file/class",
