@@ -36,11 +36,15 @@ void write_seeds(const fs::path& dir) {
       << "name: vocabulary\nmodel: package://rltsc_sim/mjcf/arm.xml\nsubsteps: 4\nepisode_length: 20\n"
          "actuators: [{name: shoulder, range: [0, 1]}, elbow]\ncommand: {scale: [2, 3], offset: [0, 1]}\n"
          "observation:\n  - positions: {of: [site/tip, body/target], frame: body/base, axes: xz}\n"
-         "  - sensors: all\n  - controls: all\n  - quantity: {coordinate: {of: site/tip, axis: y, frame: body/hand}}\n"
-         "reward: {sum: [{control_norm: all}, {tolerance: {of: {height: site/tip}, bounds: [0.1, .inf], margin: 0.1,"
+         "  - sensors: all\n  - controls: all\n  - quantity: {coordinate: {of: site/tip, axis: y, frame: "
+         "body/hand}}\n"
+         "reward: {sum: [{control_norm: all}, {tolerance: {of: {height: site/tip}, bounds: [0.1, .inf], "
+         "margin: 0.1,"
          " sigmoid: tanh_squared}}], weights: [-0.1, 1]}\n"
-         "termination: [{of: {height: site/tip}, below: 0.01}, {of: {joint_velocity: elbow}, outside: [-20, 20]}]\n"
-         "reset:\n  - place: target\n    spherical: {azimuth: [0, 2pi], elevation: [0, 0.5], radius: [0.1, 0.3],"
+         "termination: [{of: {height: site/tip}, below: 0.01}, {of: {joint_velocity: elbow}, outside: [-20, "
+         "20]}]\n"
+         "reset:\n  - place: target\n    spherical: {azimuth: [0, 2pi], elevation: [0, 0.5], radius: [0.1, "
+         "0.3],"
          " center: [0, 0, 0.05]}\n  - joint_velocity: all\n    normal: {mean: 0, std: 0.1}\nsettle: 5\n"
          "success: {return_at_least: 10}\n";
 }
@@ -67,7 +71,8 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     config.render = false;
     rltsc_sim::Environment env(config);
     rltsc_sim::TimeStep step = env.reset(1);
-    for (int k = 0; k < 3 && !step.last(); ++k) step = env.step(std::vector<double>(env.spec().action_dim, 0.5));
+    for (int k = 0; k < 3 && !step.last(); ++k)
+      step = env.step(std::vector<double>(env.spec().action_dim, 0.5));
   } catch (const std::invalid_argument&) {
   } catch (const std::runtime_error&) {
   }

@@ -254,9 +254,9 @@ int train(ros::NodeHandle& params, const ResolvedConfig& config) {
     training.push_back(std::make_unique<RosEnvironment>(name, waits, stop_requested, config.train.task,
                                                         config.train.action_repeat));
   }
-  auto evaluation = std::make_unique<RosEnvironment>(params.param<std::string>("eval_simulator", "sim_eval"),
-                                                     waits, stop_requested, config.train.task,
-                                                     config.train.action_repeat);
+  auto evaluation =
+      std::make_unique<RosEnvironment>(params.param<std::string>("eval_simulator", "sim_eval"), waits,
+                                       stop_requested, config.train.task, config.train.action_repeat);
   Trainer trainer(config, std::move(training), std::move(evaluation));
   ros::Publisher progress_pub = params.advertise<rltsc_msgs::TrainingProgress>("progress", 10);
   ros::Publisher eval_pub = params.advertise<rltsc_msgs::EvaluationResult>("evaluation", 10, true);

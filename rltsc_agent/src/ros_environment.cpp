@@ -1,7 +1,5 @@
 #include "rltsc_agent/ros_environment.h"
 
-#include "rltsc_sim/task_file.h"
-
 #include <rltsc_msgs/GetSpec.h>
 #include <rltsc_msgs/LoadTask.h>
 #include <rltsc_msgs/Reset.h>
@@ -15,6 +13,7 @@
 #include <thread>
 
 #include "rltsc_sim/ros_conversions.h"
+#include "rltsc_sim/task_file.h"
 
 namespace rltsc_agent {
 namespace {

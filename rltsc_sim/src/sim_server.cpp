@@ -1,13 +1,11 @@
 #include "rltsc_sim/sim_server.h"
 
+#include <ros/console.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <filesystem>
 #include <fstream>
-
-#include <ros/console.h>
-
-#include <algorithm>
 #include <limits>
 
 #include "rltsc_sim/quote_input.h"
@@ -161,7 +159,8 @@ TaskInfo SimServer::received_task(const rltsc_msgs::LoadTask::Request& req) {
     fs::create_directories(dir);
     model_path = (dir / ("task_" + std::to_string(++received_models_) + ".mjb")).string();
     std::ofstream out(model_path, std::ios::binary);
-    out.write(reinterpret_cast<const char*>(req.model_mjb.data()), static_cast<std::streamsize>(req.model_mjb.size()));
+    out.write(reinterpret_cast<const char*>(req.model_mjb.data()),
+              static_cast<std::streamsize>(req.model_mjb.size()));
     out.close();  // MuJoCo reads it next
     if (!out) throw std::runtime_error("cannot write the received model to '" + model_path + "'");
   }

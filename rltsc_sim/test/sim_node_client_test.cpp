@@ -11,9 +11,9 @@
 
 #include "rltsc_msgs/GetSpec.h"
 #include "rltsc_msgs/LoadTask.h"
-#include "rltsc_sim/task_file.h"
 #include "rltsc_msgs/Reset.h"
 #include "rltsc_msgs/Step.h"
+#include "rltsc_sim/task_file.h"
 
 namespace {
 
@@ -208,7 +208,8 @@ TEST(SimNode, ATaskFileSentWholeLoadsWhereItsFilesAreNot) {
   no_model = call("sim/load_task", no_model);
   EXPECT_FALSE(no_model.response.success);
   EXPECT_NE(no_model.response.message.find("key 'model'"), std::string::npos) << no_model.response.message;
-  EXPECT_NE(no_model.response.message.find("still serving arm_reach"), std::string::npos) << no_model.response.message;
+  EXPECT_NE(no_model.response.message.find("still serving arm_reach"), std::string::npos)
+      << no_model.response.message;
 
   rltsc_msgs::LoadTask bad = load;
   bad.request.task_file_text = text + "rewrd: 1\n";

@@ -12,7 +12,6 @@
 #include <map>
 
 #include "rltsc_sim/task_file.h"
-
 #include "rltsc_tools/recording.h"
 #include "rltsc_tools/resimulation.h"
 

@@ -359,7 +359,8 @@ ResolvedConfig resolve_config(const std::string& config_dir, const std::vector<s
   if (config.train.action_repeat == 0) {
     config.train.action_repeat = task.default_action_repeat;
   }
-  if (!task.file.empty()) config.train.task = std::filesystem::absolute(task.file).lexically_normal().string();
+  if (!task.file.empty())
+    config.train.task = std::filesystem::absolute(task.file).lexically_normal().string();
   config.train.task_digest = task.digest;
   if (config.train.command_scale.empty()) config.train.command_scale = numbers_to_text(task.command_scale);
   if (config.train.command_offset.empty()) config.train.command_offset = numbers_to_text(task.command_offset);
@@ -409,8 +410,9 @@ void check_task_file_unchanged(const TrainConfig& train, const std::string& chec
   }
   if (!train.task_digest.empty() && now.digest != train.task_digest) {
     throw std::runtime_error("checkpoint '" + checkpoint + "' was trained on task file '" + train.task +
-                             "' with digest " + train.task_digest + "; the file, its MJCF or an asset has changed " +
-                             "since (digest now " + now.digest + "), so its policy is not for this task. Restore " +
+                             "' with digest " + train.task_digest +
+                             "; the file, its MJCF or an asset has changed " + "since (digest now " +
+                             now.digest + "), so its policy is not for this task. Restore " +
                              "the file (the run folder keeps its text as task.yaml) or train anew");
   }
 }

@@ -70,18 +70,19 @@ void DeployedPolicy::resolve_command_map(const TrainConfig& trained) {
     std::vector<double> values = numbers_from_text(text, std::string("the checkpoint's ") + key);
     if (values.empty()) values.assign(dim, identity);
     if (values.size() != dim)
-      throw std::invalid_argument(std::string("the checkpoint's ") + key + " has " + std::to_string(values.size()) +
-                                  " values; the task has " + std::to_string(dim) + " action dimensions");
+      throw std::invalid_argument(std::string("the checkpoint's ") + key + " has " +
+                                  std::to_string(values.size()) + " values; the task has " +
+                                  std::to_string(dim) + " action dimensions");
     return values;
   };
   command_scale_ = trained_values(trained.command_scale, "command_scale", 1.0);
   command_offset_ = trained_values(trained.command_offset, "command_offset", 0.0);
   auto check_given = [&](const std::vector<double>& given, const std::vector<double>& own, const char* key) {
     if (!given.empty() && given != own)
-      throw std::invalid_argument(std::string("~") + key + " [" + numbers_to_text(given) +
-                                  "] is not the mapping this checkpoint was trained with [" + numbers_to_text(own) +
-                                  "]: set it in the task file (command:) or at training (" + key +
-                                  "=...) and train again");
+      throw std::invalid_argument(
+          std::string("~") + key + " [" + numbers_to_text(given) +
+          "] is not the mapping this checkpoint was trained with [" + numbers_to_text(own) +
+          "]: set it in the task file (command:) or at training (" + key + "=...) and train again");
   };
   check_given(config_.command_scale, command_scale_, "command_scale");
   check_given(config_.command_offset, command_offset_, "command_offset");
@@ -96,7 +97,8 @@ void DeployedPolicy::resolve_command_map(const TrainConfig& trained) {
 std::vector<double> DeployedPolicy::to_command(const std::vector<double>& action) const {
   std::vector<double> command(action.size());
   for (std::size_t k = 0; k < action.size(); ++k)
-    command[k] = action[k] == zero_command_action_[k] ? 0.0 : command_offset_[k] + command_scale_[k] * action[k];
+    command[k] =
+        action[k] == zero_command_action_[k] ? 0.0 : command_offset_[k] + command_scale_[k] * action[k];
   return command;
 }
 

@@ -254,7 +254,8 @@ bool Trainer::open_run() {
     // The file's text as trained on: the user's copy may change later.
     std::ofstream task_copy(dir + "/task.yaml");
     task_copy << rltsc_sim::load_task_file(config_.train.task).file_text;
-    if (!task_copy) throw std::runtime_error("writing '" + dir + "/task.yaml' failed (disk full or not writable)");
+    if (!task_copy)
+      throw std::runtime_error("writing '" + dir + "/task.yaml' failed (disk full or not writable)");
   }
   std::printf("resolved config:\n%s", yaml.c_str());
   if (config_.agent.pixels()) std::printf("encoders: %s\n", encoder_precision(config_.agent).c_str());

@@ -4,7 +4,6 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
-
 #include <cmath>
 #include <filesystem>
 
@@ -305,7 +304,8 @@ TEST(DeployedPolicy, CommandsAreInTheRobotsUnitsTheCheckpointRecords) {
   const PolicyDecision first = policy.act(3.1);
   ASSERT_EQ(first.status, PolicyStatus::kActing);
   // From the stop (the action -0.25 commands 0) at most 0.1 further.
-  const double wanted = reference->act(torch::tensor(std::vector<float>(state.begin(), state.end())), true)[0];
+  const double wanted =
+      reference->act(torch::tensor(std::vector<float>(state.begin(), state.end())), true)[0];
   const double expected_action = std::clamp(wanted, -0.25 - 0.1, -0.25 + 0.1);
   EXPECT_DOUBLE_EQ(first.action[0], expected_action);
   EXPECT_DOUBLE_EQ(first.command[0], 0.5 + 2 * expected_action);
@@ -321,7 +321,8 @@ TEST(DeployedPolicy, CommandsAreInTheRobotsUnitsTheCheckpointRecords) {
     DeployedPolicy other(run, config);
     FAIL() << "a ~command_scale other than the checkpoint's was taken";
   } catch (const std::invalid_argument& error) {
-    EXPECT_NE(std::string(error.what()).find("not the mapping this checkpoint was trained with [2]"), std::string::npos)
+    EXPECT_NE(std::string(error.what()).find("not the mapping this checkpoint was trained with [2]"),
+              std::string::npos)
         << error.what();
   }
   // A checkpoint without a mapping commands the action itself.

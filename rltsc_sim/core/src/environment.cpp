@@ -74,13 +74,16 @@ Environment::Environment(EnvironmentConfig config)
   // A task file's model is its own; a registered task's is in the MJCF folder.
   std::string path = config_.mjcf_path;
   if (path.empty()) path = info_.mjcf_path;
-  if (path.empty()) path = (config_.mjcf_dir.empty() ? default_mjcf_dir() : config_.mjcf_dir) + "/" + info_.mjcf_file;
+  if (path.empty())
+    path = (config_.mjcf_dir.empty() ? default_mjcf_dir() : config_.mjcf_dir) + "/" + info_.mjcf_file;
   physics_ = std::make_unique<Physics>(path);
   task_ = info_.make(*physics_);
   // The resolved camera and size, so that config() says what is rendered.
   if (config_.camera.empty()) config_.camera = info_.camera.empty() ? "0" : info_.camera;
-  if (config_.image_width == 0) config_.image_width = info_.image_width > 0 ? info_.image_width : kDefaultImageSide;
-  if (config_.image_height == 0) config_.image_height = info_.image_height > 0 ? info_.image_height : kDefaultImageSide;
+  if (config_.image_width == 0)
+    config_.image_width = info_.image_width > 0 ? info_.image_width : kDefaultImageSide;
+  if (config_.image_height == 0)
+    config_.image_height = info_.image_height > 0 ? info_.image_height : kDefaultImageSide;
   // A model with a joint more or less loads, but its state would not be the
   // task's: learners and checkpoints are sized by state_dim.
   const std::size_t state_size = task_->state_observation(*physics_).size();
@@ -166,7 +169,8 @@ TimeStep Environment::step(const std::vector<double>& action) {
   }
   double reward = 0;
   bool terminated = false;
-  for (int k = 0; k < spec_.action_repeat && control_step_ < info_.episode_control_steps && !terminated; ++k) {
+  for (int k = 0; k < spec_.action_repeat && control_step_ < info_.episode_control_steps && !terminated;
+       ++k) {
     physics_->step(substeps_);
     reward += task_->reward(*physics_);
     ++control_step_;
@@ -175,7 +179,8 @@ TimeStep Environment::step(const std::vector<double>& action) {
   ++step_index_;
   const bool last = terminated || control_step_ >= info_.episode_control_steps;
   if (last) episode_running_ = false;
-  TimeStep time_step = make_time_step(last ? StepType::kLast : StepType::kMid, reward, terminated ? 0.0 : 1.0);
+  TimeStep time_step =
+      make_time_step(last ? StepType::kLast : StepType::kMid, reward, terminated ? 0.0 : 1.0);
   if (config_.render) {
     frames_.pop_front();
     frames_.push_back(time_step.frame);

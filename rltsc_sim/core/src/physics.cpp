@@ -68,9 +68,11 @@ Physics::Physics(const std::string& mjcf_path) : path_(mjcf_path) {
   char error[1000] = "";
   // A compiled model (.mjb, what a remote load_task sends) or MJCF/URDF.
   const bool compiled = mjcf_path.size() > 4 && mjcf_path.compare(mjcf_path.size() - 4, 4, ".mjb") == 0;
-  model_ = compiled ? mj_loadModel(mjcf_path.c_str(), nullptr) : mj_loadXML(mjcf_path.c_str(), nullptr, error, sizeof(error));
+  model_ = compiled ? mj_loadModel(mjcf_path.c_str(), nullptr)
+                    : mj_loadXML(mjcf_path.c_str(), nullptr, error, sizeof(error));
   if (!model_) {
-    throw std::runtime_error("cannot load " + std::string(compiled ? "compiled model" : "MJCF") + " '" + mjcf_path +
+    throw std::runtime_error("cannot load " + std::string(compiled ? "compiled model" : "MJCF") + " '" +
+                             mjcf_path +
                              "': " + (compiled ? "not a model of this MuJoCo version, or corrupt" : error));
   }
   if (const std::string oversized = oversized_part(model_); !oversized.empty()) {

@@ -3,14 +3,13 @@
 // kind of bad file is refused with a message naming the file and key.
 
 #include <gtest/gtest.h>
+#include <unistd.h>
 
 #include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <iterator>
 #include <random>
-
-#include <unistd.h>
 
 #include "rltsc_sim/environment.h"
 #include "rltsc_sim/task_file.h"
@@ -168,14 +167,16 @@ TEST_F(TaskFileFolder, ActionsMapOntoTheActuatorsCtrlrange) {
   EXPECT_EQ(env.spec().action_low, std::vector<double>{-1.0});
   EXPECT_EQ(env.spec().action_high, std::vector<double>{1.0});
   env.reset(1);
-  for (const auto& [action, ctrl] : std::vector<std::pair<double, double>>{{-1, 0}, {0, 2}, {0.5, 3}, {1, 4}}) {
+  for (const auto& [action, ctrl] :
+       std::vector<std::pair<double, double>>{{-1, 0}, {0, 2}, {0.5, 3}, {1, 4}}) {
     env.step({action});
     EXPECT_DOUBLE_EQ(env.physics().data()->ctrl[0], ctrl) << "action " << action;
   }
 }
 
 TEST_F(TaskFileFolder, ActuatorRangeOverridesTheModels) {
-  Environment env(state_only(slider_task(std::string(kSliderBody) + "actuators: [{name: push, range: [1, 2]}]\n")));
+  Environment env(
+      state_only(slider_task(std::string(kSliderBody) + "actuators: [{name: push, range: [1, 2]}]\n")));
   env.reset(1);
   env.step({-1});
   EXPECT_DOUBLE_EQ(env.physics().data()->ctrl[0], 1.0);
@@ -185,7 +186,8 @@ TEST_F(TaskFileFolder, ActuatorRangeOverridesTheModels) {
 
 TEST_F(TaskFileFolder, EpisodeLengthAndActionRepeatSetTheEpisode) {
   // 10 control steps at repeat 3: agent steps of 3, 3, 3 and 1.
-  Environment env(state_only(slider_task(std::string(kSliderBody) + "episode_length: 10\naction_repeat: 3\n")));
+  Environment env(
+      state_only(slider_task(std::string(kSliderBody) + "episode_length: 10\naction_repeat: 3\n")));
   EXPECT_EQ(env.spec().episode_agent_steps, 4);
   TimeStep step = env.reset(1);
   int steps = 0;
@@ -200,8 +202,8 @@ TEST_F(TaskFileFolder, EpisodeLengthAndActionRepeatSetTheEpisode) {
 
 TEST_F(TaskFileFolder, TerminationEndsTheEpisodeWithDiscountZero) {
   // The motor pushes the cart right at full force; it ends past x = 0.2.
-  Environment env(state_only(slider_task(std::string(kSliderBody) +
-                                         "termination: {of: {joint_position: slide}, above: 0.2}\n")));
+  Environment env(state_only(
+      slider_task(std::string(kSliderBody) + "termination: {of: {joint_position: slide}, above: 0.2}\n")));
   TimeStep step = env.reset(1);
   int steps = 0;
   while (!step.last() && steps < 1000) {
@@ -223,7 +225,8 @@ TEST_F(TaskFileFolder, RewardTermsMatchHandComputedValues) {
   const TaskInfo info = load_task_file(path);
   Physics physics(info.mjcf_path);
   const auto task = info.make(physics);
-  for (const auto& [x, expected] : std::vector<std::pair<double, double>>{{0.75, 1}, {0.25, 0.5}, {0, 0}, {1.25, 0.5}}) {
+  for (const auto& [x, expected] :
+       std::vector<std::pair<double, double>>{{0.75, 1}, {0.25, 0.5}, {0, 0}, {1.25, 0.5}}) {
     physics.set_joint_position(physics.joint_id("slide"), x);
     mj_forward(physics.model(), physics.data());
     EXPECT_NEAR(task->reward(physics), expected, 1e-12) << "x = " << x;
@@ -314,29 +317,40 @@ struct BadFile {
 
 TEST_F(TaskFileFolder, BadFilesAreRefusedNamingTheKeyAndProblem) {
   const std::vector<BadFile> cases = {
-      {"unknown top-level key", std::string(kSliderBody) + "rewrd: 1\n", "unknown key 'rewrd' (nearest: reward"},
-      {"unknown term", "observation: [{joint_angles: [slide]}]\nreward: 1\n", "needs one of: joint_positions"},
+      {"unknown top-level key", std::string(kSliderBody) + "rewrd: 1\n",
+       "unknown key 'rewrd' (nearest: reward"},
+      {"unknown term", "observation: [{joint_angles: [slide]}]\nreward: 1\n",
+       "needs one of: joint_positions"},
       {"unknown joint", "observation: [{joint_positions: [slid]}]\nreward: 1\n",
        "key 'observation[0].joint_positions': the model has no joint named 'slid' (nearest: slide"},
-      {"wrong type", std::string(kSliderBody) + "action_repeat: four\n", "key 'action_repeat': 'four' is not a number"},
-      {"bounds low above high", "observation: [{joint_positions: [slide]}]\nreward: {tolerance: {of: 1, bounds: [2, 1]}}\n",
+      {"wrong type", std::string(kSliderBody) + "action_repeat: four\n",
+       "key 'action_repeat': 'four' is not a number"},
+      {"bounds low above high",
+       "observation: [{joint_positions: [slide]}]\nreward: {tolerance: {of: 1, bounds: [2, 1]}}\n",
        "key 'reward.tolerance.bounds': low 2 is above high 1"},
       {"empty observation", "observation: []\nreward: 1\n", "the state observation is empty"},
       {"missing reward", "observation: [{joint_positions: [slide]}]\n", "the key 'reward' is missing"},
       {"range of an unlimited joint",
-       std::string(kSliderBody) + "reset: [{joint_position: box_free, uniform: range}]\n", "ball or free joint"},
-      {"bad sigmoid", "observation: [{joint_positions: all}]\nreward: {tolerance: {of: 1, bounds: [0, 1], sigmoid: gauss}}\n",
+       std::string(kSliderBody) + "reset: [{joint_position: box_free, uniform: range}]\n",
+       "ball or free joint"},
+      {"bad sigmoid",
+       "observation: [{joint_positions: all}]\nreward: {tolerance: {of: 1, bounds: [0, 1], sigmoid: "
+       "gauss}}\n",
        "unknown sigmoid 'gauss' (nearest: gaussian"},
       {"value_at_margin out of range",
-       "observation: [{joint_positions: all}]\nreward: {tolerance: {of: 1, bounds: [0, 1], value_at_margin: 1.5}}\n",
+       "observation: [{joint_positions: all}]\nreward: {tolerance: {of: 1, bounds: [0, 1], value_at_margin: "
+       "1.5}}\n",
        "value_at_margin 1.5 is outside"},
       {"unknown camera", std::string(kSliderBody) + "camera: side\n", "no camera named 'side' (nearest: top"},
-      {"unplaceable body", std::string(kSliderBody) + "reset: [{place: cart, box: {low: [0,0,0], high: [1,1,1]}}]\n",
+      {"unplaceable body",
+       std::string(kSliderBody) + "reset: [{place: cart, box: {low: [0,0,0], high: [1,1,1]}}]\n",
        "neither a mocap body nor on a free joint"},
-      {"two distributions", std::string(kSliderBody) + "reset: [{joint_position: slide, uniform: [0, 1], value: 2}]\n",
+      {"two distributions",
+       std::string(kSliderBody) + "reset: [{joint_position: slide, uniform: [0, 1], value: 2}]\n",
        "has both 'uniform' and 'value'"},
       {"NaN", std::string(kSliderBody) + "episode_length: .nan\n", "NaN is not allowed"},
-      {"ambiguous name", "observation: [{heights: [cart]}]\nreward: 1\n", "names more than one kind of element"},
+      {"ambiguous name", "observation: [{heights: [cart]}]\nreward: 1\n",
+       "names more than one kind of element"},
   };
   for (const BadFile& c : cases) {
     const std::string message = error_of(slider_task(c.body));
@@ -382,11 +396,13 @@ TEST_F(TaskFileFolder, AUrdfBecomesAnMjcfThatATaskFileCanUse) {
   std::ifstream in(mjcf);
   std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
   ASSERT_NE(text.find("shoulder"), std::string::npos);
-  text.replace(text.rfind("</mujoco>"), 9,
-               "<actuator><motor name=\"shoulder\" joint=\"shoulder\" ctrlrange=\"-5 5\" ctrllimited=\"true\"/>"
-               "</actuator></mujoco>");
+  text.replace(
+      text.rfind("</mujoco>"), 9,
+      "<actuator><motor name=\"shoulder\" joint=\"shoulder\" ctrlrange=\"-5 5\" ctrllimited=\"true\"/>"
+      "</actuator></mujoco>");
   std::ofstream(mjcf) << text;
-  const TaskInfo info = load_task_file(write("two_links.yaml", "name: two_links\nmodel: two_links.xml\nsubsteps: 5\n"
+  const TaskInfo info = load_task_file(write("two_links.yaml",
+                                             "name: two_links\nmodel: two_links.xml\nsubsteps: 5\n"
                                              "observation: [{joint_positions: [shoulder]}]\n"
                                              "reward: {upright: body/arm}\n"));
   EXPECT_EQ(info.state_dim, 1);

@@ -54,7 +54,8 @@ int from_urdf(const std::string& urdf, const std::string& out) {
   const rltsc_sim::UrdfConversion found = rltsc_sim::from_urdf(urdf, out);
   std::printf("%s: %d bodies, %d joints, %d geoms, %d actuators, %d cameras\n", urdf.c_str(), found.bodies,
               found.joints, found.geoms, found.actuators, found.cameras);
-  std::printf("wrote %s; add <actuator> and <camera> elements before writing a task file over it\n", out.c_str());
+  std::printf("wrote %s; add <actuator> and <camera> elements before writing a task file over it\n",
+              out.c_str());
   return 0;
 }
 

@@ -11,7 +11,9 @@ namespace {
 class CartpoleEnergy : public rltsc_sim::Task {
  public:
   explicit CartpoleEnergy(const rltsc_sim::Physics& physics)
-      : slider_(physics.joint_id("slider")), hinge_(physics.joint_id("hinge_1")), pole_(physics.body_id("pole_1")) {}
+      : slider_(physics.joint_id("slider")),
+        hinge_(physics.joint_id("hinge_1")),
+        pole_(physics.body_id("pole_1")) {}
 
   void initialize_episode(rltsc_sim::Physics& physics, rltsc_sim::Random& random) const override {
     physics.set_joint_position(slider_, random.uniform(-0.1, 0.1));

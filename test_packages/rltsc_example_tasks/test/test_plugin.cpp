@@ -24,7 +24,8 @@ TEST(TaskPlugin, ATaskFileLoadsTheClassFromThisPackagesLibrary) {
   const rltsc_sim::TaskInfo info = rltsc_sim::load_task_file(kTaskFile);
   EXPECT_EQ(info.name, "cartpole_energy");
   EXPECT_EQ(info.state_dim, 5);
-  EXPECT_NE(rltsc_sim::describe_task(info).find("plugin: librltsc_example_tasks.so:CartpoleEnergy"), std::string::npos);
+  EXPECT_NE(rltsc_sim::describe_task(info).find("plugin: librltsc_example_tasks.so:CartpoleEnergy"),
+            std::string::npos);
 }
 
 TEST(TaskPlugin, TheClassesRewardAndResetRun) {

@@ -33,8 +33,8 @@ struct EnvironmentConfig {
   std::string task = "cartpole_swingup";  ///< a registered task name or a task file (.yaml)
   /// Control steps per agent step (rewards summed); 0 = the task's default.
   int action_repeat = 0;
-  int frame_stack = 3;       ///< frames kept by frame_stack()
-  bool render = true;        ///< false: no GL context, no pixels
+  int frame_stack = 3;   ///< frames kept by frame_stack()
+  bool render = true;    ///< false: no GL context, no pixels
   int image_width = 0;   ///< pixels; 0 = the task's (84 unless its file says)
   int image_height = 0;  ///< pixels; 0 = the task's (84 unless its file says)
   std::string camera;    ///< a camera name or index; "" = the task's (camera 0 unless its file says)
@@ -52,8 +52,8 @@ constexpr int kDefaultImageSide = 84;
 /// What the learner needs to size its networks.
 struct EnvironmentSpec {
   std::string task;
-  int action_dim = 0;                           ///< actions are in [action_low, action_high]
-  std::vector<std::string> actuator_names;      ///< per action dimension (MJCF names)
+  int action_dim = 0;                       ///< actions are in [action_low, action_high]
+  std::vector<std::string> actuator_names;  ///< per action dimension (MJCF names)
   /// -1 and 1: the agent acts in [-1, 1]; the task maps that onto each
   /// actuator's ctrlrange (Task::action_map).
   std::vector<double> action_low, action_high;

@@ -53,15 +53,15 @@ struct TaskInfo {
   int default_action_repeat;  ///< pixel-RL literature's action repeat
   int state_dim;              ///< length of state_observation()
   std::function<std::unique_ptr<Task>(const Physics&)> make;
-  int episode_control_steps = 1000;  ///< control steps before the time limit
-  std::string mjcf_path;  ///< the model's full path; "" = mjcf_file in the MJCF folder
-  std::string camera;     ///< the task's camera ("" = the config's)
+  int episode_control_steps = 1000;       ///< control steps before the time limit
+  std::string mjcf_path;                  ///< the model's full path; "" = mjcf_file in the MJCF folder
+  std::string camera;                     ///< the task's camera ("" = the config's)
   int image_width = 0, image_height = 0;  ///< the task's image size (0 = the config's)
-  int substeps = 0;       ///< physics steps per control step (0 = from the timesteps)
-  std::string file;       ///< the task file it was loaded from ("" = registered)
-  std::string file_text;  ///< that file's YAML
-  std::string digest;     ///< task_file_digest of the file, its MJCF and assets
-  std::string summary;    ///< the file's terms, as describe_task prints them
+  int substeps = 0;                       ///< physics steps per control step (0 = from the timesteps)
+  std::string file;                       ///< the task file it was loaded from ("" = registered)
+  std::string file_text;                  ///< that file's YAML
+  std::string digest;                     ///< task_file_digest of the file, its MJCF and assets
+  std::string summary;                    ///< the file's terms, as describe_task prints them
   /// The robot's command units: command = offset + scale * action per
   /// dimension, what a deployed policy publishes and the free-running
   /// simulator takes. Empty: the action itself, in [-1, 1].

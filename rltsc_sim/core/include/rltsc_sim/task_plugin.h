@@ -22,8 +22,8 @@
 /// against another version is refused, not called.
 #define RLTSC_TASK_PLUGIN_API_VERSION 1
 
-#define RLTSC_TASK_PLUGIN(CLASS)                                                              \
+#define RLTSC_TASK_PLUGIN(CLASS)                                                                   \
   extern "C" int rltsc_task_plugin_api_version_##CLASS() { return RLTSC_TASK_PLUGIN_API_VERSION; } \
-  extern "C" rltsc_sim::Task* rltsc_task_plugin_new_##CLASS(const rltsc_sim::Physics& physics) { \
-    return new CLASS(physics);                                                                 \
+  extern "C" rltsc_sim::Task* rltsc_task_plugin_new_##CLASS(const rltsc_sim::Physics& physics) {   \
+    return new CLASS(physics);                                                                     \
   }

@@ -34,13 +34,20 @@ std::string join(const std::vector<std::string>& names) {
 
 int count_of(const mjModel* m, mjtObj type) {
   switch (type) {
-    case mjOBJ_JOINT: return m->njnt;
-    case mjOBJ_BODY: return m->nbody;
-    case mjOBJ_SITE: return m->nsite;
-    case mjOBJ_GEOM: return m->ngeom;
-    case mjOBJ_SENSOR: return m->nsensor;
-    case mjOBJ_ACTUATOR: return m->nu;
-    default: return 0;
+    case mjOBJ_JOINT:
+      return m->njnt;
+    case mjOBJ_BODY:
+      return m->nbody;
+    case mjOBJ_SITE:
+      return m->nsite;
+    case mjOBJ_GEOM:
+      return m->ngeom;
+    case mjOBJ_SENSOR:
+      return m->nsensor;
+    case mjOBJ_ACTUATOR:
+      return m->nu;
+    default:
+      return 0;
   }
 }
 
@@ -76,7 +83,9 @@ Point find_point(const At& at, const Physics& physics) {
     const char* prefix;
     Point::Kind kind;
     mjtObj type;
-  } kinds[] = {{"body", Point::kBody, mjOBJ_BODY}, {"site", Point::kSite, mjOBJ_SITE}, {"geom", Point::kGeom, mjOBJ_GEOM}};
+  } kinds[] = {{"body", Point::kBody, mjOBJ_BODY},
+               {"site", Point::kSite, mjOBJ_SITE},
+               {"geom", Point::kGeom, mjOBJ_GEOM}};
   const auto slash = text.find('/');
   if (slash != std::string::npos) {
     const std::string prefix = text.substr(0, slash), name = text.substr(slash + 1);
@@ -91,21 +100,26 @@ Point find_point(const At& at, const Physics& physics) {
   for (const auto& k : kinds) {
     const int id = mj_name2id(physics.model(), k.type, text.c_str());
     if (id >= 0) found.push_back({k.kind, id, std::string(k.prefix) + "/" + text});
-    for (const std::string& name : names_of(physics.model(), k.type)) all.push_back(std::string(k.prefix) + "/" + name);
+    for (const std::string& name : names_of(physics.model(), k.type))
+      all.push_back(std::string(k.prefix) + "/" + name);
   }
   if (found.size() == 1) return found[0];
   if (found.empty())
-    at.fail("the model has no body, site or geom named " + quote_input(text) + " (nearest: " + nearest_names(text, all) + ")");
-  at.fail(quote_input(text) + " names more than one kind of element; write body/" + text + ", site/" + text + " or geom/" +
-          text);
+    at.fail("the model has no body, site or geom named " + quote_input(text) +
+            " (nearest: " + nearest_names(text, all) + ")");
+  at.fail(quote_input(text) + " names more than one kind of element; write body/" + text + ", site/" + text +
+          " or geom/" + text);
 }
 
 const double* position_of(const Physics& physics, const Point& p) {
   const mjData* d = physics.data();
   switch (p.kind) {
-    case Point::kBody: return d->xpos + 3 * p.id;
-    case Point::kSite: return d->site_xpos + 3 * p.id;
-    case Point::kGeom: return d->geom_xpos + 3 * p.id;
+    case Point::kBody:
+      return d->xpos + 3 * p.id;
+    case Point::kSite:
+      return d->site_xpos + 3 * p.id;
+    case Point::kGeom:
+      return d->geom_xpos + 3 * p.id;
   }
   return nullptr;
 }
@@ -113,9 +127,12 @@ const double* position_of(const Physics& physics, const Point& p) {
 const double* orientation_of(const Physics& physics, const Point& p) {
   const mjData* d = physics.data();
   switch (p.kind) {
-    case Point::kBody: return d->xmat + 9 * p.id;
-    case Point::kSite: return d->site_xmat + 9 * p.id;
-    case Point::kGeom: return d->geom_xmat + 9 * p.id;
+    case Point::kBody:
+      return d->xmat + 9 * p.id;
+    case Point::kSite:
+      return d->site_xmat + 9 * p.id;
+    case Point::kGeom:
+      return d->geom_xmat + 9 * p.id;
   }
   return nullptr;
 }
@@ -159,7 +176,8 @@ Frame read_frame(const At& at, const Physics& physics) {
 
 std::vector<int> read_joints(const At& at, const Physics& physics) {
   std::vector<int> joints;
-  for (const std::string& name : at.texts()) joints.push_back(find_named(at, physics, mjOBJ_JOINT, "joint", name));
+  for (const std::string& name : at.texts())
+    joints.push_back(find_named(at, physics, mjOBJ_JOINT, "joint", name));
   return joints;
 }
 
@@ -167,7 +185,8 @@ int single_dof_joint(const At& at, const Physics& physics, const std::string& na
   const int joint = find_named(at, physics, mjOBJ_JOINT, "joint", name);
   const int type = physics.model()->jnt_type[joint];
   if (type != mjJNT_HINGE && type != mjJNT_SLIDE)
-    at.fail("joint " + quote_input(name) + " is a ball or free joint; only hinge and slide joints have one position");
+    at.fail("joint " + quote_input(name) +
+            " is a ball or free joint; only hinge and slide joints have one position");
   return joint;
 }
 
@@ -179,8 +198,9 @@ int dof_width(int type) { return type == mjJNT_FREE ? 6 : type == mjJNT_BALL ? 3
 Sigmoid read_sigmoid(const At& at) {
   const std::string name = at.text();
   const std::pair<const char*, Sigmoid> sigmoids[] = {
-      {"gaussian", Sigmoid::kGaussian}, {"hyperbolic", Sigmoid::kHyperbolic}, {"long_tail", Sigmoid::kLongTail},
-      {"reciprocal", Sigmoid::kReciprocal}, {"cosine", Sigmoid::kCosine}, {"linear", Sigmoid::kLinear},
+      {"gaussian", Sigmoid::kGaussian},   {"hyperbolic", Sigmoid::kHyperbolic},
+      {"long_tail", Sigmoid::kLongTail},  {"reciprocal", Sigmoid::kReciprocal},
+      {"cosine", Sigmoid::kCosine},       {"linear", Sigmoid::kLinear},
       {"quadratic", Sigmoid::kQuadratic}, {"tanh_squared", Sigmoid::kTanhSquared}};
   std::vector<std::string> names;
   for (const auto& [text, sigmoid] : sigmoids) {
@@ -198,15 +218,18 @@ Term read_quantity(const At& at, const std::string& kind, const Physics& physics
     at.only_keys({kind.c_str()});
     const int joint = single_dof_joint(value, physics, value.text());
     if (kind == "joint_position")
-      return {[joint](const Physics& p) { return p.joint_position(joint); }, "joint_position(" + value.text() + ")"};
-    return {[joint](const Physics& p) { return p.joint_velocity(joint); }, "joint_velocity(" + value.text() + ")"};
+      return {[joint](const Physics& p) { return p.joint_position(joint); },
+              "joint_position(" + value.text() + ")"};
+    return {[joint](const Physics& p) { return p.joint_velocity(joint); },
+            "joint_velocity(" + value.text() + ")"};
   }
   if (kind == "distance") {
     at.only_keys({"distance"});
     value.only_keys({"from", "to", "axes"});
     const Point from = find_point(value["from"], physics), to = find_point(value["to"], physics);
     const std::vector<int> axes = value.has("axes") ? read_axes(value["axes"]) : std::vector<int>{0, 1, 2};
-    const std::string text = "distance(" + from.text + ", " + to.text + (value.has("axes") ? ", " + value["axes"].text() : "") + ")";
+    const std::string text = "distance(" + from.text + ", " + to.text +
+                             (value.has("axes") ? ", " + value["axes"].text() : "") + ")";
     return {[from, to, axes](const Physics& p) {
               const double* a = position_of(p, from);
               const double* b = position_of(p, to);
@@ -253,8 +276,8 @@ Term read_quantity(const At& at, const std::string& kind, const Physics& physics
     const int dim = physics.model()->sensor_dim[sensor];
     const int index = value.has("index") ? value["index"].integer(0, dim - 1) : 0;
     if (!value.has("index") && dim != 1)
-      value.fail("sensor " + quote_input(name) + " has " + std::to_string(dim) + " values; write {name: " + name +
-                 ", index: K}");
+      value.fail("sensor " + quote_input(name) + " has " + std::to_string(dim) +
+                 " values; write {name: " + name + ", index: K}");
     const int address = physics.model()->sensor_adr[sensor] + index;
     return {[address](const Physics& p) { return p.data()->sensordata[address]; },
             "sensor(" + name + (dim > 1 ? "[" + std::to_string(index) + "]" : "") + ")"};
@@ -262,7 +285,8 @@ Term read_quantity(const At& at, const std::string& kind, const Physics& physics
   if (kind == "control") {
     at.only_keys({"control"});
     const int actuator = find_named(value, physics, mjOBJ_ACTUATOR, "actuator", value.text());
-    return {[actuator](const Physics& p) { return p.data()->ctrl[actuator]; }, "control(" + value.text() + ")"};
+    return {[actuator](const Physics& p) { return p.data()->ctrl[actuator]; },
+            "control(" + value.text() + ")"};
   }
   // control_norm
   at.only_keys({"control_norm"});
@@ -278,7 +302,8 @@ Term read_quantity(const At& at, const std::string& kind, const Physics& physics
             for (int a : actuators) sum += p.data()->ctrl[a] * p.data()->ctrl[a];
             return std::sqrt(sum);
           },
-          "control_norm(" + (value.is_text() ? value.text() : std::to_string(actuators.size()) + " actuators") + ")"};
+          "control_norm(" +
+              (value.is_text() ? value.text() : std::to_string(actuators.size()) + " actuators") + ")"};
 }
 
 Term read_tolerance(const At& at, const Physics& physics) {
@@ -295,15 +320,16 @@ Term read_tolerance(const At& at, const Physics& physics) {
     sigmoid_value(1.0, sigmoid, value_at_margin);
   } catch (const std::invalid_argument&) {
     (at.has("value_at_margin") ? at["value_at_margin"] : at)
-        .fail("value_at_margin " + number_text(value_at_margin) + " is outside what this sigmoid admits ((0, 1); [0, 1) for "
+        .fail("value_at_margin " + number_text(value_at_margin) +
+              " is outside what this sigmoid admits ((0, 1); [0, 1) for "
               "cosine, linear and quadratic)");
   }
   const Scalar x = of.value;
   return {[x, bounds, margin, sigmoid, value_at_margin](const Physics& p) {
             return tolerance(x(p), bounds[0], bounds[1], margin, sigmoid, value_at_margin);
           },
-          "tolerance(" + of.text + ", bounds [" + number_text(bounds[0]) + ", " + number_text(bounds[1]) + "], margin " +
-              number_text(margin) + (at.has("sigmoid") ? ", " + at["sigmoid"].text() : "") +
+          "tolerance(" + of.text + ", bounds [" + number_text(bounds[0]) + ", " + number_text(bounds[1]) +
+              "], margin " + number_text(margin) + (at.has("sigmoid") ? ", " + at["sigmoid"].text() : "") +
               (at.has("value_at_margin") ? ", value_at_margin " + number_text(value_at_margin) : "") + ")"};
 }
 
@@ -319,8 +345,9 @@ Term read_expression(const At& at, const Physics& physics) {
     const double constant = at.number();
     return {[constant](const Physics&) { return constant; }, number_text(constant)};
   }
-  const std::string kind = at.which({"tolerance", "product", "sum", "affine", "joint_position", "joint_velocity",
-                                     "distance", "height", "coordinate", "upright", "sensor", "control", "control_norm"});
+  const std::string kind =
+      at.which({"tolerance", "product", "sum", "affine", "joint_position", "joint_velocity", "distance",
+                "height", "coordinate", "upright", "sensor", "control", "control_norm"});
   if (kind == "tolerance") {
     at.only_keys({"tolerance"});
     return read_tolerance(at["tolerance"], physics);
@@ -384,8 +411,8 @@ struct ObservationTerm {
 
 ObservationTerm read_observation_term(const At& at, const Physics& physics) {
   const mjModel* m = physics.model();
-  const std::string kind = at.which({"joint_positions", "joint_velocities", "positions", "offset", "orientations",
-                                     "heights", "sensors", "controls", "quantity"});
+  const std::string kind = at.which({"joint_positions", "joint_velocities", "positions", "offset",
+                                     "orientations", "heights", "sensors", "controls", "quantity"});
   at.only_keys({kind.c_str()});
   const At value = at[kind.c_str()];
   const bool all = value.is_text() && value.text() == "all";
@@ -425,25 +452,26 @@ ObservationTerm read_observation_term(const At& at, const Physics& physics) {
     std::string text = kind + ": ";
     for (const Point& point : points) text += point.text + " ";
     text += "in " + frame.point.text + " axes " + (value.has("axes") ? value["axes"].text() : "xyz");
-    return {[points, frame, axes, offset](const Physics& p, std::vector<double>& out) {
-              auto emit = [&](const double* world_vector) {
-                for (int axis : axes) out.push_back(frame.coordinate(p, world_vector, axis));
-              };
-              if (offset) {
-                const double* a = position_of(p, points[0]);
-                const double* b = position_of(p, points[1]);
-                const double v[3] = {b[0] - a[0], b[1] - a[1], b[2] - a[2]};
-                emit(v);
-                return;
-              }
-              const double* o = frame.world ? nullptr : position_of(p, frame.point);
-              for (const Point& point : points) {
-                const double* x = position_of(p, point);
-                const double v[3] = {x[0] - (o ? o[0] : 0.0), x[1] - (o ? o[1] : 0.0), x[2] - (o ? o[2] : 0.0)};
-                emit(v);
-              }
-            },
-            text};
+    return {
+        [points, frame, axes, offset](const Physics& p, std::vector<double>& out) {
+          auto emit = [&](const double* world_vector) {
+            for (int axis : axes) out.push_back(frame.coordinate(p, world_vector, axis));
+          };
+          if (offset) {
+            const double* a = position_of(p, points[0]);
+            const double* b = position_of(p, points[1]);
+            const double v[3] = {b[0] - a[0], b[1] - a[1], b[2] - a[2]};
+            emit(v);
+            return;
+          }
+          const double* o = frame.world ? nullptr : position_of(p, frame.point);
+          for (const Point& point : points) {
+            const double* x = position_of(p, point);
+            const double v[3] = {x[0] - (o ? o[0] : 0.0), x[1] - (o ? o[1] : 0.0), x[2] - (o ? o[2] : 0.0)};
+            emit(v);
+          }
+        },
+        text};
   }
   if (kind == "orientations") {
     value.only_keys({"of", "entries"});
@@ -461,7 +489,8 @@ ObservationTerm read_observation_term(const At& at, const Physics& physics) {
           if (entry == names[k]) index = k;
         }
         if (index < 0)
-          list.fail("unknown orientation entry " + quote_input(entry) + " (nearest: " + nearest_names(entry, all_names) + ")");
+          list.fail("unknown orientation entry " + quote_input(entry) +
+                    " (nearest: " + nearest_names(entry, all_names) + ")");
         entries.push_back(index);
       }
     }
@@ -471,7 +500,8 @@ ObservationTerm read_observation_term(const At& at, const Physics& physics) {
                 for (int e : entries) out.push_back(r[e]);
               }
             },
-            "orientations: " + std::to_string(points.size()) + " elements x " + std::to_string(entries.size()) + " entries"};
+            "orientations: " + std::to_string(points.size()) + " elements x " +
+                std::to_string(entries.size()) + " entries"};
   }
   if (kind == "heights") {
     std::vector<Point> points;
@@ -488,7 +518,8 @@ ObservationTerm read_observation_term(const At& at, const Physics& physics) {
       for (int i = 0; i < (sensors ? m->nsensordata : m->nu); ++i) addresses.push_back(i);
     } else {
       for (const std::string& name : value.texts()) {
-        const int id = find_named(value, physics, sensors ? mjOBJ_SENSOR : mjOBJ_ACTUATOR, sensors ? "sensor" : "actuator", name);
+        const int id = find_named(value, physics, sensors ? mjOBJ_SENSOR : mjOBJ_ACTUATOR,
+                                  sensors ? "sensor" : "actuator", name);
         const int start = sensors ? m->sensor_adr[id] : id;
         const int width = sensors ? m->sensor_dim[id] : 1;
         for (int k = 0; k < width; ++k) addresses.push_back(start + k);
@@ -502,7 +533,8 @@ ObservationTerm read_observation_term(const At& at, const Physics& physics) {
   }
   const Term quantity = read_expression(value, physics);
   const Scalar x = quantity.value;
-  return {[x](const Physics& p, std::vector<double>& out) { out.push_back(x(p)); }, "quantity: " + quantity.text};
+  return {[x](const Physics& p, std::vector<double>& out) { out.push_back(x(p)); },
+          "quantity: " + quantity.text};
 }
 
 // ---- resets ----
@@ -515,9 +547,12 @@ struct Draw {
   double a = 0, b = 0;
   double operator()(Random& random) const {
     switch (kind) {
-      case kUniform: return random.uniform(a, b);
-      case kNormal: return a + b * random.normal();
-      case kValue: return a;
+      case kUniform:
+        return random.uniform(a, b);
+      case kNormal:
+        return a + b * random.normal();
+      case kValue:
+        return a;
     }
     return a;
   }
@@ -543,7 +578,8 @@ Draw read_draw(const At& at, const char* kind_key, bool* over_range) {
       return draw;
     }
     const std::vector<double> bounds = value.numbers(2);
-    if (bounds[0] > bounds[1]) value.fail("low " + number_text(bounds[0]) + " is above high " + number_text(bounds[1]));
+    if (bounds[0] > bounds[1])
+      value.fail("low " + number_text(bounds[0]) + " is above high " + number_text(bounds[1]));
     draw.a = bounds[0];
     draw.b = bounds[1];
   } else if (kind == "normal") {
@@ -574,11 +610,13 @@ ResetStep read_joint_reset(const At& at, bool positions, const Physics& physics,
   } else {
     text = std::string(key) + " ";
     for (const std::string& name : target.texts()) {
-      const int joint = positions ? single_dof_joint(target, physics, name) : find_named(target, physics, mjOBJ_JOINT, "joint", name);
+      const int joint = positions ? single_dof_joint(target, physics, name)
+                                  : find_named(target, physics, mjOBJ_JOINT, "joint", name);
       Draw own = draw;
       if (over_range) {
         if (!m->jnt_limited[joint])
-          target.fail("joint " + quote_input(name) + " has no range (it is not limited); give uniform: [low, high]");
+          target.fail("joint " + quote_input(name) +
+                      " has no range (it is not limited); give uniform: [low, high]");
         own.a = m->jnt_range[2 * joint];
         own.b = m->jnt_range[2 * joint + 1];
       }
@@ -616,7 +654,9 @@ ResetStep read_place(const At& at, const Physics& physics, std::string& text) {
     for (int j = 0; j < m->njnt; ++j) {
       if (m->jnt_bodyid[j] == body && m->jnt_type[j] == mjJNT_FREE) free_qpos = m->jnt_qposadr[j];
     }
-    if (free_qpos < 0) name_at.fail("body " + quote_input(name) + " is neither a mocap body nor on a free joint, so it cannot be placed");
+    if (free_qpos < 0)
+      name_at.fail("body " + quote_input(name) +
+                   " is neither a mocap body nor on a free joint, so it cannot be placed");
   }
   auto position = [mocap, free_qpos](Physics& p) {
     return mocap >= 0 ? p.data()->mocap_pos + 3 * mocap : p.data()->qpos + free_qpos;
@@ -626,7 +666,8 @@ ResetStep read_place(const At& at, const Physics& physics, std::string& text) {
     spec.only_keys({"low", "high"});
     const std::vector<double> low = spec["low"].numbers(3), high = spec["high"].numbers(3);
     for (int i = 0; i < 3; ++i) {
-      if (low[i] > high[i]) spec.fail("low[" + std::to_string(i) + "] is above high[" + std::to_string(i) + "]");
+      if (low[i] > high[i])
+        spec.fail("low[" + std::to_string(i) + "] is above high[" + std::to_string(i) + "]");
     }
     text = "place " + name + " in a box (x, then y, then z uniform)";
     return [position, low, high](Physics& p, Random& random) {
@@ -647,9 +688,11 @@ ResetStep read_place(const At& at, const Physics& physics, std::string& text) {
         if (one.size() != 1) spec["axes"].fail("each axis is one of x, y, z");
         axes.push_back(one[0]);
       }
-      if (axes.size() != 2 || axes[0] == axes[1]) spec["axes"].fail("must be two different axes, e.g. [x, y]");
+      if (axes.size() != 2 || axes[0] == axes[1])
+        spec["axes"].fail("must be two different axes, e.g. [x, y]");
     }
-    const std::vector<double> center = spec.has("center") ? spec["center"].numbers(2) : std::vector<double>{0, 0};
+    const std::vector<double> center =
+        spec.has("center") ? spec["center"].numbers(2) : std::vector<double>{0, 0};
     text = "place " + name + " in polar coordinates (angle uniform[" + number_text(angle.first) + ", " +
            number_text(angle.second) + "], then radius uniform[" + number_text(radius.first) + ", " +
            number_text(radius.second) + "])";
@@ -666,7 +709,8 @@ ResetStep read_place(const At& at, const Physics& physics, std::string& text) {
   const auto azimuth = read_interval(spec["azimuth"]);
   const auto elevation = read_interval(spec["elevation"]);
   const auto radius = read_interval(spec["radius"]);
-  const std::vector<double> center = spec.has("center") ? spec["center"].numbers(3) : std::vector<double>{0, 0, 0};
+  const std::vector<double> center =
+      spec.has("center") ? spec["center"].numbers(3) : std::vector<double>{0, 0, 0};
   text = "place " + name + " in spherical coordinates (azimuth, elevation, radius uniform)";
   return [position, azimuth, elevation, radius, center](Physics& p, Random& random) {
     const double az = random.uniform(azimuth.first, azimuth.second);
@@ -747,19 +791,23 @@ Task::ActionMap read_actuators(const At& root, const Physics& physics, std::stri
       const auto range = read_interval(*range_at);
       if (range.first == range.second) range_at->fail("an empty range leaves the action no effect");
       if (limited && (range.first < low || range.second > high))
-        range_at->fail("range leaves the actuator's ctrlrange [" + number_text(low) + ", " + number_text(high) + "]");
+        range_at->fail("range leaves the actuator's ctrlrange [" + number_text(low) + ", " +
+                       number_text(high) + "]");
       low = range.first;
       high = range.second;
     }
     for (int seen : map.actuators) {
-      if (seen == actuator) root["actuators"].fail("names actuator '" + std::string(mj_id2name(m, mjOBJ_ACTUATOR, actuator)) + "' twice");
+      if (seen == actuator)
+        root["actuators"].fail("names actuator '" + std::string(mj_id2name(m, mjOBJ_ACTUATOR, actuator)) +
+                               "' twice");
     }
     map.actuators.push_back(actuator);
     map.offset.push_back((low + high) / 2);
     map.scale.push_back((high - low) / 2);
     const char* name = mj_id2name(m, mjOBJ_ACTUATOR, actuator);
-    text += "  " + std::to_string(map.actuators.size() - 1) + ": " + (name ? name : "#" + std::to_string(actuator)) +
-            " ctrl in [" + number_text(low) + ", " + number_text(high) + "]\n";
+    text += "  " + std::to_string(map.actuators.size() - 1) + ": " +
+            (name ? name : "#" + std::to_string(actuator)) + " ctrl in [" + number_text(low) + ", " +
+            number_text(high) + "]\n";
   };
   if (!root.has("actuators") || (root["actuators"].is_text() && root["actuators"].text() == "all")) {
     for (int a = 0; a < m->nu; ++a) add(a, nullptr);

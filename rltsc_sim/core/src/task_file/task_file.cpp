@@ -4,6 +4,10 @@
 
 #include "rltsc_sim/task_file.h"
 
+#include <dlfcn.h>
+#include <mujoco/mujoco.h>
+#include <unistd.h>
+
 #include <cmath>
 #include <cstdint>
 #include <cstdio>
@@ -12,10 +16,6 @@
 #include <fstream>
 #include <iterator>
 #include <regex>
-
-#include <dlfcn.h>
-#include <unistd.h>
-#include <mujoco/mujoco.h>
 #include <sstream>
 
 #include "rltsc_sim/physics.h"
@@ -38,11 +38,13 @@ constexpr int kMaxSubsteps = 10000;
 
 std::string read_whole_file(const std::string& path, std::uintmax_t limit, const char* what) {
   std::error_code error;
-  if (!fs::exists(path, error)) throw TaskFileError(std::string(what) + " " + task_file::file_label(path) + " does not exist");
+  if (!fs::exists(path, error))
+    throw TaskFileError(std::string(what) + " " + task_file::file_label(path) + " does not exist");
   if (!fs::is_regular_file(path, error))
     throw TaskFileError(std::string(what) + " " + task_file::file_label(path) + " is not a regular file");
   if (fs::file_size(path, error) > limit)
-    throw TaskFileError(std::string(what) + " " + task_file::file_label(path) + " is over " + std::to_string(limit >> 10) + " KiB");
+    throw TaskFileError(std::string(what) + " " + task_file::file_label(path) + " is over " +
+                        std::to_string(limit >> 10) + " KiB");
   std::ifstream in(path, std::ios::binary);
   if (!in) throw TaskFileError(std::string(what) + " " + task_file::file_label(path) + " cannot be read");
   std::ostringstream bytes;
@@ -63,7 +65,8 @@ std::string resolve_model_path(const At& at, const std::string& base_dir) {
       at.fail(quote_input(model) + " is not package://PACKAGE/FOLDER/FILE");
     const std::string package = rest.substr(0, slash);
     const std::string folder = rest.substr(slash + 1, second - slash - 1);
-    const char* env = package == "rltsc_sim" && folder == "mjcf" ? "RLTSC_MJCF_DIR" : "RLTSC_TASK_PACKAGE_DIR";
+    const char* env =
+        package == "rltsc_sim" && folder == "mjcf" ? "RLTSC_MJCF_DIR" : "RLTSC_TASK_PACKAGE_DIR";
     try {
       return find_share_dir(package, folder, env) + "/" + rest.substr(second + 1);
     } catch (const std::runtime_error& error) {
@@ -147,15 +150,17 @@ PluginFactory load_plugin(const At& at, const std::string& base_dir) {
             (errors.empty() ? " (not found; searched:" + searched + ")" : ":" + errors));
   }
   using Version = int (*)();
-  const auto version = reinterpret_cast<Version>(dlsym(handle, ("rltsc_task_plugin_api_version_" + class_name).c_str()));
-  const auto factory = reinterpret_cast<PluginFactory>(dlsym(handle, ("rltsc_task_plugin_new_" + class_name).c_str()));
+  const auto version =
+      reinterpret_cast<Version>(dlsym(handle, ("rltsc_task_plugin_api_version_" + class_name).c_str()));
+  const auto factory =
+      reinterpret_cast<PluginFactory>(dlsym(handle, ("rltsc_task_plugin_new_" + class_name).c_str()));
   if (!version || !factory)
     at.fail("plugin library " + quote_input(library) + " has no task class " + quote_input(class_name) +
             " (its source needs RLTSC_TASK_PLUGIN(" + class_name + "), rltsc_sim/task_plugin.h)");
   if (version() != RLTSC_TASK_PLUGIN_API_VERSION)
     at.fail("plugin class " + quote_input(class_name) + " was built against task plugin API " +
-            std::to_string(version()) + "; this rltsc_sim has " + std::to_string(RLTSC_TASK_PLUGIN_API_VERSION) +
-            ": rebuild it");
+            std::to_string(version()) + "; this rltsc_sim has " +
+            std::to_string(RLTSC_TASK_PLUGIN_API_VERSION) + ": rebuild it");
   return factory;
 }
 
@@ -171,14 +176,16 @@ void read_command_map(const At& root, const Task::ActionMap& actions, TaskInfo& 
   } else {
     command.only_keys({"scale", "offset"});
     info.command_scale = command.has("scale") ? command["scale"].numbers(dim) : std::vector<double>(dim, 1.0);
-    info.command_offset = command.has("offset") ? command["offset"].numbers(dim) : std::vector<double>(dim, 0.0);
+    info.command_offset =
+        command.has("offset") ? command["offset"].numbers(dim) : std::vector<double>(dim, 0.0);
     for (double scale : info.command_scale) {
       if (scale == 0) command["scale"].fail("a scale of 0 makes every action the same command");
     }
   }
   std::ostringstream text;
   text << "commands (robot units): offset + scale * action:";
-  for (std::size_t k = 0; k < dim; ++k) text << " [" << info.command_offset[k] << " + " << info.command_scale[k] << " a]";
+  for (std::size_t k = 0; k < dim; ++k)
+    text << " [" << info.command_offset[k] << " + " << info.command_scale[k] << " a]";
   info.summary += text.str() + "\n";
 }
 
@@ -200,26 +207,28 @@ std::string task_file_digest(const std::string& yaml_text, const mjModel* model)
   return digest_text(fnv1a(std::string(bytes.begin(), bytes.end()), hash));
 }
 
-TaskInfo load_task_text(const std::string& yaml_text, const std::string& file_label, const std::string& base_dir,
-                        const std::string& model_path) {
+TaskInfo load_task_text(const std::string& yaml_text, const std::string& file_label,
+                        const std::string& base_dir, const std::string& model_path) {
   YAML::Node root_node;
   try {
     root_node = YAML::Load(yaml_text);
   } catch (const YAML::Exception& error) {
     // yaml-cpp's mark is 0-based; its message repeats it, so say it once.
-    throw TaskFileError("task file " + task_file::file_label(file_label) + ", line " + std::to_string(error.mark.line + 1) +
-                        ", column " + std::to_string(error.mark.column + 1) + ": not valid YAML: " + error.msg);
+    throw TaskFileError("task file " + task_file::file_label(file_label) + ", line " +
+                        std::to_string(error.mark.line + 1) + ", column " +
+                        std::to_string(error.mark.column + 1) + ": not valid YAML: " + error.msg);
   }
   const At root(root_node, "", &file_label);
   if (!root.is_map()) root.fail("a task file is a map (name:, model:, observation:, reward:, ...)");
-  root.only_keys({"name", "description", "model", "control_timestep", "substeps", "action_repeat", "episode_length",
-                  "camera", "actuators", "command", "observation", "reward", "termination", "reset", "settle",
-                  "success", "plugin"});
+  root.only_keys({"name", "description", "model", "control_timestep", "substeps", "action_repeat",
+                  "episode_length", "camera", "actuators", "command", "observation", "reward", "termination",
+                  "reset", "settle", "success", "plugin"});
   TaskInfo info;
   info.name = root["name"].text();
   // The name becomes run folders and file names.
   if (!std::regex_match(info.name, std::regex("[A-Za-z0-9_][A-Za-z0-9_.-]{0,63}")))
-    root["name"].fail(quote_input(info.name) + " is not a name of letters, digits, '_', '.' or '-' (at most 64)");
+    root["name"].fail(quote_input(info.name) +
+                      " is not a name of letters, digits, '_', '.' or '-' (at most 64)");
   info.mjcf_path = model_path.empty() ? resolve_model_path(root["model"], base_dir) : model_path;
   info.mjcf_file = fs::path(info.mjcf_path).filename().string();
   std::unique_ptr<Physics> physics;
@@ -241,7 +250,8 @@ TaskInfo load_task_text(const std::string& yaml_text, const std::string& file_la
                                     std::to_string(timestep) + " s");
     if (info.substeps > 0 && info.substeps != rounded)
       root["substeps"].fail(std::to_string(info.substeps) + " substeps of " + std::to_string(timestep) +
-                            " s do not make the control timestep " + std::to_string(info.control_timestep) + " s");
+                            " s do not make the control timestep " + std::to_string(info.control_timestep) +
+                            " s");
   } else if (info.substeps > 0) {
     info.control_timestep = info.substeps * timestep;
   } else {
@@ -270,7 +280,8 @@ TaskInfo load_task_text(const std::string& yaml_text, const std::string& file_la
   std::unique_ptr<Task> task;
   if (root.has("plugin")) {
     for (const char* own : {"observation", "reward", "termination", "reset", "settle", "actuators"}) {
-      if (root.has(own)) root[own].fail("a plugin task's " + std::string(own) + " is its class's own: remove this key");
+      if (root.has(own))
+        root[own].fail("a plugin task's " + std::string(own) + " is its class's own: remove this key");
     }
     const PluginFactory factory = load_plugin(root["plugin"], base_dir);
     info.make = [factory](const Physics& model) { return std::unique_ptr<Task>(factory(model)); };
@@ -279,7 +290,8 @@ TaskInfo load_task_text(const std::string& yaml_text, const std::string& file_la
     } catch (const std::exception& error) {
       root["plugin"].fail(std::string("the class's constructor failed: ") + error.what());
     }
-    info.summary = "plugin: " + root["plugin"].text() + " (reset, reward, observation and termination are its own)\n";
+    info.summary =
+        "plugin: " + root["plugin"].text() + " (reset, reward, observation and termination are its own)\n";
   } else {
     task = task_file::build_file_task(root, *physics, &info.summary);
   }
@@ -313,7 +325,8 @@ std::vector<std::uint8_t> compiled_model(const TaskInfo& info) {
 
 UrdfConversion from_urdf(const std::string& urdf, const std::string& mjcf_out) {
   std::error_code exists_error;
-  if (!fs::is_regular_file(urdf, exists_error)) throw std::runtime_error("URDF file '" + urdf + "' does not exist");
+  if (!fs::is_regular_file(urdf, exists_error))
+    throw std::runtime_error("URDF file '" + urdf + "' does not exist");
   char error[1000] = "";
   mjModel* model = mj_loadXML(urdf.c_str(), nullptr, error, sizeof(error));
   if (!model) throw std::runtime_error("MuJoCo cannot load '" + urdf + "': " + error);

@@ -22,7 +22,8 @@ std::string file_label(const std::string& file) {
 std::string At::where() const {
   std::string text = "task file " + file_label(*file_);
   const YAML::Mark mark = node_.Mark();
-  if (mark.line >= 0) text += ", line " + std::to_string(mark.line + 1) + ", column " + std::to_string(mark.column + 1);
+  if (mark.line >= 0)
+    text += ", line " + std::to_string(mark.line + 1) + ", column " + std::to_string(mark.column + 1);
   return text;
 }
 
@@ -84,7 +85,8 @@ double At::number(bool allow_infinite) const {
   if (!node_.IsScalar()) fail("must be a number");
   const std::string text = node_.Scalar();
   double value = NAN;
-  static const std::regex pi_form(R"(^\s*([+-]?)\s*(\d+(?:\.\d*)?|\.\d+)?\s*\*?\s*pi\s*(?:/\s*(\d+(?:\.\d*)?))?\s*$)");
+  static const std::regex pi_form(
+      R"(^\s*([+-]?)\s*(\d+(?:\.\d*)?|\.\d+)?\s*\*?\s*pi\s*(?:/\s*(\d+(?:\.\d*)?))?\s*$)");
   std::smatch match;
   if (std::regex_match(text, match, pi_form)) {
     value = M_PI;

@@ -15,7 +15,8 @@ namespace rltsc_sim::task_file {
 /// ("reward.product[1].tolerance.bounds") and the file's label.
 class At {
  public:
-  At(YAML::Node node, std::string key, const std::string* file) : node_(node), key_(std::move(key)), file_(file) {}
+  At(YAML::Node node, std::string key, const std::string* file)
+      : node_(node), key_(std::move(key)), file_(file) {}
 
   [[noreturn]] void fail(const std::string& problem) const;
 
