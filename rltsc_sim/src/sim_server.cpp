@@ -1,9 +1,13 @@
 #include "rltsc_sim/sim_server.h"
 
+#include <fcntl.h>
 #include <ros/console.h>
+#include <spawn.h>
+#include <sys/wait.h>
 #include <unistd.h>
 
 #include <algorithm>
+#include <cerrno>
 #include <filesystem>
 #include <fstream>
 #include <limits>
@@ -151,6 +155,36 @@ bool SimServer::reset(rltsc_msgs::Reset::Request& req, rltsc_msgs::Reset::Respon
   });
 }
 
+// MuJoCo trusts a compiled model's offsets: a corrupt one could crash the
+// process that loads it. It is loaded, forwarded and stepped first by
+// rltsc_task (beside this executable) in a process of its own.
+void SimServer::check_model_apart(const std::string& model_path) {
+  namespace fs = std::filesystem;
+  std::error_code error;
+  const fs::path tool = fs::read_symlink("/proc/self/exe", error).parent_path() / "rltsc_task";
+  if (error || !fs::exists(tool))
+    throw std::runtime_error("cannot check the received model: no rltsc_task beside this simulator");
+  const std::string tool_path = tool.string(), command = "check-model";
+  char* const argv[] = {const_cast<char*>(tool_path.c_str()), const_cast<char*>(command.c_str()),
+                        const_cast<char*>(model_path.c_str()), nullptr};
+  posix_spawn_file_actions_t quiet;
+  posix_spawn_file_actions_init(&quiet);
+  posix_spawn_file_actions_addopen(&quiet, 1, "/dev/null", O_WRONLY, 0);
+  posix_spawn_file_actions_addopen(&quiet, 2, "/dev/null", O_WRONLY, 0);
+  pid_t child = 0;
+  const int spawned = posix_spawn(&child, tool_path.c_str(), &quiet, nullptr, argv, environ);
+  posix_spawn_file_actions_destroy(&quiet);
+  if (spawned != 0) throw std::runtime_error("cannot check the received model: posix_spawn failed");
+  int status = 0;
+  while (waitpid(child, &status, 0) < 0 && errno == EINTR) {
+  }
+  if (WIFSIGNALED(status))
+    throw std::runtime_error("the received compiled model crashed MuJoCo (signal " +
+                             std::to_string(WTERMSIG(status)) + ") in a test process; not loaded");
+  if (!WIFEXITED(status) || WEXITSTATUS(status) != 0)
+    throw std::runtime_error("the received compiled model is not a model of this MuJoCo version, or corrupt");
+}
+
 TaskInfo SimServer::received_task(const rltsc_msgs::LoadTask::Request& req) {
   std::string model_path;
   if (!req.model_mjb.empty()) {
@@ -163,6 +197,7 @@ TaskInfo SimServer::received_task(const rltsc_msgs::LoadTask::Request& req) {
               static_cast<std::streamsize>(req.model_mjb.size()));
     out.close();  // MuJoCo reads it next
     if (!out) throw std::runtime_error("cannot write the received model to '" + model_path + "'");
+    check_model_apart(model_path);
   }
   const std::string base_dir = std::filesystem::path(req.task).parent_path().string();
   return load_task_text(req.task_file_text, req.task, base_dir, model_path);

@@ -106,13 +106,18 @@ class BadInputTest(unittest.TestCase):
         self.assertEqual(a, b)  # a huge seed reseeds like any other
 
     def test_load_task_with_empty_huge_and_missing_names(self):
-        self.refused(self.load_task("", "", 0), "unknown task ''")
+        self.refused(self.load_task(task="", mjcf_path="", action_repeat=0), "unknown task ''")
         huge = "x" * 1000000
-        self.refused(self.load_task(huge, "", 0), "unknown task 'xxxx", "1000000 characters")
-        self.refused(self.load_task("cartpole_swingup", "/nonexistent/model.xml", 0), "does not exist")
-        self.refused(self.load_task("cartpole_swingup", "/" + "y" * 100000, 0), "does not exist")
-        self.refused(self.load_task("cartpole_swingup", "", -3), "action_repeat")
-        self.refused(self.load_task("walker_walk\0", "", 0), "unknown task")
+        self.refused(self.load_task(task=huge), "unknown task 'xxxx", "1000000 characters")
+        self.refused(self.load_task(task="cartpole_swingup", mjcf_path="/nonexistent/model.xml"), "does not exist")
+        self.refused(self.load_task(task="cartpole_swingup", mjcf_path="/" + "y" * 100000), "does not exist")
+        self.refused(self.load_task(task="cartpole_swingup", action_repeat=-3), "action_repeat")
+        self.refused(self.load_task(task="walker_walk\0"), "unknown task")
+        # A task file sent whole, with a model that is not MuJoCo's, or text that is not YAML.
+        text = "name: x\nmodel: m.xml\ncontrol_timestep: 0.01\nobservation: [{joint_positions: all}]\nreward: 1\n"
+        self.refused(self.load_task(task="/remote/x.yaml", task_file_text=text, model_mjb=b"\x00" * 5000),
+                     "not a model of this MuJoCo version, or corrupt")
+        self.refused(self.load_task(task="/remote/x.yaml", task_file_text="name: [unclosed\n"), "not valid YAML")
         self.assertEqual(rospy.ServiceProxy("/sim/get_spec", GetSpec)().spec.task, "cartpole_swingup")
 
     def test_garbage_states_change_nothing(self):

@@ -4,6 +4,9 @@
 //   rltsc_task check FILE.yaml         validate; print spec, terms, reset
 //   rltsc_task from-urdf ROBOT.urdf OUT.xml
 //   rltsc_task list                    the registered tasks
+//   rltsc_task check-model FILE.mjb    load a compiled model, forward and step it
+//                                      (a simulator runs this on a model it receives,
+//                                      in a process of its own, before loading it)
 
 #include <mujoco/mujoco.h>
 
@@ -13,6 +16,7 @@
 #include <string>
 
 #include "rltsc_sim/environment.h"
+#include "rltsc_sim/physics.h"
 #include "rltsc_sim/task_file.h"
 
 namespace {
@@ -50,6 +54,14 @@ int check(const std::string& path) {
   return 0;
 }
 
+int check_model(const std::string& path) {
+  rltsc_sim::Physics physics(path);
+  for (int i = 0; i < 10; ++i) physics.step(1);
+  std::printf("ok: %s (%d bodies, %d actuators)\n", path.c_str(), physics.model()->nbody,
+              physics.model()->nu);
+  return 0;
+}
+
 int from_urdf(const std::string& urdf, const std::string& out) {
   const rltsc_sim::UrdfConversion found = rltsc_sim::from_urdf(urdf, out);
   std::printf("%s: %d bodies, %d joints, %d geoms, %d actuators, %d cameras\n", urdf.c_str(), found.bodies,
@@ -67,6 +79,7 @@ int main(int argc, char** argv) {
     if (command == "-h" || command == "--help") return usage(0);
     if (command == "check" && argc == 3) return check(argv[2]);
     if (command == "from-urdf" && argc == 4) return from_urdf(argv[2], argv[3]);
+    if (command == "check-model" && argc == 3) return check_model(argv[2]);
     if (command == "list" && argc == 2) {
       for (const auto& info : rltsc_sim::registered_tasks()) std::cout << info.name << "\n";
       return 0;

@@ -86,6 +86,7 @@ class SimServer {
   /// A load_task request's task file text and compiled model as a task;
   /// TaskFileError (or std::runtime_error) naming the problem.
   TaskInfo received_task(const rltsc_msgs::LoadTask::Request& req);
+  static void check_model_apart(const std::string& model_path);
   /// Free run: one agent step with the held command, or the safe action
   /// (before the first command, once none has come for command_timeout_s(),
   /// and zeros instead of a bad one); an episode's end starts the next.
