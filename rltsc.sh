@@ -17,6 +17,7 @@
 #   ./rltsc.sh plot RUN [RUN ...]      learning curves (PNG) + score table (Markdown) of run folders
 #   ./rltsc.sh sweep CMD PROTOCOL ...  rltsc_sweep: plan | run --local -j N | submit --slurm | status | report
 #   ./rltsc.sh resim BAG [BAG ...]     re-simulate recorded episodes, report the first difference
+#   ./rltsc.sh task check FILE.yaml    check a task file (rltsc_task: check | from-urdf | list)
 #   ./rltsc.sh format                  clang-format every C++ source in place (the test checks it)
 #   ./rltsc.sh build                   install and build only
 #   ./rltsc.sh shell                   a bash with the workspace sourced
@@ -196,6 +197,7 @@ case "$cmd" in
   plot) build; exec /usr/bin/python3 "$ROOT/rltsc_tools/scripts/rltsc_plot" "$@" ;;
   sweep) build; exec /usr/bin/python3 "$ROOT/rltsc_tools/scripts/rltsc_sweep" "$@" ;;
   resim) build; exec "$BUILD/devel/lib/rltsc_tools/rltsc_resim" "$@" ;;
+  task) build; exec "$BUILD/devel/lib/rltsc_sim/rltsc_task" "$@" ;;
   test) run_tests ;;
   format) install_packages clang-format; cpp_sources | (cd "$ROOT" && xargs clang-format -i) ;;
   shell) build; source_workspace; exec bash -i ;;

@@ -172,6 +172,19 @@ Frame read_frame(const At& at, const Physics& physics) {
   return frame;
 }
 
+std::string points_text(const std::vector<Point>& points) {
+  std::string out;
+  for (const Point& point : points) out += (out.empty() ? "" : ", ") + point.text;
+  return out;
+}
+
+std::string entries_text(const std::vector<int>& entries) {
+  static const char* const names[] = {"xx", "xy", "xz", "yx", "yy", "yz", "zx", "zy", "zz"};
+  std::string out;
+  for (int e : entries) out += (out.empty() ? "" : ", ") + std::string(names[e]);
+  return out;
+}
+
 // ---- joints ----
 
 std::vector<int> read_joints(const At& at, const Physics& physics) {
@@ -500,8 +513,7 @@ ObservationTerm read_observation_term(const At& at, const Physics& physics) {
                 for (int e : entries) out.push_back(r[e]);
               }
             },
-            "orientations: " + std::to_string(points.size()) + " elements x " +
-                std::to_string(entries.size()) + " entries"};
+            "orientations: " + points_text(points) + "; entries " + entries_text(entries)};
   }
   if (kind == "heights") {
     std::vector<Point> points;
@@ -509,7 +521,7 @@ ObservationTerm read_observation_term(const At& at, const Physics& physics) {
     return {[points](const Physics& p, std::vector<double>& out) {
               for (const Point& point : points) out.push_back(position_of(p, point)[2]);
             },
-            "heights: " + std::to_string(points.size()) + " elements"};
+            "heights: " + points_text(points)};
   }
   if (kind == "sensors" || kind == "controls") {
     const bool sensors = kind == "sensors";
