@@ -12,6 +12,7 @@
 #include <mutex>
 #include <thread>
 
+#include "rltsc_agent/config.h"
 #include "rltsc_sim/ros_conversions.h"
 #include "rltsc_sim/task_file.h"
 
@@ -89,7 +90,7 @@ RosEnvironment::RosEnvironment(const std::string& ns, const SimulatorWaits& wait
   }
   if (!task.empty()) {
     const rltsc_sim::EnvironmentSpec running = rltsc_sim::from_spec_msg(get_spec.response.spec);
-    const std::string wanted = rltsc_sim::is_task_file(task) ? rltsc_sim::load_task_file(task).name : task;
+    const std::string wanted = task_name(task);
     if (!get_spec.response.success || running.task != wanted ||
         (action_repeat > 0 && running.action_repeat != action_repeat)) {
       ROS_INFO("simulator '%s' runs %s; loading %s", ns_.c_str(),

@@ -9,12 +9,7 @@ import unittest
 
 import rospy
 import rostest
-from rostest_helpers import stop_recorder, wait_for_recorder
-
-
-def resim(*args):
-    return subprocess.run(["rosrun", "rltsc_tools", "rltsc_resim"] + list(args), stdout=subprocess.PIPE,
-                          stderr=subprocess.STDOUT, text=True, timeout=300)
+from rostest_helpers import resim, stop_recorder, wait_for_recorder
 
 
 class RecordTaskFile(unittest.TestCase):

@@ -14,15 +14,10 @@ import unittest
 import rosbag
 import rospy
 import rostest
-from rostest_helpers import stop_recorder, wait_for_recorder
+from rostest_helpers import resim, stop_recorder, wait_for_recorder
 from rltsc_msgs.msg import StepRecord
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import String
-
-
-def resim(*bags):
-    return subprocess.run(["rosrun", "rltsc_tools", "rltsc_resim"] + list(bags), stdout=subprocess.PIPE,
-                          stderr=subprocess.STDOUT, text=True, timeout=300)
 
 
 class RecordTest(unittest.TestCase):

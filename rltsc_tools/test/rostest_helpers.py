@@ -1,6 +1,7 @@
 """Helpers shared by rltsc_tools' rostest scripts (imported from their folder)."""
 
 import glob
+import subprocess
 import time
 
 import rosnode
@@ -28,3 +29,9 @@ def stop_recorder(recorder, bag_dir):
     wait_for(lambda: recorder not in rosnode.get_node_names(), 30, "%s to exit" % recorder)
     wait_for(lambda: glob.glob(bag_dir + "/*.bag") and not glob.glob(bag_dir + "/*.active"), 30,
              "the bags in %s to be closed" % bag_dir)
+
+
+def resim(*args):
+    """rltsc_resim ARGS, its output (stdout and stderr) and exit status."""
+    return subprocess.run(["rosrun", "rltsc_tools", "rltsc_resim"] + list(args), stdout=subprocess.PIPE,
+                          stderr=subprocess.STDOUT, text=True, timeout=300)

@@ -4,6 +4,7 @@
 #include <limits>
 #include <memory>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "rltsc_sim/physics.h"
@@ -40,7 +41,15 @@ class Task {
   struct ActionMap {
     std::vector<int> actuators;
     std::vector<double> offset, scale;
+    /// Drives `actuator` with the next action dimension over [low, high].
+    void add(int actuator, double low, double high) {
+      actuators.push_back(actuator);
+      offset.push_back((low + high) / 2);
+      scale.push_back((high - low) / 2);
+    }
   };
+  /// An actuator's ctrlrange, or [-1, 1] if it is not limited.
+  static std::pair<double, double> ctrl_range(const mjModel* model, int actuator);
   virtual ActionMap action_map(const Physics& physics) const;
 };
 

@@ -44,6 +44,8 @@ int count_of(const mjModel* m, mjtObj type) {
       return m->ngeom;
     case mjOBJ_SENSOR:
       return m->nsensor;
+    case mjOBJ_CAMERA:
+      return m->ncam;
     case mjOBJ_ACTUATOR:
       return m->nu;
     default:
@@ -60,6 +62,8 @@ std::vector<std::string> names_of(const mjModel* m, mjtObj type) {
   return names;
 }
 
+}  // namespace
+
 int find_named(const At& at, const Physics& physics, mjtObj type, const char* kind, const std::string& name) {
   const int id = mj_name2id(physics.model(), type, name.c_str());
   if (id < 0) {
@@ -68,6 +72,8 @@ int find_named(const At& at, const Physics& physics, mjtObj type, const char* ki
   }
   return id;
 }
+
+namespace {
 
 // ---- points: bodies, sites and geoms, each with a position and a frame ----
 
@@ -797,8 +803,7 @@ Task::ActionMap read_actuators(const At& root, const Physics& physics, std::stri
   Task::ActionMap map;
   auto add = [&](int actuator, const At* range_at) {
     const bool limited = m->actuator_ctrllimited[actuator];
-    double low = limited ? m->actuator_ctrlrange[2 * actuator] : -1.0;
-    double high = limited ? m->actuator_ctrlrange[2 * actuator + 1] : 1.0;
+    auto [low, high] = Task::ctrl_range(m, actuator);
     if (range_at) {
       const auto range = read_interval(*range_at);
       if (range.first == range.second) range_at->fail("an empty range leaves the action no effect");
@@ -813,9 +818,7 @@ Task::ActionMap read_actuators(const At& root, const Physics& physics, std::stri
         root["actuators"].fail("names actuator '" + std::string(mj_id2name(m, mjOBJ_ACTUATOR, actuator)) +
                                "' twice");
     }
-    map.actuators.push_back(actuator);
-    map.offset.push_back((low + high) / 2);
-    map.scale.push_back((high - low) / 2);
+    map.add(actuator, low, high);
     const char* name = mj_id2name(m, mjOBJ_ACTUATOR, actuator);
     text += "  " + std::to_string(map.actuators.size() - 1) + ": " +
             (name ? name : "#" + std::to_string(actuator)) + " ctrl in [" + number_text(low) + ", " +

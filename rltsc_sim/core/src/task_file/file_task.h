@@ -12,6 +12,10 @@
 
 namespace rltsc_sim::task_file {
 
+/// The id of the model's element of `type` named `name`; fails at `at`
+/// naming the nearest names of that kind if there is none.
+int find_named(const At& at, const Physics& physics, mjtObj type, const char* kind, const std::string& name);
+
 /// Builds the task from the file's root map (observation, reward,
 /// termination, reset, settle, actuators) against `physics`. Fails through
 /// At::fail naming the key for an unknown term or a name the model lacks.

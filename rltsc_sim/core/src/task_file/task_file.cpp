@@ -223,7 +223,7 @@ TaskInfo load_task_text(const std::string& yaml_text, const std::string& file_la
   root.only_keys({"name", "description", "model", "control_timestep", "substeps", "action_repeat",
                   "episode_length", "camera", "actuators", "command", "observation", "reward", "termination",
                   "reset", "settle", "success", "plugin"});
-  TaskInfo info;
+  TaskInfo info{};
   info.name = root["name"].text();
   // The name becomes run folders and file names.
   if (!std::regex_match(info.name, std::regex("[A-Za-z0-9_][A-Za-z0-9_.-]{0,63}")))
@@ -265,15 +265,7 @@ TaskInfo load_task_text(const std::string& yaml_text, const std::string& file_la
     const At name = camera.is_map() ? camera["name"] : camera;
     if (camera.is_map()) camera.only_keys({"name", "width", "height"});
     info.camera = name.text();
-    if (mj_name2id(physics->model(), mjOBJ_CAMERA, info.camera.c_str()) < 0) {
-      std::vector<std::string> cameras;
-      for (int c = 0; c < physics->model()->ncam; ++c) {
-        const char* n = mj_id2name(physics->model(), mjOBJ_CAMERA, c);
-        if (n) cameras.push_back(n);
-      }
-      name.fail("the model has no camera named " + quote_input(info.camera) +
-                " (nearest: " + task_file::nearest_names(info.camera, cameras) + ")");
-    }
+    task_file::find_named(name, *physics, mjOBJ_CAMERA, "camera", info.camera);
     if (camera.is_map() && camera.has("width")) info.image_width = camera["width"].integer(1, 4096);
     if (camera.is_map() && camera.has("height")) info.image_height = camera["height"].integer(1, 4096);
   }
@@ -294,6 +286,13 @@ TaskInfo load_task_text(const std::string& yaml_text, const std::string& file_la
         "plugin: " + root["plugin"].text() + " (reset, reward, observation and termination are its own)\n";
   } else {
     task = task_file::build_file_task(root, *physics, &info.summary);
+    // Each Environment reads the file again into a task of its own (yaml-cpp
+    // nodes are not safe to share between threads).
+    info.make = [yaml_text, file_label](const Physics& model) {
+      const std::string label = file_label;
+      const At again(YAML::Load(yaml_text), "", &label);
+      return task_file::build_file_task(again, model);
+    };
   }
   info.state_dim = static_cast<int>(task->state_observation(*physics).size());
   read_command_map(root, task->action_map(*physics), info);
@@ -306,15 +305,6 @@ TaskInfo load_task_text(const std::string& yaml_text, const std::string& file_la
   info.file = file_label;
   info.file_text = yaml_text;
   info.digest = task_file_digest(yaml_text, physics->model());
-  // Each Environment reads the file again into a task of its own (yaml-cpp
-  // nodes are not safe to share between threads).
-  if (!root.has("plugin")) {
-    info.make = [yaml_text, file_label](const Physics& model) {
-      const std::string label = file_label;
-      const At again(YAML::Load(yaml_text), "", &label);
-      return task_file::build_file_task(again, model);
-    };
-  }
   return info;
 }
 

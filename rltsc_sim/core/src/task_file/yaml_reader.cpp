@@ -137,10 +137,8 @@ std::string At::text() const {
 }
 
 std::vector<std::string> At::texts() const {
-  if (node_.IsScalar()) return {text()};
-  if (!node_.IsSequence() || node_.size() == 0) fail("must be a name or a list of names");
   std::vector<std::string> out;
-  for (std::size_t i = 0; i < node_.size(); ++i) out.push_back(item(i).text());
+  for (const At& entry : entries()) out.push_back(entry.text());
   return out;
 }
 

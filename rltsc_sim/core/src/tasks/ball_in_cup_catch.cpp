@@ -60,14 +60,10 @@ class BallInCupCatch : public Task {
 TaskInfo ball_in_cup_catch() {
   // name, MJCF file, control timestep (s), action repeat (the pixel-RL
   // literature's), state dim, factory
-  return {"ball_in_cup_catch",
-          "ball_in_cup.xml",
-          0.02,
-          4,
-          8,
-          [](const Physics& physics) -> std::unique_ptr<Task> {
-            return std::make_unique<BallInCupCatch>(physics);
-          }};
+  return registered_task("ball_in_cup_catch", "ball_in_cup.xml", 0.02, 4, 8,
+                         [](const Physics& physics) -> std::unique_ptr<Task> {
+                           return std::make_unique<BallInCupCatch>(physics);
+                         });
 }
 
 }  // namespace rltsc_sim::tasks

@@ -53,10 +53,10 @@ class CartpoleSwingup : public Task {
 TaskInfo cartpole_swingup() {
   // name, MJCF file, control timestep (s), action repeat (the pixel-RL
   // literature's), state dim, factory
-  return {
-      "cartpole_swingup", "cartpole.xml", 0.01, 8, 5, [](const Physics& physics) -> std::unique_ptr<Task> {
-        return std::make_unique<CartpoleSwingup>(physics);
-      }};
+  return registered_task("cartpole_swingup", "cartpole.xml", 0.01, 8, 5,
+                         [](const Physics& physics) -> std::unique_ptr<Task> {
+                           return std::make_unique<CartpoleSwingup>(physics);
+                         });
 }
 
 }  // namespace rltsc_sim::tasks

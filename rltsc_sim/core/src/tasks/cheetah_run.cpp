@@ -52,9 +52,9 @@ class CheetahRun : public Task {
 TaskInfo cheetah_run() {
   // name, MJCF file, control timestep (s), action repeat (the pixel-RL
   // literature's), state dim, factory
-  return {"cheetah_run", "cheetah.xml", 0.01, 4, 17, [](const Physics& physics) -> std::unique_ptr<Task> {
-            return std::make_unique<CheetahRun>(physics);
-          }};
+  return registered_task(
+      "cheetah_run", "cheetah.xml", 0.01, 4, 17,
+      [](const Physics& physics) -> std::unique_ptr<Task> { return std::make_unique<CheetahRun>(physics); });
 }
 
 }  // namespace rltsc_sim::tasks

@@ -68,9 +68,9 @@ class FingerSpin : public Task {
 TaskInfo finger_spin() {
   // name, MJCF file, control timestep (s), action repeat (the pixel-RL
   // literature's), state dim, factory
-  return {"finger_spin", "finger.xml", 0.02, 2, 9, [](const Physics& physics) -> std::unique_ptr<Task> {
-            return std::make_unique<FingerSpin>(physics);
-          }};
+  return registered_task(
+      "finger_spin", "finger.xml", 0.02, 2, 9,
+      [](const Physics& physics) -> std::unique_ptr<Task> { return std::make_unique<FingerSpin>(physics); });
 }
 
 }  // namespace rltsc_sim::tasks

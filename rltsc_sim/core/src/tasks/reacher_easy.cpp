@@ -58,9 +58,9 @@ class ReacherEasy : public Task {
 TaskInfo reacher_easy() {
   // name, MJCF file, control timestep (s), action repeat (the pixel-RL
   // literature's), state dim, factory
-  return {"reacher_easy", "reacher.xml", 0.02, 4, 6, [](const Physics& physics) -> std::unique_ptr<Task> {
-            return std::make_unique<ReacherEasy>(physics);
-          }};
+  return registered_task(
+      "reacher_easy", "reacher.xml", 0.02, 4, 6,
+      [](const Physics& physics) -> std::unique_ptr<Task> { return std::make_unique<ReacherEasy>(physics); });
 }
 
 }  // namespace rltsc_sim::tasks

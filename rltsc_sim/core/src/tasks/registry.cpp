@@ -6,16 +6,16 @@
 
 namespace rltsc_sim {
 
+std::pair<double, double> Task::ctrl_range(const mjModel* model, int actuator) {
+  if (!model->actuator_ctrllimited[actuator]) return {-1.0, 1.0};
+  return {model->actuator_ctrlrange[2 * actuator], model->actuator_ctrlrange[2 * actuator + 1]};
+}
+
 Task::ActionMap Task::action_map(const Physics& physics) const {
-  const mjModel* model = physics.model();
   ActionMap map;
-  for (int a = 0; a < model->nu; ++a) {
-    map.actuators.push_back(a);
-    const bool limited = model->actuator_ctrllimited[a];
-    const double low = limited ? model->actuator_ctrlrange[2 * a] : -1.0;
-    const double high = limited ? model->actuator_ctrlrange[2 * a + 1] : 1.0;
-    map.offset.push_back((low + high) / 2);
-    map.scale.push_back((high - low) / 2);
+  for (int a = 0; a < physics.model()->nu; ++a) {
+    const auto [low, high] = ctrl_range(physics.model(), a);
+    map.add(a, low, high);
   }
   return map;
 }

@@ -4,7 +4,10 @@
 // (facts and factory), and small helpers they share. Internal to the core
 // library.
 
+#include <functional>
 #include <memory>
+#include <string>
+#include <utility>
 
 #include "rltsc_sim/physics.h"
 #include "rltsc_sim/task.h"
@@ -14,6 +17,22 @@ namespace rltsc_sim::tasks {
 /// Redraws of a contact-free start before a reset gives up: a model of the
 /// user's own (load_task) may have none, and a reset must not hang.
 constexpr int kMaxResetTries = 1000;
+
+/// A registered task's facts: name, MJCF file, control timestep (s), the
+/// pixel-RL literature's action repeat, state dim, factory. The rest of
+/// TaskInfo (task files' own) keeps its defaults.
+inline TaskInfo registered_task(std::string name, std::string mjcf_file, double control_timestep,
+                                int default_action_repeat, int state_dim,
+                                std::function<std::unique_ptr<Task>(const Physics&)> make) {
+  TaskInfo info{};
+  info.name = std::move(name);
+  info.mjcf_file = std::move(mjcf_file);
+  info.control_timestep = control_timestep;
+  info.default_action_repeat = default_action_repeat;
+  info.state_dim = state_dim;
+  info.make = std::move(make);
+  return info;
+}
 
 TaskInfo cartpole_swingup();
 TaskInfo finger_spin();

@@ -72,9 +72,9 @@ class WalkerWalk : public Task {
 TaskInfo walker_walk() {
   // name, MJCF file, control timestep (s), action repeat (the pixel-RL
   // literature's), state dim, factory
-  return {"walker_walk", "walker.xml", 0.025, 2, 24, [](const Physics& physics) -> std::unique_ptr<Task> {
-            return std::make_unique<WalkerWalk>(physics);
-          }};
+  return registered_task(
+      "walker_walk", "walker.xml", 0.025, 2, 24,
+      [](const Physics& physics) -> std::unique_ptr<Task> { return std::make_unique<WalkerWalk>(physics); });
 }
 
 }  // namespace rltsc_sim::tasks
