@@ -84,3 +84,14 @@ checkpoint_every: 50000 # environment steps between checkpoints (and one at the 
 log_every: 1000         # environment steps between train.csv rows and progress lines
 output_dir: runs/default  # config.yaml, train.csv, eval.csv, learner.pt, checkpoint/
 resume: ""              # a checkpoint folder to continue from
+
+# --- domain randomisation (docs/randomization.md); off unless set here, on the
+# command line or in a task file's randomize block. Training:
+#   randomize.visual.level: none | color_easy | color_hard | camera | lights | textures | all
+#   randomize.visual.strength: 0..1, randomize.seed: which worlds,
+#   randomize.physics.mass / friction / damping / gain: a scale range "LOW HIGH",
+#   randomize.physics.gravity_jitter (degrees), randomize.physics.latency ("K" or "KMIN KMAX"
+#   control timesteps), randomize.physics.observation_noise (standard deviation).
+# eval_randomize.<same keys>: the evaluation's changes to those; evaluation
+# always draws held-out worlds, disjoint from the training ones.
+eval_levels: ""         # visual levels also evaluated at each evaluation, "none color_hard" or "none,color_hard" (eval_levels.csv)

@@ -16,6 +16,7 @@
   <arg name="publish_images" default="true"/>
   <arg name="required" default="true" doc="the launch ends if this simulator dies"/>
   <arg name="respawn" default="false" doc="restart this simulator if it dies (not with required)"/>
+  <arg name="randomize" default="" doc="domain randomisation, KEY=VALUE words: 'visual.level=color_hard seed=3 physics.mass=0.8,1.2' (docs/randomization.md)"/>
   <arg name="machine" default="" doc="a &lt;machine&gt; declared by the including launch file ('' = this host)"/>
 
   <!-- A simulator that publishes /clock makes the whole session run on sim
@@ -37,6 +38,7 @@
       <param name="publish_images" value="$(arg publish_images)"/>
       <param name="mode" value="$(arg mode)"/>
       <param name="realtime_factor" value="$(arg realtime_factor)"/>
+      <param name="randomize" value="$(arg randomize)"/>
     </node>
   </group>
 

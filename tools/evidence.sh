@@ -12,7 +12,7 @@
 # whose published eval.csv reaches its env_steps (it finished on another
 # machine: runs/ is not in git); so is one that a trainer is writing into
 # already (another list's, or one started by hand). When a run ends
-# (finished or stopped), its config.yaml, eval.csv and train.csv are copied
+# (finished or stopped), its config.yaml, eval.csv and train.csv (and eval_levels.csv) are copied
 # to docs/evidence/NAME_*. A fresh start over published logs of an earlier
 # attempt (its checkpoint gone with another machine) first moves those aside
 # as docs/evidence/NAME_attemptN_*, so that no curve is lost.
@@ -96,7 +96,7 @@ copy_whole_lines() {  # copy_whole_lines FROM TO: FROM as it is now, without a r
 publish() {  # copies a run's logs beside the evidence, under its name
   local name="$1" dir="$RUNS/$1"
   mkdir -p "$PUBLISH"
-  for file in config.yaml eval.csv train.csv; do
+  for file in config.yaml eval.csv train.csv eval_levels.csv; do
     if [ -f "$dir/$file" ]; then copy_whole_lines "$dir/$file" "$PUBLISH/${name}_${file}"; fi
   done
   return 0
@@ -162,13 +162,13 @@ keep_earlier_attempt() {  # keep_earlier_attempt NAME: moves published logs asid
   # earlier attempt's longer logs (its checkpoint lost with a machine) would be
   # overwritten by a shorter curve.
   local name="$1" n file reached found=0
-  for file in config.yaml eval.csv train.csv; do
+  for file in config.yaml eval.csv train.csv eval_levels.csv; do
     [ -f "$PUBLISH/${name}_${file}" ] && found=1
   done
   [ "$found" -eq 1 ] || return 0
   reached="$(published_steps "$name")"
   n="$(next_attempt "$name")"
-  for file in config.yaml eval.csv train.csv; do
+  for file in config.yaml eval.csv train.csv eval_levels.csv; do
     if [ -f "$PUBLISH/${name}_${file}" ]; then mv "$PUBLISH/${name}_${file}" "$PUBLISH/${name}_attempt${n}_${file}"; fi
   done
   echo "evidence: $name's earlier published logs (to ${reached:-no evaluation} env steps) kept as ${name}_attempt${n}_*"

@@ -123,6 +123,8 @@ void write_seeds(const std::filesystem::path& dir) {
   step.steps = 50;
   add_record(seeds[1], 0, step);
   add_record(seeds[2], 2, load);
+  load.randomize = "visual.level=all physics.mass=0.8,1.2 physics.latency=1 seed=2";
+  add_record(seeds[2], 2, load);
   step.action.assign(6, 0.5);
   step.steps = 2;
   add_record(seeds[2], 0, step);

@@ -250,13 +250,24 @@ int train(ros::NodeHandle& params, const ResolvedConfig& config) {
   ros::AsyncSpinner spinner(1);  // the diagnostics timer; the training loop calls services itself
   spinner.start();
   std::vector<std::unique_ptr<EnvironmentSource>> training;
-  for (const std::string& name : simulator_names(params)) {
-    training.push_back(std::make_unique<RosEnvironment>(name, waits, stop_requested, config.train.task,
-                                                        config.train.action_repeat));
+  // Randomisation goes to the simulators with their task: simulator k draws
+  // stream k's worlds, the evaluation simulator held-out ones.
+  const auto randomize_words = [](const rltsc_sim::EnvironmentConfig& env, std::size_t stream) {
+    if (env.randomize.empty()) return std::string();
+    auto keys = env.randomize;
+    keys["stream"] = std::to_string(stream);
+    return rltsc_sim::randomization_words(keys);
+  };
+  const std::vector<std::string> simulators = simulator_names(params);
+  for (std::size_t k = 0; k < simulators.size(); ++k) {
+    training.push_back(std::make_unique<RosEnvironment>(simulators[k], waits, stop_requested,
+                                                        config.train.task, config.train.action_repeat,
+                                                        randomize_words(env_config(config), k)));
   }
-  auto evaluation =
-      std::make_unique<RosEnvironment>(params.param<std::string>("eval_simulator", "sim_eval"), waits,
-                                       stop_requested, config.train.task, config.train.action_repeat);
+  const bool randomised = !config.train.randomize.empty() || !config.train.eval_randomize.empty();
+  auto evaluation = std::make_unique<RosEnvironment>(
+      params.param<std::string>("eval_simulator", "sim_eval"), waits, stop_requested, config.train.task,
+      config.train.action_repeat, randomised ? randomize_words(eval_env_config(config), 0) : "");
   Trainer trainer(config, std::move(training), std::move(evaluation));
   ros::Publisher progress_pub = params.advertise<rltsc_msgs::TrainingProgress>("progress", 10);
   ros::Publisher eval_pub = params.advertise<rltsc_msgs::EvaluationResult>("evaluation", 10, true);

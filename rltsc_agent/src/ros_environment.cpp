@@ -74,8 +74,9 @@ bool RosEnvironment::call(ros::ServiceClient& client, Service& service) {
 }
 
 RosEnvironment::RosEnvironment(const std::string& ns, const SimulatorWaits& waits,
-                               const std::atomic<bool>& give_up, const std::string& task, int action_repeat)
-    : ns_(ros::names::resolve(ns)), waits_(waits), give_up_(give_up), node_(ns_) {
+                               const std::atomic<bool>& give_up, const std::string& task, int action_repeat,
+                               const std::string& randomize)
+    : ns_(ros::names::resolve(ns)), waits_(waits), give_up_(give_up), node_(ns_), randomize_(randomize) {
   if (waits_.sim_timeout_s <= 0 || waits_.service_timeout_s <= 0)
     throw std::invalid_argument("~sim_timeout and ~service_timeout must be positive");
   if (!ros::service::waitForService(ns_ + "/get_spec", ros::Duration(waits_.sim_timeout_s))) {
@@ -91,7 +92,7 @@ RosEnvironment::RosEnvironment(const std::string& ns, const SimulatorWaits& wait
   if (!task.empty()) {
     const rltsc_sim::EnvironmentSpec running = rltsc_sim::from_spec_msg(get_spec.response.spec);
     const std::string wanted = task_name(task);
-    if (!get_spec.response.success || running.task != wanted ||
+    if (!get_spec.response.success || running.task != wanted || !randomize_.empty() ||
         (action_repeat > 0 && running.action_repeat != action_repeat)) {
       ROS_INFO("simulator '%s' runs %s; loading %s", ns_.c_str(),
                get_spec.response.success ? running.task.c_str() : "no task", task.c_str());
@@ -109,6 +110,7 @@ void RosEnvironment::load_task(const std::string& task, int action_repeat) {
   rltsc_msgs::LoadTask load;
   load.request.task = task;
   load.request.action_repeat = action_repeat;
+  load.request.randomize = randomize_;
   if (rltsc_sim::is_task_file(task)) {
     // The simulator may be on another host: send the file and its compiled model.
     const rltsc_sim::TaskInfo info = rltsc_sim::load_task_file(task);
@@ -149,7 +151,8 @@ void RosEnvironment::wait_for_simulator(const std::string& why) {
       continue;
     }
     const rltsc_sim::EnvironmentSpec back = rltsc_sim::from_spec_msg(get_spec.response.spec);
-    if (!get_spec.response.success || back.task != spec_.task || back.action_repeat != spec_.action_repeat) {
+    if (!get_spec.response.success || back.task != spec_.task || back.action_repeat != spec_.action_repeat ||
+        !randomize_.empty()) {
       // A respawn comes back as its launch default; this source runs what it ran before.
       ROS_WARN(
           "simulator '%s' is back with task '%s' (action repeat %d); loading '%s' (action repeat %d) again",

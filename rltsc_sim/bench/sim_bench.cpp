@@ -6,13 +6,17 @@
 // with the quartiles of those ratios beside it. Then (c) the three suite
 // tasks written as task files (config/task_files) against their C++
 // classes: physics-only agent steps, the ratio file/class per round the
-// same way (target: at most 1.10).
+// same way (target: at most 1.10). Then (d) every task rendered under the
+// visual level `all` (and the physical ranges of ~randomize_physics)
+// against its fixed look, resets included, the ratio per round the same
+// way (target: at least 0.90), with the texture pool's build time apart.
 
 #include <ros/ros.h>
 
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
+#include <map>
 
 #include "rltsc_msgs/LoadTask.h"
 #include "rltsc_msgs/Reset.h"
@@ -33,11 +37,14 @@ std::vector<double> action_at(int i, int dim) { return std::vector<double>(dim, 
 
 // Agent steps per second of the core loop: with rendering (a), or the
 // physics and the task's terms alone (c).
-double core_fps(const std::string& task, int steps, bool render = true) {
+double core_fps(const std::string& task, int steps, bool render = true,
+                const std::map<std::string, std::string>& randomize = {}, double* pool_seconds = nullptr) {
   rltsc_sim::EnvironmentConfig config;
   config.task = task;
   config.render = render;
+  config.randomize = randomize;
   rltsc_sim::Environment env(config);
+  if (pool_seconds) *pool_seconds = env.texture_pool_seconds();
   env.reset(0);
   const int dim = env.spec().action_dim;
   const auto start = Clock::now();
@@ -87,6 +94,27 @@ void compare_task_files(const std::string& folder, int steps, int rounds) {
   std::printf("target: a file task's step at most 1.10 x its class's\n");
 }
 
+void compare_randomized(const std::map<std::string, std::string>& randomize, int steps, int rounds) {
+  std::printf("\n%-18s %12s %12s %10s %15s %10s\n", "task", "fixed fps", "random fps", "rand/fixed",
+              "quartiles", "pool s");
+  for (const auto& info : rltsc_sim::registered_tasks()) {
+    double pool_seconds = 0;
+    core_fps(info.name, steps / 10, true, randomize, &pool_seconds);  // warm up
+    std::vector<double> fixed, varied, ratios;
+    for (int round = 0; round < rounds; ++round) {
+      fixed.push_back(core_fps(info.name, steps));
+      varied.push_back(core_fps(info.name, steps, true, randomize));
+      ratios.push_back(varied.back() / fixed.back());
+    }
+    std::printf("%-18s %12.1f %12.1f %10.3f %7.3f-%.3f %10.3f\n", info.name.c_str(), median(fixed),
+                median(varied), median(ratios), rltsc_sim::percentile(ratios, 0.25),
+                rltsc_sim::percentile(ratios, 0.75), pool_seconds);
+  }
+  std::string keys;
+  for (const auto& [key, value] : randomize) keys += " " + key + "=" + value;
+  std::printf("randomised with%s; target: at least 0.90 x the fixed look's frames/s\n", keys.c_str());
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -100,6 +128,21 @@ int main(int argc, char** argv) {
       "task_files", rltsc_sim::find_share_dir("rltsc_agent", "config", "RLTSC_CONFIG_DIR") + "/task_files");
   if (params.param("files_only", false)) {  // (c) alone: no simulator node needed
     compare_task_files(task_files, params.param("file_steps", 5000), std::max(rounds, 5));
+    return 0;
+  }
+  std::map<std::string, std::string> randomize = {
+      {"visual.level", params.param<std::string>("randomize_level", "all")}};
+  const std::string physics =
+      params.param<std::string>("randomize_physics", "");  // e.g. "physics.mass=0.8,1.2"
+  for (std::size_t start = 0; start < physics.size();) {
+    const std::size_t end = std::min(physics.find(' ', start), physics.size());
+    const std::string pair = physics.substr(start, end - start);
+    if (const auto equals = pair.find('='); equals != std::string::npos)
+      randomize[pair.substr(0, equals)] = pair.substr(equals + 1);
+    start = end + 1;
+  }
+  if (params.param("randomize_only", false)) {  // (d) alone: no simulator node needed
+    compare_randomized(randomize, params.param("randomize_steps", 1000), std::max(rounds, 5));
     return 0;
   }
   if (!ros::service::waitForService(sim + "/step", ros::Duration(30))) {
@@ -138,5 +181,6 @@ int main(int argc, char** argv) {
   }
   std::printf("mean ros/core ratio: %.3f (target >= 0.9)\n", ratio_sum / tasks);
   compare_task_files(task_files, params.param("file_steps", 5000), std::max(rounds, 5));
+  compare_randomized(randomize, params.param("randomize_steps", 1000), std::max(rounds, 5));
   return 0;
 }

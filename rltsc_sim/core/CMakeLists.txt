@@ -48,6 +48,9 @@ add_library(rltsc_sim_core STATIC
   src/task_file/yaml_reader.cpp
   src/task_file/file_task.cpp
   src/task_file/task_file.cpp
+  src/randomization/randomization.cpp
+  src/randomization/visual_randomizer.cpp
+  src/randomization/physics_randomizer.cpp
 )
 set_target_properties(rltsc_sim_core PROPERTIES POSITION_INDEPENDENT_CODE ON)
 target_include_directories(rltsc_sim_core
@@ -115,7 +118,8 @@ set(RLTSC_SIM_CORE_TEST_SOURCES
   ${CMAKE_CURRENT_SOURCE_DIR}/test/test_tasks.cpp
   ${CMAKE_CURRENT_SOURCE_DIR}/test/test_environment.cpp
   ${CMAKE_CURRENT_SOURCE_DIR}/test/test_rendering.cpp
-  ${CMAKE_CURRENT_SOURCE_DIR}/test/test_task_files.cpp)
+  ${CMAKE_CURRENT_SOURCE_DIR}/test/test_task_files.cpp
+  ${CMAKE_CURRENT_SOURCE_DIR}/test/test_randomization.cpp)
 # Where the tests find the suite's task files (config/task_files).
 get_filename_component(RLTSC_SOURCE_DIR ${CMAKE_CURRENT_SOURCE_DIR}/../.. ABSOLUTE)
 if(rltsc_sim_core_has_parent)

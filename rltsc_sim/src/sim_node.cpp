@@ -57,6 +57,8 @@ SimNodeConfig read_config(const ros::NodeHandle& params) {
   params.param("image_width", env.image_width, env.image_width);
   params.param("image_height", env.image_height, env.image_height);
   params.param<std::string>("camera", env.camera, env.camera);
+  // Domain randomisation as KEY=VALUE words; checked when the task loads.
+  env.randomize = parse_randomization_words(params.param<std::string>("randomize", ""));
   std::string backend;
   params.param<std::string>("render_backend", backend, to_string(built_render_backend()));
   env.render_backend = parse_render_backend(backend);

@@ -211,7 +211,14 @@ bool SimServer::load_task(rltsc_msgs::LoadTask::Request& req, rltsc_msgs::LoadTa
   env_config.action_repeat = req.action_repeat;
   env_config.task_info.reset();  // the previous load's received file, if any
   std::optional<std::string> error;
-  if (!req.task_file_text.empty()) {
+  if (!req.randomize.empty()) {
+    try {
+      env_config.randomize = parse_randomization_words(req.randomize);
+    } catch (const std::invalid_argument& failure) {
+      error = failure.what();
+    }
+  }
+  if (!error && !req.task_file_text.empty()) {
     // A task file sent whole: its compiled model goes to a file of our own.
     try {
       env_config.task_info = std::make_shared<TaskInfo>(received_task(req));

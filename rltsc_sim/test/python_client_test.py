@@ -92,6 +92,25 @@ class PythonClientTest(unittest.TestCase):
         self.assertEqual(self.env.spec.task, "reacher_easy")  # still serving
         self.env.load_task("cartpole_swingup")
 
+    def test_load_task_randomises_the_look_and_leaves_the_states(self):
+        env = self.env
+        def episode():
+            env.reset(seed=3)
+            return [env.step([0.5]) for _ in range(5)]
+        fixed = episode()
+        env.load_task("cartpole_swingup", randomize={"visual.level": "color_hard", "seed": 2})
+        varied = episode()
+        for x, y in zip(fixed, varied):
+            np.testing.assert_array_equal(x.state, y.state)
+        self.assertFalse(np.array_equal(fixed[-1].observation, varied[-1].observation))
+        with self.assertRaisesRegex(rltsc_env.SimulatorError, "randomize.visual.level 'plaid'"):
+            env.load_task("cartpole_swingup", randomize={"visual.level": "plaid"})
+        with self.assertRaisesRegex(rltsc_env.SimulatorError, "low is above high"):
+            env.load_task("cartpole_swingup", randomize="physics.mass=1.2,0.8")
+        env.load_task("cartpole_swingup", randomize="visual.level=none")
+        again = episode()
+        np.testing.assert_array_equal(again[-1].observation, fixed[-1].observation)
+
     def test_state_round_trip_continues_bit_identically(self):
         env = self.env
         env.reset(seed=5)
@@ -109,7 +128,7 @@ class PythonClientTest(unittest.TestCase):
         # a blob of another format version is refused, the state unchanged
         other = bytearray(saved)
         other[8] += 1
-        with self.assertRaisesRegex(rltsc_env.SimulatorError, "format version 2"):
+        with self.assertRaisesRegex(rltsc_env.SimulatorError, "format version 3"):
             env.set_state(bytes(other))
         env.set_state(saved)
         np.testing.assert_array_equal(env.step([0.3]).state, after[0].state)

@@ -19,6 +19,8 @@ constexpr std::size_t kMagicSize = 8;
 constexpr char kMagicV1[kMagicSize + 1] = "RLTSCTR1";
 constexpr char kMagicV2[kMagicSize + 1] = "RLTSCTR2";
 constexpr char kMagicV3[kMagicSize + 1] = "RLTSCTR3";
+// Version 4: version 3 with each environment's randomisation record after it.
+constexpr char kMagicV4[kMagicSize + 1] = "RLTSCTR4";
 constexpr std::uint64_t kMaxText = 1ULL << 24, kMaxValues = 1ULL << 20;
 constexpr std::uint8_t kInteger = 0, kReal = 1;
 
@@ -34,7 +36,8 @@ std::vector<std::pair<std::string, std::int64_t>> integers_of(const RunState& s)
           {"eval_index", s.eval_index},
           {"last_eval_steps", s.last_eval_steps},
           {"train_log_bytes", static_cast<std::int64_t>(s.train_log_bytes)},
-          {"eval_log_bytes", static_cast<std::int64_t>(s.eval_log_bytes)}};
+          {"eval_log_bytes", static_cast<std::int64_t>(s.eval_log_bytes)},
+          {"levels_log_bytes", static_cast<std::int64_t>(s.levels_log_bytes)}};
 }
 
 std::vector<std::pair<std::string, double>> reals_of(const RunState& s) {
@@ -67,11 +70,20 @@ rltsc_sim::EnvironmentState take_environment(std::istream& in, const std::string
   }
 }
 
-StreamState take_stream(std::istream& in, const std::string& what) {
+StreamState take_stream(std::istream& in, const std::string& what, bool with_randomization) {
   StreamState stream;
   stream.episode_return = bio::take<double>(in, what);
   stream.state = bio::take_vector<double>(in, what, kMaxValues);
-  if (bio::take<std::uint8_t>(in, what) != 0) stream.environment = take_environment(in, what);
+  if (bio::take<std::uint8_t>(in, what) != 0) {
+    stream.environment = take_environment(in, what);
+    if (with_randomization) {
+      try {
+        stream.environment->randomization = rltsc_sim::read_randomization_record(in);
+      } catch (const std::runtime_error& error) {
+        throw std::runtime_error(what + ": " + error.what());
+      }
+    }
+  }
   return stream;
 }
 
@@ -81,7 +93,7 @@ std::uint64_t take_stream_count(std::istream& in, const std::string& what) {
   return count;
 }
 
-RunState read_version3(std::istream& in, const std::string& what) {
+RunState read_version3(std::istream& in, const std::string& what, bool version4) {
   std::map<std::string, std::int64_t> integers;
   std::map<std::string, double> reals;
   const auto count = bio::take<std::uint64_t>(in, what);
@@ -118,6 +130,7 @@ RunState read_version3(std::istream& in, const std::string& what) {
   s.last_eval_steps = integer("last_eval_steps");
   s.train_log_bytes = static_cast<std::uint64_t>(integer("train_log_bytes"));
   s.eval_log_bytes = static_cast<std::uint64_t>(integer("eval_log_bytes"));
+  s.levels_log_bytes = integers.count("levels_log_bytes") ? integers["levels_log_bytes"] : 0;
   s.last_return = real("last_return");
   s.update_seconds = real("update_seconds");
   s.last_eval.mean = real("last_eval_mean");
@@ -132,7 +145,7 @@ RunState read_version3(std::istream& in, const std::string& what) {
   s.last_eval.returns = bio::take_vector<double>(in, what, kMaxValues);
   s.rng = rng_from_text(bio::take_string(in, what, kMaxText), what);
   s.streams.resize(take_stream_count(in, what));
-  for (StreamState& stream : s.streams) stream = take_stream(in, what);
+  for (StreamState& stream : s.streams) stream = take_stream(in, what, version4);
   return s;
 }
 
@@ -166,7 +179,7 @@ RunState read_version1_or_2(std::istream& in, const std::string& what, bool vers
     s.streams.push_back(std::move(only));
   } else {
     s.streams.resize(take_stream_count(in, what));
-    for (StreamState& stream : s.streams) stream = take_stream(in, what);
+    for (StreamState& stream : s.streams) stream = take_stream(in, what, false);
   }
   return s;
 }
@@ -174,7 +187,7 @@ RunState read_version1_or_2(std::istream& in, const std::string& what, bool vers
 }  // namespace
 
 void write_run_state(std::ostream& out, const RunState& s) {
-  out.write(kMagicV3, kMagicSize);
+  out.write(kMagicV4, kMagicSize);
   const auto integers = integers_of(s);
   const auto reals = reals_of(s);
   bio::put<std::uint64_t>(out, integers.size() + reals.size());
@@ -197,7 +210,10 @@ void write_run_state(std::ostream& out, const RunState& s) {
     bio::put(out, stream.episode_return);
     bio::put_vector(out, stream.state);
     bio::put<std::uint8_t>(out, stream.environment.has_value());
-    if (stream.environment) rltsc_sim::write_environment_state(out, *stream.environment);
+    if (stream.environment) {
+      rltsc_sim::write_environment_state(out, *stream.environment);
+      rltsc_sim::write_randomization_record(out, stream.environment->randomization);
+    }
   }
 }
 
@@ -206,12 +222,13 @@ RunState read_run_state(std::istream& in, const std::string& path, long eval_eve
   char magic[kMagicSize];
   in.read(magic, kMagicSize);
   int found = 0;
-  for (const auto& [text, number] : {std::pair{kMagicV1, 1}, {kMagicV2, 2}, {kMagicV3, 3}}) {
+  for (const auto& [text, number] : {std::pair{kMagicV1, 1}, {kMagicV2, 2}, {kMagicV3, 3}, {kMagicV4, 4}}) {
     if (in && std::memcmp(magic, text, kMagicSize) == 0) found = number;
   }
   if (found == 0) throw std::runtime_error("'" + path + "' is not an RLTSC trainer state");
   if (version) *version = found;
-  return found == 3 ? read_version3(in, what) : read_version1_or_2(in, what, found == 1, eval_every);
+  return found >= 3 ? read_version3(in, what, found == 4)
+                    : read_version1_or_2(in, what, found == 1, eval_every);
 }
 
 void write_checkpoint(const std::string& dir, const Learner& learner,

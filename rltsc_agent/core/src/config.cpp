@@ -2,6 +2,7 @@
 
 #include <yaml-cpp/yaml.h>
 
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
@@ -13,6 +14,7 @@
 #include "rltsc_agent/conv_weight_grad.h"
 #include "rltsc_agent/fused_conv.h"
 #include "rltsc_sim/quote_input.h"
+#include "rltsc_sim/randomization.h"
 #include "rltsc_sim/share_dir.h"
 #include "rltsc_sim/task.h"
 #include "rltsc_sim/task_file.h"
@@ -131,6 +133,7 @@ const std::vector<std::pair<std::string, Field>>& fields() {
       {"output_dir", field(t, &T::output_dir, "output_dir")},
       {"log_every", field(t, &T::log_every, "log_every")},
       {"resume", field(t, &T::resume, "resume")},
+      {"eval_levels", field(t, &T::eval_levels, "eval_levels")},
   };
   return table;
 }
@@ -283,11 +286,56 @@ void AgentConfig::validate() const {
 void TrainConfig::validate() const {
   require(env_steps > 0 && eval_every > 0 && eval_episodes > 0 && log_every > 0,
           "env_steps, eval_every, eval_episodes and log_every must be positive");
+  // Ranges set by one key and checked against another (low above high) fail here.
+  try {
+    rltsc_sim::with_overrides(rltsc_sim::Randomization{}, randomize);
+  } catch (const std::invalid_argument& error) {
+    throw std::invalid_argument(std::string("config: ") + error.what());
+  }
+  auto evaluation = randomize;
+  for (const auto& [key, value] : eval_randomize) evaluation[key] = value;
+  try {
+    rltsc_sim::with_overrides(rltsc_sim::Randomization{}, evaluation);
+  } catch (const std::invalid_argument& error) {
+    throw std::invalid_argument(std::string("config: eval_") + error.what());
+  }
+  for (const std::string& level : eval_level_list()) {
+    const auto& known = rltsc_sim::visual_levels();
+    require(std::find(known.begin(), known.end(), level) != known.end(),
+            "eval_levels: unknown level " + rltsc_sim::quote_input(level));
+  }
   require(checkpoint_every >= 0 && action_repeat >= 0, "checkpoint_every/action_repeat must be >= 0");
   require(!output_dir.empty(), "output_dir must be set");
 }
 
+namespace {
+
+// randomize.KEY and eval_randomize.KEY: checked by rltsc_sim as they are set,
+// so that a typo or a bad range is refused here, naming the key.
+bool apply_randomization_setting(ResolvedConfig& config, const std::string& key, const std::string& value) {
+  for (const auto& [prefix, keys] :
+       {std::pair<std::string, std::map<std::string, std::string>*>{"randomize.", &config.train.randomize},
+        {"eval_randomize.", &config.train.eval_randomize}}) {
+    if (key.rfind(prefix, 0) != 0) continue;
+    const std::string name = key.substr(prefix.size());
+    rltsc_sim::Randomization scratch;
+    try {
+      rltsc_sim::set_randomization_key(scratch, name, value);
+    } catch (const std::invalid_argument& error) {
+      const std::string message = error.what();
+      throw std::invalid_argument("config key '" + key +
+                                  "': " + (prefix == "randomize." ? message : "eval_" + message));
+    }
+    (*keys)[name] = value;
+    return true;
+  }
+  return false;
+}
+
+}  // namespace
+
 void apply_setting(ResolvedConfig& config, const std::string& key, const std::string& value) {
+  if (apply_randomization_setting(config, key, value)) return;
   for (const auto& [name, f] : fields()) {
     if (name == key) {
       f.set(config, value);
@@ -428,7 +476,20 @@ std::vector<std::pair<std::string, std::string>> legacy_defaults() {
 std::string to_yaml(const ResolvedConfig& config) {
   std::string out;
   for (const auto& [name, f] : fields()) out += name + ": " + f.get(config) + "\n";
+  // Only the keys set: a run without randomisation writes what it wrote before.
+  for (const auto& [key, value] : config.train.randomize) out += "randomize." + key + ": \"" + value + "\"\n";
+  for (const auto& [key, value] : config.train.eval_randomize)
+    out += "eval_randomize." + key + ": \"" + value + "\"\n";
   return out;
+}
+
+std::vector<std::string> TrainConfig::eval_level_list() const {
+  std::string text = eval_levels;  // "none color_hard" or "none,color_hard" (run lists split on spaces)
+  std::replace(text.begin(), text.end(), ',', ' ');
+  std::istringstream in(text);
+  std::vector<std::string> levels;
+  for (std::string level; in >> level;) levels.push_back(level);
+  return levels;
 }
 
 CheckpointRun checkpoint_run(const std::string& checkpoint, const std::vector<std::string>& settings) {

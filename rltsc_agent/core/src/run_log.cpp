@@ -42,7 +42,10 @@ std::string progress_line(const TrainerProgress& p) {
   return line;
 }
 
-RunLog::RunLog(const std::string& dir) : train_path_(dir + "/train.csv"), eval_path_(dir + "/eval.csv") {}
+RunLog::RunLog(const std::string& dir)
+    : train_path_(dir + "/train.csv"),
+      eval_path_(dir + "/eval.csv"),
+      levels_path_(dir + "/eval_levels.csv") {}
 
 RunLog RunLog::start(const std::string& dir) {
   RunLog log(dir);
@@ -53,16 +56,24 @@ RunLog RunLog::start(const std::string& dir) {
       << "env_steps,episode,episode_return,critic_loss,contrastive_loss,actor_loss,alpha,updates_per_s\n"
       << std::flush;
   log.eval_ << "env_steps,eval_mean,eval_std,episodes\n" << std::flush;
+  std::filesystem::remove(log.levels_path_);  // a fresh run's own, written from its first row
   if (!log.train_ || !log.eval_)
     throw std::runtime_error("writing the logs in '" + dir + "' failed (disk full?)");
   return log;
 }
 
-RunLog RunLog::resume(const std::string& dir, std::uint64_t train_bytes, std::uint64_t eval_bytes) {
+RunLog RunLog::resume(const std::string& dir, std::uint64_t train_bytes, std::uint64_t eval_bytes,
+                      std::uint64_t levels_bytes) {
   namespace fs = std::filesystem;
   RunLog log(dir);
   if (fs::exists(log.train_path_)) fs::resize_file(log.train_path_, train_bytes);
   if (fs::exists(log.eval_path_)) fs::resize_file(log.eval_path_, eval_bytes);
+  if (fs::exists(log.levels_path_)) {
+    if (levels_bytes == 0)
+      fs::remove(log.levels_path_);  // rows written after the checkpoint only
+    else
+      fs::resize_file(log.levels_path_, levels_bytes);
+  }
   log.train_.open(log.train_path_, std::ios::app);
   log.eval_.open(log.eval_path_, std::ios::app);
   if (!log.train_ || !log.eval_) throw std::runtime_error("cannot write logs in '" + dir + "'");
@@ -82,6 +93,21 @@ void RunLog::evaluation(long env_steps, const EvalResult& result) {
         << std::flush;
   if (!eval_) throw std::runtime_error("writing '" + eval_path_ + "' failed (disk full or not writable)");
 }
+
+void RunLog::level_evaluation(long env_steps, const std::string& level, double strength,
+                              const EvalResult& result) {
+  if (!levels_.is_open()) {
+    const bool fresh = file_size_or_zero(levels_path_) == 0;
+    levels_.open(levels_path_, std::ios::app);
+    if (fresh) levels_ << "env_steps,level,strength,eval_mean,eval_std,episodes\n";
+  }
+  levels_ << env_steps << ',' << level << ',' << strength << ',' << result.mean << ',' << result.std << ','
+          << result.returns.size() << '\n'
+          << std::flush;
+  if (!levels_) throw std::runtime_error("writing '" + levels_path_ + "' failed (disk full or not writable)");
+}
+
+std::uint64_t RunLog::levels_bytes() const { return file_size_or_zero(levels_path_); }
 
 std::uint64_t RunLog::train_bytes() const { return file_size_or_zero(train_path_); }
 std::uint64_t RunLog::eval_bytes() const { return file_size_or_zero(eval_path_); }

@@ -18,6 +18,16 @@ rltsc_sim::EnvironmentConfig env_config(const ResolvedConfig& c) {
   e.action_repeat = c.train.action_repeat;
   e.frame_stack = c.agent.frame_stack;
   e.render = c.agent.pixels();
+  e.randomize = c.train.randomize;
+  return e;
+}
+
+rltsc_sim::EnvironmentConfig eval_env_config(const ResolvedConfig& c, const std::string& level) {
+  rltsc_sim::EnvironmentConfig e = env_config(c);
+  for (const auto& [key, value] : c.train.eval_randomize) e.randomize[key] = value;
+  if (!level.empty()) e.randomize["visual.level"] = level;
+  // Test worlds: the held-out half of the world seeds (no training episode draws one).
+  e.randomize["held_out"] = "true";
   return e;
 }
 
@@ -34,7 +44,7 @@ std::vector<std::unique_ptr<EnvironmentSource>> local_sources(const ResolvedConf
 }  // namespace
 
 Trainer::Trainer(const ResolvedConfig& config)
-    : Trainer(config, local_sources(config), std::make_unique<LocalEnvironment>(env_config(config))) {}
+    : Trainer(config, local_sources(config), std::make_unique<LocalEnvironment>(eval_env_config(config))) {}
 
 Trainer::Trainer(const ResolvedConfig& config, std::vector<std::unique_ptr<EnvironmentSource>> training,
                  std::unique_ptr<EnvironmentSource> evaluation)
@@ -51,6 +61,8 @@ Trainer::Trainer(const ResolvedConfig& config, std::vector<std::unique_ptr<Envir
   }
   check_sources();
   for (Stream& stream : streams_) stream.buffer = make_buffer();
+  for (const std::string& level : config_.train.eval_level_list())
+    level_sources_.emplace_back(level, std::make_unique<LocalEnvironment>(eval_env_config(config_, level)));
   learner_ = std::make_unique<Learner>(
       config_.agent, observation_spec(eval_source_->spec(), config_.agent.frame_stack), config_.train.seed);
 }
@@ -122,12 +134,16 @@ Batch Trainer::sample_batch() {
   return sample_across(buffers, config_.agent.batch_size, run_.rng);
 }
 
-EvalResult Trainer::evaluate() {
+EvalResult Trainer::evaluate_on(EnvironmentSource& source) {
   // Evaluation episodes have their own seeds, apart from training's.
   const std::uint64_t base = 1000003ULL * (config_.train.seed + 1) + 1000ULL * run_.eval_index;
-  const EvalResult result = evaluate_policy(
-      *learner_, *eval_source_, config_.agent.frame_stack, config_.train.eval_episodes,
+  return evaluate_policy(
+      *learner_, source, config_.agent.frame_stack, config_.train.eval_episodes,
       [base](int e) { return base + e; }, {}, [this] { return stop_requested_.load(); });
+}
+
+EvalResult Trainer::evaluate() {
+  const EvalResult result = evaluate_on(*eval_source_);
   ++run_.eval_index;
   return result;
 }
@@ -170,7 +186,13 @@ void Trainer::report_progress(double seconds) {
 
 void Trainer::run_evaluation() {
   RECORD_USER_SCOPE("run_evaluation");
-  run_.last_eval = evaluate();
+  run_.last_eval = evaluate_on(*eval_source_);
+  // The same episode seeds on every level, so that levels differ by their look alone.
+  for (auto& [level, source] : level_sources_) {
+    const double strength = source->environment().randomization().visual.strength;
+    log_->level_evaluation(run_.env_steps, level, strength, evaluate_on(*source));
+  }
+  ++run_.eval_index;
   run_.last_eval_steps = run_.env_steps;
   log_->evaluation(run_.env_steps, run_.last_eval);
   run_.next_eval = run_.env_steps + config_.train.eval_every;

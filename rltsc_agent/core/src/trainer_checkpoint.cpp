@@ -15,6 +15,7 @@ void Trainer::save_checkpoint(const std::string& dir) {
   RunState state = run_;
   state.train_log_bytes = log_ ? log_->train_bytes() : 0;
   state.eval_log_bytes = log_ ? log_->eval_bytes() : 0;
+  state.levels_log_bytes = log_ ? log_->levels_bytes() : 0;
   state.streams.clear();
   std::vector<const ReplayBuffer*> buffers;
   for (const Stream& stream : streams_) {
@@ -63,7 +64,8 @@ void Trainer::load_checkpoint(const std::string& dir) {
     stream.step = rltsc_sim::TimeStep();
     stream.step.state = state.streams[s].state;
   }
-  log_ = RunLog::resume(config_.train.output_dir, state.train_log_bytes, state.eval_log_bytes);
+  log_ = RunLog::resume(config_.train.output_dir, state.train_log_bytes, state.eval_log_bytes,
+                        state.levels_log_bytes);
   state.streams.clear();  // live in streams_ from here on
   run_ = std::move(state);
   std::printf("resumed from %s at %ld environment steps\n", dir.c_str(), run_.env_steps);

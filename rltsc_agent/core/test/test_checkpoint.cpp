@@ -148,7 +148,7 @@ TEST(Checkpoint, Version2CheckpointStillLoadsAndTrainingGoesOn) {
   std::ifstream state(run / "checkpoint" / "trainer.state", std::ios::binary);
   int version = 0;
   read_run_state(state, "new", 800, &version);
-  EXPECT_EQ(version, 3);
+  EXPECT_EQ(version, 4);
 }
 
 }  // namespace

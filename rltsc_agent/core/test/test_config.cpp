@@ -267,6 +267,40 @@ TEST(Config, MalformedYamlNamesTheFile) {
   }
 }
 
+TEST(Config, RandomisationKeysAreCheckedByNameAndRecordedOnlyWhenSet) {
+  auto refusal = [](const std::vector<std::string>& settings) -> std::string {
+    try {
+      resolve_config(default_config_dir(), settings);
+    } catch (const std::invalid_argument& error) {
+      return error.what();
+    }
+    return "accepted";
+  };
+  EXPECT_NE(refusal({"randomize.visual.level=plaid"}).find("randomize.visual.level 'plaid'"),
+            std::string::npos);
+  EXPECT_NE(refusal({"eval_randomize.visual.strength=2"}).find("eval_randomize.visual.strength"),
+            std::string::npos);
+  EXPECT_NE(refusal({"randomize.physics.mass=1.2,0.8"}).find("low is above high"), std::string::npos);
+  EXPECT_NE(refusal({"randomize.physics.latency=-1"}).find("latency below 0"), std::string::npos);
+  EXPECT_NE(refusal({"randomize.visual.colour=1"}).find("unknown randomisation key"), std::string::npos);
+  EXPECT_NE(refusal({"eval_levels=none plaid"}).find("eval_levels: unknown level 'plaid'"),
+            std::string::npos);
+  const auto plain = resolve_config(default_config_dir(), {});
+  EXPECT_EQ(to_yaml(plain).find("randomize"), std::string::npos);
+  auto c = resolve_config(default_config_dir(),
+                          {"randomize.visual.level=color_hard", "randomize.physics.mass=0.8 1.2",
+                           "eval_randomize.visual.level=all", "eval_levels=none all"});
+  EXPECT_EQ(c.train.randomize.at("visual.level"), "color_hard");
+  EXPECT_EQ(c.train.eval_randomize.at("visual.level"), "all");
+  const std::string path = ::testing::TempDir() + "/randomised.yaml";
+  std::ofstream(path) << to_yaml(c);
+  ResolvedConfig back;
+  apply_yaml_file(back, path);
+  EXPECT_EQ(back.train.randomize, c.train.randomize);
+  EXPECT_EQ(back.train.eval_randomize, c.train.eval_randomize);
+  EXPECT_EQ(back.train.eval_level_list(), (std::vector<std::string>{"none", "all"}));
+}
+
 TEST(Config, YamlRoundTrip) {
   auto c = resolve_config(default_config_dir(), {"seed=7", "mode=sac_state"});
   const std::string path = ::testing::TempDir() + "/resolved.yaml";

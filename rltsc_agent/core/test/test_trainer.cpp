@@ -130,6 +130,43 @@ TEST(Trainer, ResumeEqualsUninterruptedRun) {
   }
 }
 
+TEST(Trainer, ARandomisedRunResumesMidEpisodeInItsWorldAndLogsEveryLevel) {
+  // Physical scales and latency live in the model and the environment, not
+  // in qpos: a resume that lost the episode's world would diverge here.
+  const std::vector<std::string> randomised = {"randomize.physics.mass=0.5,1.5",
+                                               "randomize.physics.latency=1,2", "randomize.seed=4",
+                                               "eval_levels=none color_hard"};
+  auto with = [&](std::vector<std::string> more) {
+    more.insert(more.begin(), randomised.begin(), randomised.end());
+    return more;
+  };
+  const std::string a = ::testing::TempDir() + "/randomised_a";
+  const std::string b = ::testing::TempDir() + "/randomised_b";
+  const std::string fixed = ::testing::TempDir() + "/randomised_fixed";
+  for (const auto& dir : {a, b, fixed}) std::filesystem::remove_all(dir);
+  const EvalResult uninterrupted = Trainer(tiny_run("sac_state", a, with({"checkpoint_every=600"}))).run();
+  Trainer(tiny_run("sac_state", b, with({"env_steps=1200"}))).run();  // mid-episode (1000..2000)
+  const EvalResult resumed = Trainer(tiny_run("sac_state", b, with({"resume=" + b + "/checkpoint"}))).run();
+  EXPECT_EQ(resumed.returns, uninterrupted.returns);
+  EXPECT_EQ(without_rates(read_file(b + "/train.csv")), without_rates(read_file(a + "/train.csv")));
+  EXPECT_EQ(read_file(b + "/eval_levels.csv"), read_file(a + "/eval_levels.csv"));
+  // One row per level per evaluation (at 0, 1200, 2400), each naming its level.
+  std::istringstream rows(read_file(a + "/eval_levels.csv"));
+  std::string header, row;
+  std::getline(rows, header);
+  EXPECT_EQ(header, "env_steps,level,strength,eval_mean,eval_std,episodes");
+  std::vector<std::string> levels;
+  while (std::getline(rows, row))
+    levels.push_back(row.substr(row.find(',') + 1, row.find(',', row.find(',') + 1) - row.find(',') - 1));
+  EXPECT_EQ(levels,
+            (std::vector<std::string>{"none", "color_hard", "none", "color_hard", "none", "color_hard"}));
+  EXPECT_NE(read_file(a + "/config.yaml").find("randomize.physics.mass: \"0.5,1.5\""), std::string::npos);
+  // The same run without randomisation is another run.
+  Trainer(tiny_run("sac_state", fixed)).run();
+  EXPECT_NE(without_rates(read_file(fixed + "/train.csv")), without_rates(read_file(a + "/train.csv")));
+  EXPECT_FALSE(std::filesystem::exists(fixed + "/eval_levels.csv"));
+}
+
 TEST(Trainer, BadCheckpointIsRefused) {
   const std::string dir = ::testing::TempDir() + "/bad_checkpoint";
   std::filesystem::remove_all(dir);

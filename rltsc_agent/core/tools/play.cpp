@@ -47,7 +47,12 @@ void print_usage() {
       "  --camera C            camera of the saved frames, a name or index (default 0)\n"
       "  --trace FILE          CSV, a row per time step: episode, step, reward, return, the action\n"
       "                        (per actuator), the state observation\n"
-      "  key=value             settings over the checkpoint's config.yaml (threads=2, device=cuda)\n");
+      "  --randomize LEVEL     the evaluation's visual level (none color_easy color_hard camera lights\n"
+      "                        textures all); episodes draw held-out worlds (eval_randomize.visual.level)\n"
+      "  --strength S          that level's strength in [0, 1] (eval_randomize.visual.strength)\n"
+      "  --visual-seed N       which held-out worlds (eval_randomize.seed)\n"
+      "  key=value             settings over the checkpoint's config.yaml (threads=2, device=cuda,\n"
+      "                        eval_randomize.physics.mass=0.8,1.2)\n");
 }
 
 int positive(const std::string& flag, const std::string& value) {
@@ -91,6 +96,12 @@ Options parse(int argc, char** argv) {
       o.camera = value();
     } else if (arg == "--trace") {
       o.trace_path = value();
+    } else if (arg == "--randomize") {
+      o.settings.push_back("eval_randomize.visual.level=" + value());
+    } else if (arg == "--strength") {
+      o.settings.push_back("eval_randomize.visual.strength=" + value());
+    } else if (arg == "--visual-seed") {
+      o.settings.push_back("eval_randomize.seed=" + value());
     } else if (arg.rfind("--", 0) == 0) {
       throw std::invalid_argument("unknown option " + arg + " (see --help)");
     } else if (arg.find('=') != std::string::npos) {
@@ -145,7 +156,7 @@ int main(int argc, char** argv) {
     prepare_training_process(config.agent);
     // The environment the trainer evaluated on; frames to save are rendered
     // apart from the policy's own.
-    rltsc_sim::EnvironmentConfig environment = env_config(config);
+    rltsc_sim::EnvironmentConfig environment = eval_env_config(config);
     environment.render = environment.render || !options.frames_dir.empty();
     LocalEnvironment source(environment);
     rltsc_sim::Environment& env = source.environment();
@@ -162,6 +173,12 @@ int main(int argc, char** argv) {
     std::printf("%s: %s on %s (action repeat %d), %d episode(s) from seed %llu\n", run.learner_path.c_str(),
                 config.agent.mode.c_str(), source.spec().task.c_str(), source.spec().action_repeat,
                 options.episodes, static_cast<unsigned long long>(options.seed));
+    if (env.randomization().active()) {
+      const rltsc_sim::Randomization& r = env.randomization();
+      std::printf("randomised: visual level %s at strength %g, randomize seed %llu, held-out worlds%s\n",
+                  r.visual.level.c_str(), r.visual.strength, static_cast<unsigned long long>(r.seed),
+                  r.physics.active() ? ", physical ranges on" : "");
+    }
     const std::uint64_t seed = options.seed;
     double episode_return = 0;  // printed as each episode ends: a pixel episode takes seconds
     const EvalResult result = evaluate_policy(

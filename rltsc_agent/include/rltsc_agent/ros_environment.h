@@ -30,9 +30,11 @@ class RosEnvironment : public EnvironmentSource {
   /// if it does not come. While `give_up` is set (shutting down), calls fail
   /// at once instead of waiting for a simulator that is going away too.
   /// With a `task`, a simulator that runs another (or none: a task file it
-  /// could not read on its host) is given it by load_task.
+  /// could not read on its host) is given it by load_task. With
+  /// `randomize` (KEY=VALUE words, rltsc_sim::randomization_words), the
+  /// task is always loaded with it, and again after a restart.
   RosEnvironment(const std::string& ns, const SimulatorWaits& waits, const std::atomic<bool>& give_up,
-                 const std::string& task = "", int action_repeat = 0);
+                 const std::string& task = "", int action_repeat = 0, const std::string& randomize = "");
 
   const rltsc_sim::EnvironmentSpec& spec() const override { return spec_; }
   rltsc_sim::TimeStep reset(std::optional<std::uint64_t> seed) override;
@@ -72,6 +74,7 @@ class RosEnvironment : public EnvironmentSource {
   ros::ServiceClient step_client_, reset_client_, spec_client_, load_client_;
   rltsc_sim::EnvironmentSpec spec_;
   std::string loaded_task_;  ///< what load_task was given ("" = the simulator's own task)
+  std::string randomize_;    ///< what load_task sends as its randomisation ("" = the simulator's own)
   std::int64_t episode_id_ = -1;
 };
 

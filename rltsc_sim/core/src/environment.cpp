@@ -7,6 +7,8 @@
 #include <sstream>
 #include <stdexcept>
 
+#include "randomization/physics_randomizer.h"
+#include "randomization/visual_randomizer.h"
 #include "rltsc_sim/binary_io.h"
 #include "rltsc_sim/quote_input.h"
 #include "rltsc_sim/share_dir.h"
@@ -101,6 +103,13 @@ Environment::Environment(EnvironmentConfig config)
                                 std::to_string(static_cast<int>(kMaxSubsteps)) + " substeps)");
   substeps_ = static_cast<int>(std::lround(substeps));
   if (substeps_ < 1) throw std::invalid_argument("control timestep shorter than physics timestep");
+  randomization_ = with_overrides(info_.randomize, config_.randomize);
+  if (randomization_.physics.active())
+    physical_ = std::make_unique<PhysicsRandomizer>(physics_->model(), randomization_.physics);
+  // Before the renderer: it uploads the textures the randomiser reduces.
+  if (randomization_.visual.active() && config_.render)
+    visual_ =
+        std::make_unique<VisualRandomizer>(physics_->model(), randomization_.visual, randomization_.seed);
   if (config_.render) {
     camera_id_ = resolve_camera(*physics_, config_.camera);
     renderer_ = std::make_unique<Renderer>(physics_->model(), config_.image_width, config_.image_height,
@@ -128,11 +137,42 @@ Environment::Environment(EnvironmentConfig config)
 
 Environment::~Environment() = default;
 
+double Environment::texture_pool_seconds() const { return visual_ ? visual_->pool_build_seconds() : 0.0; }
+
+void Environment::leave_worlds() {
+  world_ = 0;
+  latency_ = 0;
+  pending_commands_.clear();
+  drawn_physics_.clear();
+  if (physical_) physical_->apply(physical_->defaults(), physics_->data());
+  if (visual_) {
+    for (int texture : visual_->apply_defaults()) renderer_->upload_texture(texture);
+  }
+}
+
+void Environment::enter_world(std::uint64_t world, const std::vector<double>& physics) {
+  world_ = world;
+  if (physical_) {
+    physical_->apply(physics, physics_->data());
+    drawn_physics_ = physics;
+  }
+  if (visual_) {
+    for (int texture : visual_->apply(world)) renderer_->upload_texture(texture);
+  }
+}
+
 TimeStep Environment::reset(std::optional<std::uint64_t> seed) {
   if (seed) random_.seed(*seed);
   // The clock moves one control step past the previous episode's end, so
   // every published stamp is strictly later than the one before it.
   if (episode_id_ >= 0) time_before_episode_ += physics_->data()->time + info_.control_timestep;
+  if (randomization_.active()) {
+    const std::uint64_t world =
+        seed ? reset_world_seed(randomization_, *seed) : world_seed(randomization_, episode_id_ + 1);
+    enter_world(world, physical_ ? physical_->draw(world) : std::vector<double>{});
+    latency_ = physical_ ? physical_->draw_latency(world) : 0;
+    pending_commands_.clear();
+  }
   physics_->reset_data();
   physics_->forward_without_actuation();
   task_->initialize_episode(*physics_, random_);
@@ -163,14 +203,25 @@ void Environment::validate_action(const std::vector<double>& action) const {
 TimeStep Environment::step(const std::vector<double>& action) {
   if (!episode_running_) throw std::logic_error("step() called with no running episode; call reset()");
   validate_action(action);
-  mjData* data = physics_->data();
+  std::vector<double> commands(action.size());
   for (std::size_t k = 0; k < action.size(); ++k) {
-    data->ctrl[action_map_.actuators[k]] = action_map_.offset[k] + action_map_.scale[k] * action[k];
+    commands[k] = action_map_.offset[k] + action_map_.scale[k] * action[k];
   }
+  if (latency_ == 0) apply_commands(commands);
   double reward = 0;
   bool terminated = false;
   for (int k = 0; k < spec_.action_repeat && control_step_ < info_.episode_control_steps && !terminated;
        ++k) {
+    if (latency_ > 0) {
+      // The command of k control timesteps ago; before it, what reset left (0).
+      pending_commands_.push_back(commands);
+      if (static_cast<int>(pending_commands_.size()) > latency_) {
+        apply_commands(pending_commands_.front());
+        pending_commands_.pop_front();
+      } else {
+        apply_commands(std::vector<double>(commands.size(), 0.0));
+      }
+    }
     physics_->step(substeps_);
     reward += task_->reward(*physics_);
     ++control_step_;
@@ -188,6 +239,11 @@ TimeStep Environment::step(const std::vector<double>& action) {
   return time_step;
 }
 
+void Environment::apply_commands(const std::vector<double>& commands) {
+  mjData* data = physics_->data();
+  for (std::size_t k = 0; k < commands.size(); ++k) data->ctrl[action_map_.actuators[k]] = commands[k];
+}
+
 TimeStep Environment::make_time_step(StepType type, double reward, double discount) {
   TimeStep time_step;
   time_step.step_type = type;
@@ -197,6 +253,11 @@ TimeStep Environment::make_time_step(StepType type, double reward, double discou
   time_step.episode_id = episode_id_;
   time_step.sim_time = time_before_episode_ + physics_->data()->time;
   time_step.state = task_->state_observation(*physics_);
+  if (const double sigma = randomization_.physics.observation_noise; sigma > 0) {
+    // A stream per (world, step), so a restored state draws what the original would have.
+    Random noise(stream_seed(world_, WorldStream::kStateNoise, static_cast<std::uint64_t>(step_index_)));
+    for (double& value : time_step.state) value += sigma * noise.normal();
+  }
   if (config_.render) time_step.frame = render_observation();
   return time_step;
 }
@@ -204,7 +265,9 @@ TimeStep Environment::make_time_step(StepType type, double reward, double discou
 std::vector<double> Environment::state_observation() const { return task_->state_observation(*physics_); }
 
 Image Environment::render_observation() {
-  return renderer_->render(physics_->data(), camera_id_, config_.image_width, config_.image_height);
+  Image frame = renderer_->render(physics_->data(), camera_id_, config_.image_width, config_.image_height);
+  if (visual_) visual_->add_image_noise(frame, world_, step_index_);
+  return frame;
 }
 
 int Environment::find_camera(const std::string& camera) const { return resolve_camera(*physics_, camera); }
@@ -248,6 +311,15 @@ EnvironmentState Environment::save_state() const {
   state.time_before_episode = time_before_episode_;
   state.episode_running = episode_running_;
   state.frames = frames_;
+  if (randomization_.active()) {
+    RandomizationRecord record;
+    record.settings = randomization_words(randomization_keys(randomization_));
+    record.world = world_;
+    record.physics = drawn_physics_;
+    record.latency = latency_;
+    record.pending_commands.assign(pending_commands_.begin(), pending_commands_.end());
+    state.randomization = record;
+  }
   return state;
 }
 
@@ -270,7 +342,34 @@ void Environment::restore_state(const EnvironmentState& state) {
                                   std::to_string(expected));
     }
   }
+  if (const auto& record = state.randomization) {
+    if (!record->physics.empty() && !physical_)
+      throw std::invalid_argument(
+          "state was drawn under physical randomisation; this environment has none "
+          "(set the same randomize.physics.* keys)");
+    if (physical_ && !record->physics.empty() && record->physics.size() != physical_->drawn_size())
+      throw std::invalid_argument("state's drawn physical parameters have " +
+                                  std::to_string(record->physics.size()) + " values; task " + spec_.task +
+                                  " needs " + std::to_string(physical_->drawn_size()));
+    for (const auto& commands : record->pending_commands) {
+      if (static_cast<int>(commands.size()) != spec_.action_dim)
+        throw std::invalid_argument("state's pending commands do not fit task " + spec_.task);
+    }
+    if (record->latency < 0 || record->latency > 1000)
+      throw std::invalid_argument("state's latency " + std::to_string(record->latency) +
+                                  " is not in [0, 1000]");
+  }
   random_.set_state(state.random_state);
+  if (randomization_.active()) {
+    if (state.randomization) {
+      const RandomizationRecord& record = *state.randomization;
+      enter_world(record.world, physical_ && record.physics.empty() ? physical_->defaults() : record.physics);
+      latency_ = record.latency;
+      pending_commands_.assign(record.pending_commands.begin(), record.pending_commands.end());
+    } else {
+      leave_worlds();  // a state saved without randomisation: the fixed look and physics
+    }
+  }
   copy_into(state.qpos, d->qpos);
   copy_into(state.qvel, d->qvel);
   copy_into(state.act, d->act);
@@ -316,6 +415,34 @@ void write_environment_state(std::ostream& out, const EnvironmentState& s) {
   }
 }
 
+void write_randomization_record(std::ostream& out, const std::optional<RandomizationRecord>& record) {
+  bio::put<std::uint8_t>(out, record.has_value());
+  if (!record) return;
+  bio::put_vector(out, std::vector<char>(record->settings.begin(), record->settings.end()));
+  bio::put(out, record->world);
+  bio::put_vector(out, record->physics);
+  bio::put(out, record->latency);
+  bio::put<std::uint64_t>(out, record->pending_commands.size());
+  for (const auto& commands : record->pending_commands) bio::put_vector(out, commands);
+}
+
+std::optional<RandomizationRecord> read_randomization_record(std::istream& in) {
+  const auto present = bio::take<std::uint8_t>(in, kStateWhat);
+  if (present > 1) throw std::runtime_error("environment state: corrupt randomisation flag");
+  if (!present) return std::nullopt;
+  RandomizationRecord record;
+  const auto settings = bio::take_vector<char>(in, kStateWhat, 1ULL << 16);
+  record.settings.assign(settings.begin(), settings.end());
+  record.world = bio::take<std::uint64_t>(in, kStateWhat);
+  record.physics = bio::take_vector<double>(in, kStateWhat, 1ULL << 24);
+  record.latency = bio::take<int>(in, kStateWhat);
+  const auto pending = bio::take<std::uint64_t>(in, kStateWhat);
+  if (pending > 1000) throw std::runtime_error("environment state: implausible pending command count");
+  for (std::uint64_t k = 0; k < pending; ++k)
+    record.pending_commands.push_back(bio::take_vector<double>(in, kStateWhat, 1ULL << 16));
+  return record;
+}
+
 namespace {
 const char kStateMagic[8] = {'R', 'L', 'T', 'S', 'C', 'E', 'N', 'V'};
 }
@@ -325,6 +452,7 @@ std::vector<std::uint8_t> encode_environment_state(const EnvironmentState& state
   out.write(kStateMagic, sizeof(kStateMagic));
   bio::put(out, kEnvironmentStateFormat);
   write_environment_state(out, state);
+  write_randomization_record(out, state.randomization);
   const std::string bytes = out.str();
   return std::vector<std::uint8_t>(bytes.begin(), bytes.end());
 }
@@ -338,11 +466,13 @@ EnvironmentState decode_environment_state(const std::vector<std::uint8_t>& blob)
   std::istringstream in(std::string(blob.begin(), blob.end()), std::ios::binary);
   in.ignore(sizeof(kStateMagic));
   const auto format = bio::take<std::uint32_t>(in, kStateWhat);
-  if (format != kEnvironmentStateFormat) {
+  if (format < 1 || format > kEnvironmentStateFormat) {
     throw std::runtime_error("environment state blob is format version " + std::to_string(format) +
-                             "; this rltsc_sim reads version " + std::to_string(kEnvironmentStateFormat));
+                             "; this rltsc_sim reads versions 1 to " +
+                             std::to_string(kEnvironmentStateFormat));
   }
   EnvironmentState state = read_environment_state(in);
+  if (format >= 2) state.randomization = read_randomization_record(in);
   if (in.peek() != std::char_traits<char>::eof()) {
     throw std::runtime_error("environment state blob has bytes after its end (corrupt)");
   }

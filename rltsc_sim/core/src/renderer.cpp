@@ -176,6 +176,13 @@ void Renderer::make_context(int width, int height) {
   }
 }
 
+void Renderer::upload_texture(int texture_id) {
+  if (texture_id < 0 || texture_id >= model_->ntex)
+    throw std::invalid_argument("texture id " + std::to_string(texture_id) + " out of range");
+  gl_->make_current();
+  mjr_uploadTexture(model_, &context_, texture_id);
+}
+
 Image Renderer::render(mjData* data, int camera_id, int width, int height) {
   if (camera_id < -1 || camera_id >= model_->ncam) {
     throw std::invalid_argument("camera id " + std::to_string(camera_id) + " out of range (model has " +

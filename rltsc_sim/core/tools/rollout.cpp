@@ -43,7 +43,13 @@ void print_usage() {
                "  --render              render every agent step's frame without saving it (for frames/s)\n"
                "  --width W --height H  image size (default: the task's, 84 x 84 unless its file says)\n"
                "  --camera C            camera name or index (default: the task's, else camera 0)\n"
-               "  --backend B           osmesa | egl (default: the one this build has)\n";
+               "  --backend B           osmesa | egl (default: the one this build has)\n"
+               "  --randomize LEVEL     visual randomisation: none color_easy color_hard camera lights\n"
+               "                        textures all (default: the task's, none for the suite)\n"
+               "  --strength S          the level's strength in [0, 1] (default 1)\n"
+               "  --visual-seed N       randomize.seed: which worlds (default 0)\n"
+               "  --held-out            draw held-out (test) worlds instead of training ones\n"
+               "  --randomize-key K=V   any randomize key, e.g. physics.mass=0.8,1.2 or physics.latency=2\n";
 }
 
 Options parse(int argc, char** argv) {
@@ -87,7 +93,21 @@ Options parse(int argc, char** argv) {
       options.env.camera = value();
     else if (flag == "--backend")
       options.env.render_backend = rltsc_sim::parse_render_backend(value());
-    else
+    else if (flag == "--randomize")
+      options.env.randomize["visual.level"] = value();
+    else if (flag == "--strength")
+      options.env.randomize["visual.strength"] = value();
+    else if (flag == "--visual-seed")
+      options.env.randomize["seed"] = value();
+    else if (flag == "--held-out")
+      options.env.randomize["held_out"] = "true";
+    else if (flag == "--randomize-key") {
+      const std::string pair = value();
+      const auto equals = pair.find('=');
+      if (equals == std::string::npos || equals == 0)
+        throw std::invalid_argument("--randomize-key takes KEY=VALUE, not '" + pair + "'");
+      options.env.randomize[pair.substr(0, equals)] = pair.substr(equals + 1);
+    } else
       throw std::invalid_argument("unknown option " + flag + " (see --help)");
   }
   if (options.policy != "random" && options.policy != "zero" && options.policy != "constant") {
@@ -115,6 +135,9 @@ int main(int argc, char** argv) {
     const Options options = parse(argc, argv);
     if (!options.frames_dir.empty()) std::filesystem::create_directories(options.frames_dir);
     rltsc_sim::Environment env(options.env);
+    if (env.texture_pool_seconds() > 0)
+      std::printf("texture pool: %d variants per texture built in %.3f s\n",
+                  env.randomization().visual.texture_pool, env.texture_pool_seconds());
     const int action_dim = env.spec().action_dim;
     std::mt19937_64 action_rng(options.seed ^ 0x9e3779b97f4a7c15ULL);
     std::uniform_real_distribution<double> uniform(-1.0, 1.0);
@@ -136,7 +159,11 @@ int main(int argc, char** argv) {
         save_frame(options, step);
       }
       returns.push_back(episode_return);
-      std::printf("episode %d return %.3f\n", episode, episode_return);
+      if (env.randomization().active())
+        std::printf("episode %d return %.3f (world %llu)\n", episode, episode_return,
+                    static_cast<unsigned long long>(env.world()));
+      else
+        std::printf("episode %d return %.3f\n", episode, episode_return);
     }
     const rltsc_sim::MeanStd stats = rltsc_sim::mean_and_std(returns);
     std::printf("mean return over %d episodes: %.3f (std %.3f)\n", options.episodes, stats.mean, stats.std);

@@ -133,7 +133,18 @@ struct TrainConfig {
   /// A checkpoint folder to continue from ("" = start fresh). The run goes
   /// on in output_dir exactly as if it had never stopped.
   std::string resume;
+  /// Domain randomisation of the training environments: rltsc_sim keys
+  /// ("visual.level" -> "color_hard"), from the config's randomize.* keys,
+  /// over the task's own defaults. Empty: none (or the task file's).
+  std::map<std::string, std::string> randomize;
+  /// The evaluation's changes to that (eval_randomize.* keys). Evaluation
+  /// always draws held-out worlds, disjoint from the training ones.
+  std::map<std::string, std::string> eval_randomize;
+  /// Visual levels also evaluated at each evaluation, in-process, each on
+  /// held-out worlds (eval_levels.csv, one row per level): "none color_hard".
+  std::string eval_levels;
 
+  std::vector<std::string> eval_level_list() const;
   void validate() const;
 };
 

@@ -41,19 +41,24 @@ class RunLog {
   static RunLog start(const std::string& dir);
   /// The logs of a resumed run, cut back to the sizes its checkpoint
   /// recorded (rows a stopped run wrote after it go), then appended to.
-  static RunLog resume(const std::string& dir, std::uint64_t train_bytes, std::uint64_t eval_bytes);
+  static RunLog resume(const std::string& dir, std::uint64_t train_bytes, std::uint64_t eval_bytes,
+                       std::uint64_t levels_bytes = 0);
 
   void episode(long env_steps, int episode, double episode_return, const UpdateMetrics& metrics,
                double updates_per_second);
   void evaluation(long env_steps, const EvalResult& result);
+  /// A row of eval_levels.csv (written from the first such row on): an
+  /// evaluation under visual level `level` at `strength`, held-out worlds.
+  void level_evaluation(long env_steps, const std::string& level, double strength, const EvalResult& result);
   /// Bytes written so far, what a checkpoint records.
   std::uint64_t train_bytes() const;
   std::uint64_t eval_bytes() const;
+  std::uint64_t levels_bytes() const;
 
  private:
   explicit RunLog(const std::string& dir);
-  std::string train_path_, eval_path_;
-  std::ofstream train_, eval_;
+  std::string train_path_, eval_path_, levels_path_;
+  std::ofstream train_, eval_, levels_;
 };
 
 }  // namespace rltsc_agent

@@ -40,6 +40,7 @@ struct RunState {
   UpdateMetrics last_metrics;
   std::mt19937_64 rng;                                    ///< random actions and replay sampling
   std::uint64_t train_log_bytes = 0, eval_log_bytes = 0;  ///< RunLog sizes
+  std::uint64_t levels_log_bytes = 0;                     ///< eval_levels.csv (0: none yet)
   std::vector<StreamState> streams;
 };
 

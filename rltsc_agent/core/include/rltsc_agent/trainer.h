@@ -21,6 +21,9 @@ namespace rltsc_agent {
 /// The in-process environment a run trains and evaluates on: its task,
 /// action repeat and frame stack, rendering for the pixel modes.
 rltsc_sim::EnvironmentConfig env_config(const ResolvedConfig& config);
+/// The evaluation's: env_config with eval_randomize.* over randomize.*, on
+/// held-out worlds; `level` (non-empty) sets the visual level.
+rltsc_sim::EnvironmentConfig eval_env_config(const ResolvedConfig& config, const std::string& level = "");
 
 /// The trainer: a learner against environment sources (in this process, or
 /// simulator nodes through ROS in the agent node), with periodic evaluation
@@ -109,6 +112,7 @@ class Trainer {
   Batch sample_batch();
   void report_progress(double seconds);
   void run_evaluation();
+  EvalResult evaluate_on(EnvironmentSource& source);
   void agent_step();
   double updates_per_second() const {
     return run_.update_seconds > 0 ? run_.updates / run_.update_seconds : 0;
@@ -118,6 +122,8 @@ class Trainer {
   std::string task_name_;  ///< what the sources must report: task_name(config_.train.task)
   std::vector<Stream> streams_;
   std::unique_ptr<EnvironmentSource> eval_source_;
+  /// eval_levels: one in-process source per extra visual level.
+  std::vector<std::pair<std::string, std::unique_ptr<LocalEnvironment>>> level_sources_;
   std::unique_ptr<Learner> learner_;
   RunState run_;  ///< counters, RNG, last results; its streams are filled at checkpoints
   std::optional<RunLog> log_;

@@ -3,6 +3,7 @@
 #include <cstdint>
 #include <deque>
 #include <iosfwd>
+#include <map>
 #include <memory>
 #include <optional>
 #include <string>
@@ -11,6 +12,7 @@
 #include "rltsc_sim/image.h"
 #include "rltsc_sim/physics.h"
 #include "rltsc_sim/random.h"
+#include "rltsc_sim/randomization.h"
 #include "rltsc_sim/renderer.h"
 #include "rltsc_sim/task.h"
 
@@ -44,6 +46,11 @@ struct EnvironmentConfig {
   /// The task itself, already loaded (a remote load_task's file text):
   /// used instead of resolving `task` when set.
   std::shared_ptr<const TaskInfo> task_info;
+  /// Domain randomisation: keys as set_randomization_key takes them
+  /// ("visual.level" -> "color_hard"), over the task's own defaults
+  /// (TaskInfo::randomize). Empty and a task without defaults: none, and
+  /// the environment behaves bit for bit as one built before randomisation.
+  std::map<std::string, std::string> randomize;
 };
 
 /// The image side a task gets when neither it nor the config names one.
@@ -82,6 +89,18 @@ struct TimeStep {
   bool last() const { return step_type == StepType::kLast; }
 };
 
+/// What an episode's randomisation drew, for the state to carry.
+struct RandomizationRecord {
+  /// The randomisation's keys as randomization_words writes them, so that a
+  /// bag's reader (rltsc_resim) can rebuild the simulator that drew the world.
+  std::string settings;
+  std::uint64_t world = 0;      ///< the world seed (visual draws are redone from it)
+  std::vector<double> physics;  ///< the drawn physical scales and gravity; empty: none drawn
+  int latency = 0;              ///< control timesteps
+  /// Commands sent and not yet applied, oldest first (latency).
+  std::vector<std::vector<double>> pending_commands;
+};
+
 /// Everything needed to continue an episode bit-identically.
 struct EnvironmentState {
   std::vector<double> qpos, qvel, act, ctrl, qacc_warmstart, sensordata;
@@ -94,21 +113,35 @@ struct EnvironmentState {
   double time_before_episode = 0;
   bool episode_running = false;
   std::deque<Image> frames;
+  /// Set by an environment that randomises; absent in version-1 blobs and
+  /// in checkpoints, which keep write_environment_state's bytes.
+  std::optional<RandomizationRecord> randomization;
 };
 
-/// Binary (de)serialisation of an EnvironmentState, for checkpoints.
-/// read_environment_state throws std::runtime_error if the stream ends early.
+/// Binary (de)serialisation of an EnvironmentState, for checkpoints: the
+/// version-1 fields (no randomisation record; write_randomization_record
+/// adds it). read_environment_state throws std::runtime_error if the stream
+/// ends early.
 void write_environment_state(std::ostream& out, const EnvironmentState& state);
 EnvironmentState read_environment_state(std::istream& in);
 
+/// The optional randomisation record after those fields (a presence byte,
+/// then the record).
+void write_randomization_record(std::ostream& out, const std::optional<RandomizationRecord>& record);
+std::optional<RandomizationRecord> read_randomization_record(std::istream& in);
+
 /// The state as a self-describing blob for messages and bags: the magic
 /// "RLTSCENV", a format version (kEnvironmentStateFormat), then
-/// write_environment_state's bytes.
-constexpr std::uint32_t kEnvironmentStateFormat = 1;
+/// write_environment_state's bytes and, from version 2, the randomisation
+/// record. Version 1 blobs still decode (without a record).
+constexpr std::uint32_t kEnvironmentStateFormat = 2;
 std::vector<std::uint8_t> encode_environment_state(const EnvironmentState& state);
 /// std::runtime_error naming the problem for bytes without the magic, of
 /// another format version, truncated or corrupt.
 EnvironmentState decode_environment_state(const std::vector<std::uint8_t>& blob);
+
+class VisualRandomizer;
+class PhysicsRandomizer;
 
 /// One task instance: physics, task logic, renderer and episode bookkeeping.
 ///
@@ -123,6 +156,8 @@ class Environment {
 
   /// Starts an episode. With a seed, reseeds the reset RNG first; without,
   /// continues its stream. The frame stack is filled with the first frame.
+  /// Under randomisation, the episode's world (world_seed of the new
+  /// episode index) is drawn first; the reset RNG is not touched by it.
   TimeStep reset(std::optional<std::uint64_t> seed = std::nullopt);
 
   /// Applies `action` (in [-1, 1], mapped onto the actuators' ranges by the
@@ -158,6 +193,16 @@ class Environment {
   int find_camera(const std::string& camera) const;
   int substeps() const { return substeps_; }
   bool episode_running() const { return episode_running_; }
+  /// The randomisation in force (the task's defaults with the config's keys).
+  const Randomization& randomization() const { return randomization_; }
+  /// The current episode's world seed (0 before the first reset or without randomisation).
+  std::uint64_t world() const { return world_; }
+  /// Control timesteps commands are applied late in this episode.
+  int latency() const { return latency_; }
+  /// The current episode's physical scales (empty without physical randomisation).
+  const std::vector<double>& drawn_physics() const { return drawn_physics_; }
+  /// Seconds the texture pool took to build at construction (0: none built).
+  double texture_pool_seconds() const;
   /// std::invalid_argument naming the problem if step() would refuse
   /// `action` (its size, a NaN or infinite value).
   void validate_action(const std::vector<double>& action) const;
@@ -165,6 +210,10 @@ class Environment {
  private:
   TimeStep make_time_step(StepType type, double reward, double discount = 1.0);
   Image render_observation();
+  // Draws (or, restoring, re-applies) a world into the model.
+  void enter_world(std::uint64_t world, const std::vector<double>& physics);
+  void leave_worlds();
+  void apply_commands(const std::vector<double>& commands);
 
   EnvironmentConfig config_;
   TaskInfo info_;
@@ -182,6 +231,13 @@ class Environment {
   double time_before_episode_ = 0;
   bool episode_running_ = false;
   std::deque<Image> frames_;
+  Randomization randomization_;
+  std::unique_ptr<VisualRandomizer> visual_;
+  std::unique_ptr<PhysicsRandomizer> physical_;
+  std::uint64_t world_ = 0;
+  int latency_ = 0;
+  std::vector<double> drawn_physics_;
+  std::deque<std::vector<double>> pending_commands_;
 };
 
 }  // namespace rltsc_sim

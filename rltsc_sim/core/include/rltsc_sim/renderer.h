@@ -45,6 +45,10 @@ class Renderer {
 
   RenderBackend backend() const { return backend_; }
 
+  /// Sends texture `texture_id` of the model to the GL context again, after
+  /// its pixels in mjModel::tex_rgb changed (domain randomisation).
+  void upload_texture(int texture_id);
+
   /// Whether tendon segments are drawn as thin boxes (the default) rather
   /// than MuJoCo's capsules. MuJoCo 2.2 draws a slack limited tendon
   /// (ball_in_cup's string) as a hanging curve of many capsules, each a

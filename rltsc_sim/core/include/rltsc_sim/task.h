@@ -9,6 +9,7 @@
 
 #include "rltsc_sim/physics.h"
 #include "rltsc_sim/random.h"
+#include "rltsc_sim/randomization.h"
 
 namespace rltsc_sim {
 
@@ -77,6 +78,10 @@ struct TaskInfo {
   std::vector<double> command_scale, command_offset;
   /// An episode whose return reaches this succeeded (NaN: the file sets none).
   double success_return = std::numeric_limits<double>::quiet_NaN();
+  /// The task's randomisation defaults (its file's `randomize` block; off
+  /// for the registered tasks, whose colour groups are the suite's palette);
+  /// EnvironmentConfig::randomize overrides them key by key.
+  Randomization randomize;
 };
 
 /// All registered tasks, in a fixed order.

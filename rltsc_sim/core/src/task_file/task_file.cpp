@@ -18,6 +18,7 @@
 #include <regex>
 #include <sstream>
 
+#include "randomization/visual_randomizer.h"
 #include "rltsc_sim/physics.h"
 #include "rltsc_sim/quote_input.h"
 #include "rltsc_sim/share_dir.h"
@@ -189,6 +190,72 @@ void read_command_map(const At& root, const Task::ActionMap& actions, TaskInfo& 
   info.summary += text.str() + "\n";
 }
 
+// A value of the randomize block as set_randomization_key takes it: a
+// scalar's text, a list's items joined by spaces.
+std::string key_value(const At& value) {
+  if (value.is_text()) return value.text();
+  if (value.is_list()) {
+    std::string joined;
+    for (std::size_t k = 0; k < value.size(); ++k) joined += (k ? " " : "") + value.item(k).text();
+    return joined;
+  }
+  value.fail("is a number, a name or a list of numbers");
+}
+
+// randomize: {seed, visual: {level, strength, <ranges>, groups: {NAME: {materials, geoms, distinct}}},
+// physics: {mass, friction, damping, gain, gravity_jitter, latency, observation_noise}}
+void read_randomization(const At& block, mjModel* model, TaskInfo& info) {
+  if (!block.is_map()) block.fail("is a map (seed:, visual:, physics:)");
+  block.only_keys({"seed", "visual", "physics"});
+  Randomization& r = info.randomize;
+  auto set = [&](const At& value, const std::string& key) {
+    try {
+      set_randomization_key(r, key, key_value(value));
+    } catch (const std::invalid_argument& error) {
+      value.fail(error.what());
+    }
+  };
+  if (block.has("seed")) set(block["seed"], "seed");
+  for (const char* part : {"visual", "physics"}) {
+    if (!block.has(part)) continue;
+    const At section = block[part];
+    if (!section.is_map()) section.fail("is a map of randomisation keys");
+    for (const auto& entry : section.node()) {
+      const std::string name = entry.first.as<std::string>();
+      if (std::string(part) == "visual" && name == "groups") continue;
+      set(section[name.c_str()], std::string(part) + "." + name);
+    }
+  }
+  if (block.has("visual") && block["visual"].has("groups")) {
+    const At groups = block["visual"]["groups"];
+    if (!groups.is_map())
+      groups.fail("is a map of group names to {materials: [...], geoms: [...], distinct: BOOL}");
+    for (const auto& entry : groups.node()) {
+      const std::string name = entry.first.as<std::string>();
+      const At group = groups[name.c_str()];
+      if (!group.is_map()) group.fail("is {materials: [...], geoms: [...], distinct: BOOL}");
+      group.only_keys({"materials", "geoms", "distinct"});
+      ColorGroup spec;
+      spec.name = name;
+      if (group.has("materials")) spec.materials = group["materials"].texts();
+      if (group.has("geoms")) spec.geoms = group["geoms"].texts();
+      if (group.has("distinct")) spec.distinct = group["distinct"].boolean();
+      r.visual.groups.push_back(spec);
+    }
+  }
+  try {
+    validate_randomization(r);
+    // The groups against the model now, not at the first reset. The camera
+    // level resolves them without reducing the model's textures (the digest
+    // reads the model next).
+    VisualRandomization check = r.visual;
+    check.level = "camera";
+    VisualRandomizer(model, check, r.seed);
+  } catch (const std::invalid_argument& error) {
+    block.fail(error.what());
+  }
+}
+
 }  // namespace
 
 bool is_task_file(const std::string& name_or_file) {
@@ -222,7 +289,7 @@ TaskInfo load_task_text(const std::string& yaml_text, const std::string& file_la
   if (!root.is_map()) root.fail("a task file is a map (name:, model:, observation:, reward:, ...)");
   root.only_keys({"name", "description", "model", "control_timestep", "substeps", "action_repeat",
                   "episode_length", "camera", "actuators", "command", "observation", "reward", "termination",
-                  "reset", "settle", "success", "plugin"});
+                  "reset", "settle", "success", "plugin", "randomize"});
   TaskInfo info{};
   info.name = root["name"].text();
   // The name becomes run folders and file names.
@@ -302,6 +369,7 @@ TaskInfo load_task_text(const std::string& yaml_text, const std::string& file_la
     info.success_return = success["return_at_least"].number();
     info.summary += "success: an episode's return of at least " + std::to_string(info.success_return) + "\n";
   }
+  if (root.has("randomize")) read_randomization(root["randomize"], physics->model(), info);
   info.file = file_label;
   info.file_text = yaml_text;
   info.digest = task_file_digest(yaml_text, physics->model());
