@@ -192,11 +192,13 @@ class SimNode : public SimServer::Listener {
   }
 
   // The episode's start, its fixed transforms once per model (latched on
-  // /tf_static), the first observation.
+  // /tf_static; again at every episode under camera randomisation, whose
+  // camera links move between episodes and stay put within one), the first
+  // observation.
   void episode_started(const Environment& env, const TimeStep& first, std::optional<std::uint64_t> seed,
                        bool new_model) override {
     reserve_numbering();
-    if (new_model) {
+    if (new_model || env.randomization().visual.camera()) {
       tf2_msgs::TFMessage fixed;
       fixed.transforms =
           make_transforms(env.physics().model(), env.physics().data(), to_ros_time(first.sim_time),

@@ -96,6 +96,35 @@ TEST(RosConversions, CameraInfoFromFovy) {
   EXPECT_EQ(info.P[10], 1.0);
 }
 
+TEST(RosConversions, UnderCameraRandomisationCameraInfoAndTheCameraLinkFollowTheDrawnCamera) {
+  Environment fixed(config_for("cartpole_swingup"));
+  EnvironmentConfig config = config_for("cartpole_swingup");
+  config.randomize = {{"visual.level", "camera"}, {"seed", "2"}};
+  config.render = true;  // visual randomisation draws only where frames are rendered
+  Environment moved(config);
+  fixed.reset(0);
+  moved.reset(0);
+  const mjModel* model = moved.physics().model();
+  const auto info = make_camera_info(model, 0, 84, 84, ros::Time(2), "optical");
+  EXPECT_NE(model->cam_fovy[0], fixed.physics().model()->cam_fovy[0]);
+  EXPECT_NEAR(info.K[0], 42.0 / std::tan(0.5 * model->cam_fovy[0] * M_PI / 180.0), 1e-9);
+  const tf2::Vector3 at_fixed =
+      world_from(all_transforms(fixed.physics().model(), fixed.physics().data(), FrameNames{}),
+                 "fixed_camera_link")
+          .getOrigin();
+  const tf2::Vector3 at_moved =
+      world_from(all_transforms(model, moved.physics().data(), FrameNames{}), "fixed_camera_link")
+          .getOrigin();
+  // Within 0.05 x 4.1 m of where it was, and not where it was.
+  EXPECT_GT((at_moved - at_fixed).length(), 1e-6);
+  EXPECT_LT((at_moved - at_fixed).length(), 0.05 * std::hypot(4.0, 1.0) + 1e-9);
+  // Where MuJoCo renders from: the link is at cam_xpos.
+  const double* xpos = moved.physics().data()->cam_xpos;
+  EXPECT_NEAR(at_moved.x(), xpos[0], 1e-9);
+  EXPECT_NEAR(at_moved.y(), xpos[1], 1e-9);
+  EXPECT_NEAR(at_moved.z(), xpos[2], 1e-9);
+}
+
 TEST(RosConversions, OpticalFrameFollowsRep103) {
   // Cartpole's camera sits at (0, -4, 1) looking along +y: the cart origin
   // (0, 0, 1) is 4 m ahead (+z optical), a point to its right (+x world) is

@@ -31,8 +31,12 @@ Verdict resimulate(const RecordedEpisode& episode, const Recording& recording,
     config.image_height = start.image_height;
     config.camera = start.camera;
   }
+  const EnvironmentState initial = episode_start_state(start);
+  // A randomised episode names the settings that drew its world: the same
+  // simulator draws it again from the recorded world seed.
+  if (initial.randomization) config.randomize = parse_randomization_words(initial.randomization->settings);
   Environment env(config);
-  env.restore_state(episode_start_state(start));
+  env.restore_state(initial);
   auto compare_frame = [&](const ros::Time& stamp, const Image& frame,
                            std::int64_t index) -> std::optional<std::string> {
     if (frame.empty()) return std::nullopt;

@@ -38,12 +38,20 @@ RunState filled_state() {
   s.train_log_bytes = 1234;
   s.lost_steps = 7;
   s.eval_log_bytes = 99;
+  s.levels_log_bytes = 55;
   StreamState restorable;
   restorable.episode_return = 17.5;
   restorable.state = {0.1, -0.2, 0.3};
   restorable.environment = rltsc_sim::EnvironmentState();
   restorable.environment->qpos = {1.0, 2.0};
   restorable.environment->time = 3.5;
+  rltsc_sim::RandomizationRecord record;
+  record.settings = "visual.level=all physics.latency=2,2";
+  record.world = 0x8000000000000123ULL;
+  record.physics = {1.0, 1.25, 0.75};
+  record.latency = 2;
+  record.pending_commands = {{0.5}, {-0.5}};
+  restorable.environment->randomization = record;
   StreamState remote;
   remote.episode_return = -1.0;
   remote.state = {4.0};
@@ -57,7 +65,7 @@ TEST(RunState, RoundTripKeepsEveryField) {
   write_run_state(file, s);
   int version = 0;
   const RunState r = read_run_state(file, "test", 10000, &version);
-  EXPECT_EQ(version, 3);
+  EXPECT_EQ(version, 4);
   EXPECT_EQ(r.env_steps, s.env_steps);
   EXPECT_EQ(r.agent_steps, s.agent_steps);
   EXPECT_EQ(r.updates, s.updates);
@@ -87,6 +95,15 @@ TEST(RunState, RoundTripKeepsEveryField) {
   ASSERT_TRUE(r.streams[0].environment);
   EXPECT_EQ(r.streams[0].environment->qpos, s.streams[0].environment->qpos);
   EXPECT_EQ(r.streams[0].environment->time, 3.5);
+  ASSERT_TRUE(r.streams[0].environment->randomization);
+  const rltsc_sim::RandomizationRecord& back = *r.streams[0].environment->randomization;
+  const rltsc_sim::RandomizationRecord& record = *s.streams[0].environment->randomization;
+  EXPECT_EQ(back.settings, record.settings);
+  EXPECT_EQ(back.world, record.world);
+  EXPECT_EQ(back.physics, record.physics);
+  EXPECT_EQ(back.latency, 2);
+  EXPECT_EQ(back.pending_commands, record.pending_commands);
+  EXPECT_EQ(r.levels_log_bytes, 55u);
   EXPECT_FALSE(r.streams[1].environment);
   EXPECT_EQ(r.streams[1].state, s.streams[1].state);
 }

@@ -360,6 +360,58 @@ TEST_F(TaskFileFolder, BadFilesAreRefusedNamingTheKeyAndProblem) {
   }
 }
 
+TEST_F(TaskFileFolder, ARandomizeBlockSetsTheTasksDefaultsAndBadOnesAreRefusedByLine) {
+  const std::string path = slider_task(std::string(kSliderBody) + R"(randomize:
+  seed: 3
+  visual:
+    level: color_hard
+    strength: 0.5
+    groups:
+      cart: {geoms: [cart], distinct: true}
+  physics:
+    mass: [0.8, 1.2]
+    latency: [0, 2]
+)");
+  const TaskInfo info = load_task_file(path);
+  EXPECT_EQ(info.randomize.seed, 3u);
+  EXPECT_EQ(info.randomize.visual.level, "color_hard");
+  EXPECT_DOUBLE_EQ(info.randomize.visual.strength, 0.5);
+  ASSERT_EQ(info.randomize.visual.groups.size(), 1u);
+  EXPECT_EQ(info.randomize.visual.groups[0].geoms, std::vector<std::string>{"cart"});
+  EXPECT_TRUE(info.randomize.visual.groups[0].distinct);
+  EXPECT_DOUBLE_EQ(info.randomize.physics.mass.high, 1.2);
+  EXPECT_EQ(info.randomize.physics.latency_max, 2);
+  // The file's defaults are what an environment of it draws; a config key overrides one.
+  EnvironmentConfig config;
+  config.task = path;
+  Environment env(config);
+  const int cart = mj_name2id(env.physics().model(), mjOBJ_GEOM, "cart");
+  const float before = env.physics().model()->geom_rgba[4 * cart];
+  env.reset(0);
+  EXPECT_NE(env.physics().model()->geom_rgba[4 * cart], before);
+  EXPECT_EQ(env.randomization().visual.level, "color_hard");
+  config.randomize = {{"visual.level", "none"}};
+  EXPECT_EQ(Environment(config).randomization().visual.level, "none");
+
+  const std::vector<BadFile> cases = {
+      {"unknown level", std::string(kSliderBody) + "randomize: {visual: {level: plaid}}\n",
+       "randomize.visual.level 'plaid': unknown level"},
+      {"a group naming no geom",
+       std::string(kSliderBody) + "randomize: {visual: {groups: {cart: {geoms: [nothing]}}}}\n",
+       "randomize.visual.groups.cart: the model has no geom 'nothing'"},
+      {"low above high", std::string(kSliderBody) + "randomize: {physics: {mass: [1.2, 0.8]}}\n",
+       "low is above high"},
+      {"unknown key", std::string(kSliderBody) + "randomize: {physics: {massa: [1, 2]}}\n",
+       "unknown randomisation key randomize.physics.massa"},
+      {"strength", std::string(kSliderBody) + "randomize: {visual: {strength: 3}}\n", "not in [0, 1]"},
+  };
+  for (const BadFile& c : cases) {
+    const std::string message = error_of(slider_task(c.body));
+    EXPECT_NE(message.find(c.message), std::string::npos) << c.what << ": " << message;
+    EXPECT_NE(message.find(", line "), std::string::npos) << c.what << ": " << message;
+  }
+}
+
 TEST_F(TaskFileFolder, FilesThatCannotBeReadOrCompiledAreRefused) {
   EXPECT_NE(error_of((dir_ / "nothing.yaml").string()).find("does not exist"), std::string::npos);
   const std::string unparsable = write("broken.yaml", "name: x\nreward: {tolerance: [\n");

@@ -1,0 +1,50 @@
+#!/usr/bin/python3
+"""record_randomized.test: two episodes of a randomised simulator recorded,
+each in a world of its own, then re-simulated frame for frame."""
+
+import glob
+import re
+import subprocess
+import time
+import unittest
+
+import rosbag
+import rospy
+import rostest
+from rostest_helpers import resim, stop_recorder, wait_for_recorder
+
+
+class RecordRandomized(unittest.TestCase):
+    @classmethod
+    def setUpClass(cls):
+        rospy.init_node("record_randomized_test", anonymous=True)
+        cls.out = rospy.get_param("~output_dir")
+        wait_for_recorder("/recorder")
+        policy = subprocess.run(["rosrun", "rltsc_sim", "rltsc_scripted_policy", "__name:=policy",
+                                 "_sim:=/sim_0", "_episodes:=2", "_seed:=3"],
+                                stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, timeout=300)
+        assert policy.returncode == 0, policy.stdout
+        time.sleep(2.0)  # the last messages reach the recorder
+        stop_recorder("/recorder", cls.out)
+        cls.bag = sorted(glob.glob(cls.out + "/randomized_*.bag"))[0]
+
+    def test_each_episode_start_records_its_world(self):
+        blobs = []
+        with rosbag.Bag(self.bag) as bag:
+            for _, msg, _ in bag.read_messages(topics=["/sim_0/episode_start"]):
+                blobs.append(bytes(msg.initial_state))
+        self.assertGreaterEqual(len(blobs), 2)
+        for blob in blobs:
+            self.assertEqual(blob[8], 2)  # state format version 2: with the randomisation record
+            self.assertIn(b"visual.level=all", blob)
+        self.assertNotEqual(blobs[0], blobs[1])
+
+    def test_resimulation_rerenders_every_frame_exactly(self):
+        result = resim(self.bag)
+        self.assertEqual(result.returncode, 0, result.stdout)
+        self.assertNotIn("DIFFERS", result.stdout)
+        self.assertEqual(len(re.findall(r"cartpole_swingup +125 +126 ", result.stdout)), 2, result.stdout)
+
+
+if __name__ == "__main__":
+    rostest.rosrun("rltsc_tools", "record_randomized", RecordRandomized)
