@@ -238,6 +238,28 @@ TEST(PhysicsRandomization, ScalesLandInTheirRangesAndChangeTheDynamics) {
   EXPECT_LE(next, 3.0);
 }
 
+TEST(PhysicsRandomization, TheSceneIsRenderedAsItWas) {
+  // mj_setConst recomputes the scene's extent from every geom (walker's
+  // floor plane made it 273 m, the renderer's clipping followed and the
+  // walker vanished): the randomiser keeps the model's own.
+  for (const std::string task : {"cartpole_swingup", "walker_walk"}) {
+    SCOPED_TRACE(task);
+    EnvironmentConfig plain;
+    plain.task = task;
+    Environment fixed(plain);
+    Environment heavier(randomised(task, {{"physics.mass", "0.5 1.5"}, {"physics.gain", "0.9 1.1"}}));
+    const Image a = fixed.reset(0).frame;
+    const Image b = heavier.reset(0).frame;
+    EXPECT_EQ(heavier.physics().model()->stat.extent, fixed.physics().model()->stat.extent);
+    EXPECT_EQ(heavier.physics().model()->stat.center[0], fixed.physics().model()->stat.center[0]);
+    // Cartpole's camera is fixed: the same qpos is the same picture. Walker's
+    // follows the centre of mass, which the masses move a little.
+    double difference = 0;
+    for (std::size_t i = 0; i < a.rgb.size(); ++i) difference += std::abs(int(a.rgb[i]) - int(b.rgb[i]));
+    EXPECT_LT(difference / a.rgb.size(), task == "cartpole_swingup" ? 1e-9 : 3.0);
+  }
+}
+
 TEST(PhysicsRandomization, UnitRangesChangeNothing) {
   Environment fixed(randomised("finger_spin", {}, false));
   Environment unit(randomised("finger_spin", {{"physics.mass", "1 1"}, {"physics.friction", "1"}}, false));

@@ -99,7 +99,15 @@ void PhysicsRandomizer::apply(const std::vector<double>& drawn, mjData* data) {
     m->actuator_biasprm[mjNBIAS * a + 2] = biasprm_[mjNBIAS * a + 2] * drawn[k];
   }
   for (int i = 0; i < 3; ++i) m->opt.gravity[i] = drawn[k + i];
+  // mj_setConst also recomputes the scene's extent and centre from every
+  // geom (a plane counts by its size: walker's 2 m became 273 m), and the
+  // renderer's clipping planes follow them: keep the model's own.
+  const mjtNum extent = m->stat.extent;
+  mjtNum center[3];
+  mju_copy3(center, m->stat.center);
   mj_setConst(m, data);
+  m->stat.extent = extent;
+  mju_copy3(m->stat.center, center);
 }
 
 int PhysicsRandomizer::draw_latency(std::uint64_t world) const {
