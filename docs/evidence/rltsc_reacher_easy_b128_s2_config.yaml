@@ -51,4 +51,4 @@ checkpoint_every: 5000
 seed: 2
 output_dir: /work/main/runs/rltsc_reacher_easy_b128_s2
 log_every: 1000
-resume: ""
+resume: /work/main/runs/rltsc_reacher_easy_b128_s2/checkpoint

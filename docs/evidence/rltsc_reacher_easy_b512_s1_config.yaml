@@ -41,6 +41,8 @@ threads: 1
 blas_threads: 1
 task: reacher_easy
 task_digest: ""
+command_scale: ""
+command_offset: ""
 action_repeat: 4
 env_steps: 100000
 eval_every: 10000
@@ -49,4 +51,4 @@ checkpoint_every: 5000
 seed: 1
 output_dir: /work/main/runs/rltsc_reacher_easy_b512_s1
 log_every: 1000
-resume: ""
+resume: /work/main/runs/rltsc_reacher_easy_b512_s1/checkpoint

@@ -2,16 +2,13 @@
 """record_randomized.test: two episodes of a randomised simulator recorded,
 each in a world of its own, then re-simulated frame for frame."""
 
-import glob
 import re
-import subprocess
-import time
 import unittest
 
 import rosbag
 import rospy
 import rostest
-from rostest_helpers import resim, stop_recorder, wait_for_recorder
+from rostest_helpers import record_scripted_episodes, resim
 
 
 class RecordRandomized(unittest.TestCase):
@@ -19,14 +16,7 @@ class RecordRandomized(unittest.TestCase):
     def setUpClass(cls):
         rospy.init_node("record_randomized_test", anonymous=True)
         cls.out = rospy.get_param("~output_dir")
-        wait_for_recorder("/recorder")
-        policy = subprocess.run(["rosrun", "rltsc_sim", "rltsc_scripted_policy", "__name:=policy",
-                                 "_sim:=/sim_0", "_episodes:=2", "_seed:=3"],
-                                stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, timeout=300)
-        assert policy.returncode == 0, policy.stdout
-        time.sleep(2.0)  # the last messages reach the recorder
-        stop_recorder("/recorder", cls.out)
-        cls.bag = sorted(glob.glob(cls.out + "/randomized_*.bag"))[0]
+        cls.bag = record_scripted_episodes(cls.out, "randomized", episodes=2)
 
     def test_each_episode_start_records_its_world(self):
         blobs = []

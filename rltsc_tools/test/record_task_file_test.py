@@ -2,14 +2,11 @@
 """record_task_file.test: an episode of a task file recorded, then re-simulated
 bit for bit once rltsc_resim is given the file (the bag records its name)."""
 
-import glob
-import subprocess
-import time
 import unittest
 
 import rospy
 import rostest
-from rostest_helpers import resim, stop_recorder, wait_for_recorder
+from rostest_helpers import record_scripted_episodes, resim
 
 
 class RecordTaskFile(unittest.TestCase):
@@ -18,14 +15,7 @@ class RecordTaskFile(unittest.TestCase):
         rospy.init_node("record_task_file_test", anonymous=True)
         cls.out = rospy.get_param("~output_dir")
         cls.task = rospy.get_param("~task")
-        wait_for_recorder("/recorder")
-        policy = subprocess.run(["rosrun", "rltsc_sim", "rltsc_scripted_policy", "__name:=policy",
-                                 "_sim:=/sim_0", "_episodes:=1", "_seed:=3"],
-                                stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, timeout=300)
-        assert policy.returncode == 0, policy.stdout
-        time.sleep(2.0)  # the last messages reach the recorder
-        stop_recorder("/recorder", cls.out)
-        cls.bag = sorted(glob.glob(cls.out + "/arm_*.bag"))[0]
+        cls.bag = record_scripted_episodes(cls.out, "arm", episodes=1)
 
     def test_without_the_file_the_episode_cannot_be_resimulated(self):
         result = resim(self.bag)

@@ -31,6 +31,20 @@ def stop_recorder(recorder, bag_dir):
              "the bags in %s to be closed" % bag_dir)
 
 
+def record_scripted_episodes(out, prefix, episodes, seed=3, sim="/sim_0", recorder="/recorder"):
+    """Drives `episodes` episodes of rltsc_scripted_policy on `sim` while the
+    recorder records them into `out`, stops the recorder, and returns the
+    first bag named PREFIX_*.bag."""
+    wait_for_recorder(recorder)
+    policy = subprocess.run(["rosrun", "rltsc_sim", "rltsc_scripted_policy", "__name:=policy",
+                             "_sim:=" + sim, "_episodes:=%d" % episodes, "_seed:=%d" % seed],
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, timeout=300)
+    assert policy.returncode == 0, policy.stdout
+    time.sleep(2.0)  # the last messages reach the recorder
+    stop_recorder(recorder, out)
+    return sorted(glob.glob(out + "/" + prefix + "_*.bag"))[0]
+
+
 def resim(*args):
     """rltsc_resim ARGS, its output (stdout and stderr) and exit status."""
     return subprocess.run(["rosrun", "rltsc_tools", "rltsc_resim"] + list(args), stdout=subprocess.PIPE,
