@@ -10,8 +10,8 @@ import unittest
 import rostest
 import yaml
 
-from sweep_helpers import (ROOT, SWEEP, check_complete_logs, eval_at, last_step, mean_std_text, sweep, wait_for,
-                           write_protocol)
+from sweep_helpers import (ROOT, SWEEP, TINY_SETTINGS, check_complete_logs, eval_at, last_step, mean_std_text,
+                           sweep, wait_for, write_protocol)
 
 
 class SweepTest(unittest.TestCase):
@@ -41,6 +41,25 @@ task_settings:
         self.assertIn("seed=2 task=reacher_easy", lines["reacher_easy-rltsc-s2"])
         self.assertIn("8 runs: 8 pending", result.stdout)
         self.assertFalse(os.path.exists(self.out()), "plan must not write anything")
+
+    def test_a_protocols_randomisation_reaches_every_run_and_a_bad_one_is_refused(self):
+        body = """tasks: [cartpole_swingup]
+modes: [rltsc]
+seeds: 1
+budget: {env_steps: 4000, eval_every: 2000}
+"""
+        randomised = TINY_SETTINGS + """  randomize: {visual: {level: color_hard, strength: 0.5}, physics: {mass: "0.8,1.2"}}
+  eval_levels: none,color_hard
+"""
+        result = sweep("plan", write_protocol(self.tmp, "randomised", body, randomised), "--out", self.out())
+        self.assertEqual(result.returncode, 0, result.stdout)
+        for setting in ("randomize.visual.level=color_hard", "randomize.visual.strength=0.5",
+                        "randomize.physics.mass=0.8,1.2", "eval_levels=none,color_hard"):
+            self.assertIn(setting, result.stdout)
+        bad = TINY_SETTINGS + "  randomize: {visual: {level: plaid}}\n"
+        result = sweep("plan", write_protocol(self.tmp, "badly_randomised", body, bad), "--out", self.out("bad"))
+        self.assertNotEqual(result.returncode, 0, result.stdout)
+        self.assertIn("randomize.visual.level 'plaid'", result.stdout)
 
     def test_a_task_file_runs_under_its_own_name(self):
         # The path is relative to the protocol's folder; the run folder takes the file's name.
