@@ -8,8 +8,11 @@
 #include <algorithm>
 #include <cstring>
 #include <fstream>
+#include <optional>
 #include <stdexcept>
 #include <vector>
+
+#include "rltsc_sim/bounded_deserialize.h"
 
 namespace rltsc_tools {
 
@@ -161,10 +164,29 @@ rltsc_msgs::StepRecord upgraded(const rltsc_msgs::StepRecordV1& old) {
 
 // A message of the current definition, or of the one before run ids (the
 // V1 type has the old fields, hence the old MD5 sum).
+// rosbag's instantiate<M> lets roscpp resize an array to whatever length
+// the bytes claim: a damaged bag's image claiming 4 GB of data was
+// allocated whole (fuzz_bag). The message's bytes go through the bounded
+// deserializer instead; nothing: another message type (instantiate's test).
+template <typename M>
+std::optional<M> bounded_instantiate(const rosbag::MessageInstance& m) {
+  if (m.getMD5Sum() != ros::message_traits::md5sum<M>() && m.getMD5Sum() != "*") return std::nullopt;
+  std::vector<std::uint8_t> bytes(m.size());
+  ros::serialization::OStream stream(bytes.data(), static_cast<std::uint32_t>(bytes.size()));
+  m.write(stream);
+  M message;
+  try {
+    rltsc_sim::bounded_deserialize(bytes.data(), bytes.size(), message);
+  } catch (const std::length_error& error) {
+    throw std::runtime_error(m.getTopic() + " holds a damaged " + m.getDataType() + ": " + error.what());
+  }
+  return message;
+}
+
 template <typename Current, typename Before>
 Current either_version(const rosbag::MessageInstance& m, const std::string& name) {
-  if (auto msg = m.instantiate<Current>()) return *msg;
-  if (auto old = m.instantiate<Before>()) return upgraded(*old);
+  if (auto msg = bounded_instantiate<Current>(m)) return *msg;
+  if (auto old = bounded_instantiate<Before>(m)) return upgraded(*old);
   throw std::runtime_error(m.getTopic() + " holds " + name + " of another version");
 }
 
@@ -205,7 +227,7 @@ void read_bag(const std::string& path, Recording& out) {
         out.episodes[key].steps[msg.step_index] = msg;
         ++records;
       } else if (type == "sensor_msgs/Image") {
-        auto msg = m.instantiate<sensor_msgs::Image>();
+        auto msg = bounded_instantiate<sensor_msgs::Image>(m);
         if (msg) out.frames[{simulator, msg->header.stamp}] = *msg;
         ++frames;
       }
