@@ -101,23 +101,22 @@ void VisualRandomizer::resolve_groups() {
   for (const ColorGroup& spec : groups) {
     Group group;
     group.distinct = spec.distinct;
-    for (const std::string& name : spec.materials) {
-      const int id = mj_name2id(m, mjOBJ_MATERIAL, name.c_str());
-      if (id < 0 && spec.optional_names) continue;
-      if (id < 0)
-        throw std::invalid_argument("randomize.visual.groups." + spec.name + ": the model has no material " +
-                                    quote_input(name));
-      group.materials.push_back(id);
-      add_texture(m->mat_texid[id], group);
-    }
-    for (const std::string& name : spec.geoms) {
-      const int id = mj_name2id(m, mjOBJ_GEOM, name.c_str());
-      if (id < 0 && spec.optional_names) continue;
-      if (id < 0)
-        throw std::invalid_argument("randomize.visual.groups." + spec.name + ": the model has no geom " +
-                                    quote_input(name));
-      group.geoms.push_back(id);
-    }
+    // The ids of `names` (a name the model lacks: skipped or refused).
+    auto resolve = [&](const std::vector<std::string>& names, mjtObj type, const char* kind) {
+      std::vector<int> ids;
+      for (const std::string& name : names) {
+        const int id = mj_name2id(m, type, name.c_str());
+        if (id < 0 && spec.optional_names) continue;
+        if (id < 0)
+          throw std::invalid_argument("randomize.visual.groups." + spec.name + ": the model has no " + kind +
+                                      " " + quote_input(name));
+        ids.push_back(id);
+      }
+      return ids;
+    };
+    group.materials = resolve(spec.materials, mjOBJ_MATERIAL, "material");
+    for (int material : group.materials) add_texture(m->mat_texid[material], group);
+    group.geoms = resolve(spec.geoms, mjOBJ_GEOM, "geom");
     // A group's materials count only where some geom wears them.
     bool worn = !group.geoms.empty();
     for (int g = 0; g < m->ngeom && !worn; ++g) {
