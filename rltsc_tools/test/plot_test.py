@@ -120,7 +120,7 @@ class PlotTest(unittest.TestCase):
         self.assertIn("| cartpole_swingup | rltsc | color_hard | 2 | return | 400.0 ± 141.4 | 340.0 ± 113.1 | - |\n"
                       "| | | | | ratio to none | 1.00 | 0.85 | - |", table)
         # Its training distribution named with its strength and physics; a level it lacks is "-".
-        self.assertIn("| all (strength 0.5) +physics | 1 | return | 200.0 ± 10.0 | - | 150.0 ± 10.0 |\n"
+        self.assertIn("| all@0.5+physics | 1 | return | 200.0 ± 10.0 | - | 150.0 ± 10.0 |\n"
                       "| | | | | ratio to none | 1.00 | - | 0.75 |", table)
         self.assertIn("| none | color_hard | all |", table)  # levels in the order the runs list them
         with open(out + "_levels.png", "rb") as f:
