@@ -2,7 +2,8 @@
 """tools/evidence.sh on tiny real runs: runs a list, publishes the logs, skips
 what finished, picks lines by name, stops on SIGINT with a checkpoint and
 resumes from it; its status lines; bad input. And the records: every table
-row of docs/evidence.md against the published logs of the run it names."""
+row of docs/evidence.md and the README against the published logs of the run
+it names, and docs/randomization.md's cartpole table against rltsc_plot's."""
 
 import os
 import re
@@ -261,6 +262,28 @@ class EvidenceTest(unittest.TestCase):
                                     "%s %s: %s at %sk is no run's evaluation %s" % (task, mode, mean, steps, at))
                     checked += 1
         self.assertGreaterEqual(checked, 11)
+
+    def test_the_randomization_table_matches_its_logs(self):
+        # docs/randomization.md's cartpole table ("The table at Nk") is what rltsc_plot --levels
+        # makes from the two published runs at N: every row, every digit.
+        with open(os.path.join(ROOT, "docs", "randomization.md")) as f:
+            text = f.read()
+        section = text[text.index("## What a policy keeps"):text.index("## Cost")]
+        steps = int(re.search(r"The table at (\d+)k", section).group(1)) * 1000
+        published = os.path.join(ROOT, "docs", "evidence")
+        runs = [os.path.join(published, "rltsc_cartpole_swingup_%s_b128_s1" % name) for name in ("fixed", "colorhard")]
+        out = os.path.join(self.dir, "keeps")
+        result = subprocess.run([os.path.join(ROOT, "rltsc_tools", "scripts", "rltsc_plot")] + runs
+                                + ["--levels", "--at", str(steps), "--out", out],
+                                stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, timeout=120)
+        self.assertEqual(result.returncode, 0, result.stdout)
+        with open(out + "_levels.md") as f:
+            table = [line for line in f.read().splitlines() if line.startswith("| ")]
+        self.assertEqual(len(table), 6)  # header, rule, two rows of return and ratio
+        documented = [line for line in section.splitlines() if line.startswith("| ") and "ratio to none" in line
+                      or line.startswith("| cartpole_swingup") or line.startswith("| task | mode")
+                      or line.startswith("| --- |")]
+        self.assertEqual(documented, table)
 
     def test_bad_input(self):
         result = self.evidence()
