@@ -3,7 +3,8 @@
 the trainer's own evaluation seeds it scores what the trainer logged; its
 trace adds up to the returns it prints and has one row per time step; its
 frames are every Nth step's at the asked size; --levels plays the episodes
---randomize plays, level by level; bad input exits 1, named."""
+--randomize plays, level by level; bad input exits 1, named. And
+rltsc_precision_check on the pixel checkpoint: like against like agrees."""
 
 import csv
 import glob
@@ -120,6 +121,36 @@ class PlayTest(unittest.TestCase):
                 self.assertEqual(png_size(os.path.join(frames, name)), (64, 48))
             with open(os.path.join(frames, names[0]), "rb") as a, open(os.path.join(frames, names[-1]), "rb") as b:
                 self.assertNotEqual(a.read(), b.read())  # the pole moved
+
+    def test_precision_check_gives_both_learners_the_same_update(self):
+        # rltsc_precision_check: with the second learner's settings made the first's, every
+        # gradient agrees exactly (same batch, shifts, noise); fp32 in the other memory layout
+        # agrees to the printed digits; a --low that is not KEY=VALUE or names no key is refused.
+        checkpoint = self.runs["rltsc"] + "/checkpoint"
+        fp32 = ["--low", "bf16=false", "--low", "bf16_mlp=false", "--low", "fused_conv=false",
+                "--low", "conv_weight_grad=false"]
+        for layout in ("false", "true"):
+            result = run("rosrun", "rltsc_agent", "rltsc_precision_check", checkpoint, "--batch", "16",
+                         "--batches", "2", *fp32, "--low", "channels_last=" + layout)
+            self.assertEqual(result.returncode, 0, result.stdout)
+            self.assertIn("low-precision learner: fp32", result.stdout)
+            groups = re.findall(r"^(\S.*? / \S+)\s+(-?[\d.]+)\s+([\d.]+)\s+(\S+)$", result.stdout, re.M)
+            names = {g[0] for g in groups}
+            self.assertTrue({"J_Q / critic", "J_Q / student_encoder", "J_Q / teacher_encoder", "J_pi / actor",
+                             "InfoNCE / student_encoder", "J_pi at fp32's heads / actor"} <= names, names)
+            self.assertEqual(len(groups), 2 * len(names))
+            for name, cosine, error, last_batch in groups:
+                self.assertEqual((cosine, error), ("1.00000", "0.0000"), (layout, name))
+            # The second batch is another batch: its gradients point elsewhere than the first's.
+            across = [float(g[3]) for g in groups[len(names):]]
+            self.assertTrue(all(a < 0.9999 for a in across), across)
+            self.assertEqual(result.stdout.count("takes the other critic in 0 of 16 samples"), 2, result.stdout)
+        refused = run("rosrun", "rltsc_agent", "rltsc_precision_check", checkpoint, "--low", "bf16")
+        self.assertEqual(refused.returncode, 2)
+        self.assertIn("--low takes KEY=VALUE, not 'bf16'", refused.stdout)
+        unknown = run("rosrun", "rltsc_agent", "rltsc_precision_check", checkpoint, "--low", "bf17=false")
+        self.assertEqual(unknown.returncode, 1)
+        self.assertIn("bf17", unknown.stdout)
 
     def test_levels_play_what_randomize_plays_on_each_level(self):
         checkpoint = self.runs["rltsc"] + "/checkpoint"

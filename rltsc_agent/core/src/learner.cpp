@@ -390,6 +390,8 @@ Learner::PolicyLosses Learner::actor_and_alpha_losses(const Encodings& h) {
   losses.actor = (alpha().detach() * policy.log_prob - torch::min(q1, q2)).mean();
   losses.alpha = (alpha() * (-policy.log_prob - target_entropy_).detach()).mean();
   losses.log_prob = policy.log_prob;
+  losses.q1 = q1;
+  losses.q2 = q2;
   return losses;
 }
 

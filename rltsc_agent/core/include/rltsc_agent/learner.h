@@ -135,6 +135,7 @@ class Learner {
   /// with the policy's log-probabilities, no step.
   struct PolicyLosses {
     torch::Tensor actor, alpha, log_prob;
+    torch::Tensor q1, q2;  // the critics at the policy's action (J_pi's min is of these)
   };
   PolicyLosses actor_and_alpha_losses(const Encodings& h);
   void update_actor_and_alpha(const Encodings& h, UpdateMetrics& m);
