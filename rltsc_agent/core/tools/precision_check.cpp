@@ -4,7 +4,9 @@
 // update's gradients are taken both ways on the same batch of the
 // checkpoint's own replay frames, with the same shifts and noise (the same
 // RNG state), without stepping. Printed per parameter group: the cosine
-// between the bf16 and fp32 gradients and their relative norm error; and
+// between the bf16 and fp32 gradients, their relative norm error, and the
+// cosine between this batch's fp32 gradient and the last batch's (the
+// sampling noise to read the first against); and
 // the differences of the Q values, log-probabilities and InfoNCE logits, and
 // in how many samples min(Q1, Q2) in J_pi takes the other critic (a switch
 // of head turns the actor's gradient with no loss of precision behind it).
