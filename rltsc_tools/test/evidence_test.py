@@ -280,10 +280,22 @@ class EvidenceTest(unittest.TestCase):
         with open(out + "_levels.md") as f:
             table = [line for line in f.read().splitlines() if line.startswith("| ")]
         self.assertEqual(len(table), 6)  # header, rule, two rows of return and ratio
-        documented = [line for line in section.splitlines() if line.startswith("| ") and "ratio to none" in line
+        documented = [line for line in section.splitlines() if line.startswith("| | | | | ratio to none")
                       or line.startswith("| cartpole_swingup") or line.startswith("| task | mode")
                       or line.startswith("| --- |")]
         self.assertEqual(documented, table)
+        # The 100-episode table against the CSVs rltsc_play wrote.
+        played_table = section[section.index("| trained on (100 episodes a level)"):]
+        checked = 0
+        for name, label in (("fixed", "fixed look"), ("colorhard", "color_hard")):
+            played = rows(os.path.join(published, "keeps_play100_%s.csv" % name))
+            self.assertEqual([r["episodes"] for r in played], ["100"] * 7)
+            returns = re.search(r"^\| %s: return \| (.*) \|$" % label, played_table, re.M).group(1).split(" | ")
+            ratios = re.search(r"^\| %s: ratio to none \| (.*) \|$" % label, played_table, re.M).group(1).split(" | ")
+            self.assertEqual(returns, ["%.1f ± %.1f" % (float(r["mean"]), float(r["std"])) for r in played], label)
+            self.assertEqual(ratios, ["%.2f" % float(r["ratio"]) for r in played], label)
+            checked += 1
+        self.assertEqual(checked, 2)
 
     def test_bad_input(self):
         result = self.evidence()
