@@ -37,7 +37,7 @@ bf16_mlp: auto
 fused_conv: auto
 conv_weight_grad: auto
 device: cpu
-threads: 2
+threads: 1
 blas_threads: 1
 task: reacher_easy
 task_digest: ""
@@ -51,5 +51,5 @@ checkpoint_every: 5000
 seed: 1
 output_dir: /work/main/runs/rltsc_reacher_easy_b512_s1
 log_every: 1000
-resume: ""
+resume: /work/main/runs/rltsc_reacher_easy_b512_s1/checkpoint
 eval_levels: ""
