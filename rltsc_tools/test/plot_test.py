@@ -36,6 +36,32 @@ class PlotTest(unittest.TestCase):
         self.assertIn("| cartpole_swingup | rltsc | 500k | - | not reached (ran to 100k) | 857 |", table)
         self.assertIn("| cartpole_swingup | sac_state | 100k | - | not reached (ran to 30k) |", table)
 
+    def test_runs_of_another_batch_or_precision_are_not_averaged_in(self):
+        # Seeds 1 and 2 at batch 128 (800, 900), one seed at batch 512 (600), one in fp32 (700):
+        # three rows, each named with what sets it apart, none mixing the others.
+        root = tempfile.mkdtemp()
+        runs = []
+        for name, batch, bf16, final in (("s1", 128, "auto", 800), ("s2", 128, "auto", 900),
+                                         ("b512", 512, "auto", 600), ("fp32", 128, "false", 700)):
+            run = os.path.join(root, name)
+            os.makedirs(run)
+            with open(os.path.join(run, "config.yaml"), "w") as f:
+                f.write("mode: rltsc\ntask: reacher_easy\nseed: 1\nbatch_size: %d\nbf16: %s\n" % (batch, bf16))
+            with open(os.path.join(run, "eval.csv"), "w") as f:
+                f.write("env_steps,eval_mean,eval_std\n0,1.0,0\n100000,%d.0,10\n" % final)
+            runs.append(run)
+        out = os.path.join(tempfile.mkdtemp(), "variants")
+        result = plot(*runs, "--out", out, "--budgets", "100000")
+        self.assertEqual(result.returncode, 0, result.stdout)
+        with open(out + ".md") as f:
+            table = f.read()
+        self.assertIn("| reacher_easy | rltsc (batch 128, bf16) | 100k | 2 | 850.0 ± 70.7 | 924 |", table)
+        self.assertIn("| reacher_easy | rltsc (batch 512, bf16) | 100k | 1 | 600.0 | 924 |", table)
+        self.assertIn("| reacher_easy | rltsc (batch 128, fp32) | 100k | 1 | 700.0 | 924 |", table)
+        # Runs that differ only by seed keep the plain mode.
+        same = plot(runs[0], runs[1], "--out", out, "--budgets", "100000")
+        self.assertIn("| reacher_easy | rltsc | 100k | 2 | 850.0 ± 70.7 |", same.stdout)
+
     def test_one_seed_has_no_spread(self):
         out = os.path.join(tempfile.mkdtemp(), "one")
         result = plot(os.path.join(FIXTURES, "cartpole_rltsc_s1"), "--out", out)
